@@ -1,0 +1,48 @@
+"""`epg bench [NAME ...]`: run named benchmarks and print their figures."""
+from __future__ import annotations
+
+import importlib
+import json
+import pkgutil
+
+import tools.bench as _bench
+
+
+def available() -> dict:
+    mods = {}
+    for info in sorted(pkgutil.iter_modules(_bench.__path__), key=lambda m: m.name):
+        mod = importlib.import_module(f"tools.bench.{info.name}")
+        mods[mod.NAME] = mod
+    return mods
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="run named benchmarks and print their figures")
+    p.add_argument("names", nargs="*", help="benchmarks to run (default: all); see --list")
+    p.add_argument("--list", action="store_true", help="list the benchmarks")
+    p.add_argument("--json", action="store_true", help="print figures as JSON")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from tools.cli import InputError
+    mods = available()
+    if args.list:
+        for name, mod in mods.items():
+            print(f"{name:12s} {mod.HELP}")
+        return 0
+    names = args.names or list(mods)
+    unknown = [n for n in names if n not in mods]
+    if unknown:
+        raise InputError(f"unknown benchmark {unknown[0]!r}; known: {', '.join(mods)}")
+    results = {}
+    for name in names:
+        print(f"== bench {name}: {mods[name].HELP}", flush=True)
+        figures = mods[name].run(args)
+        results[name] = figures
+        if not args.json:
+            for key, value in figures.items():
+                print(f"  {key:40s} {value}")
+    if args.json:
+        print(json.dumps(results, indent=2))
+    return 0
