@@ -74,9 +74,10 @@ ground:
       - {name: tainan, lat_deg: 22.99, lon_deg: 120.22, alt_km: 0.05, min_elevation_deg: 10.0}
   processing_latency_s: 600.0
   uplink:
-    key_env: EPG_UPLINK_KEY      # key read from this environment variable; never logged
+    key_env: EPG_UPLINK_KEY      # hex key read from this environment variable if set; never logged
+    key_file: ~/.config/epg/uplink.key   # else this file (created with a random key if missing)
+    window: 64                  # accepted sequence-number window
     key_id: ground-key-1
-    default_key_hex: "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff"
 
 flight:
   commissioning_days: 30.0

@@ -14,7 +14,7 @@ spacecraft:
   cr: 1.5
 
 force_model:
-  gravity: {model: j2, mu_m3_s2: 3.986004415e14, j2: 1.08262668355e-3, re_m: 6378136.3, axis: gcrf_z}
+  gravity: {model: j2, mu_m3_s2: 3.986004415e+14, j2: 1.08262668355e-3, re_m: 6378136.3, axis: gcrf_z}
   drag: null
   srp: null
   third_body: {sun: false, moon: false}

@@ -1,0 +1,37 @@
+"""The shape every flight, ground and sim component has (Basilisk module / F Prime component).
+
+A component is a plain Python object. It never imports a transport, reads the wall clock
+or draws from a global random generator. The node runner (``tools/node.py``) delivers its
+inputs in a deterministic order and calls it at the simulated times it asked for:
+
+1. ``reset(t_ns)`` once, at the scenario epoch;
+2. at every grant ``t_ns``: ``on_message(msg)`` for each new input (sorted by
+   ``(msg.t_ns, topic, seq)``), then ``update(t_ns)`` which returns the messages to
+   publish now (each stamped ``t_ns``, or earlier for buffered data, never later);
+3. ``next_wakeup_ns()``: the next simulated time it must act, or ``None``.
+
+Messages a component publishes at grant ``t`` reach other participants at the next
+grant, which the time master issues at the same ``t`` when anything was sent (a delta
+cycle), so a reply never waits for somebody else's wake-up.
+"""
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+
+@runtime_checkable
+class Component(Protocol):
+    #: Participant name used in topics and logs ("flight", "ground").
+    name: str
+    #: Message types it takes (the node subscribes to every topic of each).
+    inputs: tuple[type, ...]
+    #: Message types it gives.
+    outputs: tuple[type, ...]
+
+    def reset(self, t_ns: int) -> None: ...
+
+    def on_message(self, msg) -> None: ...
+
+    def update(self, t_ns: int) -> list: ...
+
+    def next_wakeup_ns(self) -> int | None: ...

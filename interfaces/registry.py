@@ -1,0 +1,133 @@
+"""The one registry of message types: topic templates, schema versions, JSON Schemas.
+
+Topics are zenoh key expressions. A template such as ``epg/sim/gnss/{spacecraft}`` is
+filled from the message's own field, so a topic is always derived from a message, never
+typed by hand. :func:`schema_json` generates the JSON Schema (draft 2020-12) that MCAP
+channels carry, so Foxglove and any other reader can decode the log.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import typing
+from functools import lru_cache
+
+_BY_NAME: dict[str, type] = {}
+_TEMPLATES: list[tuple[re.Pattern, type]] = []
+_PLACEHOLDER = re.compile(r"\{(\w+)\}")
+
+#: Values a topic placeholder may take (checked at publish time).
+PLACEHOLDER_VALUES = {
+    "spacecraft": ("target", "chaser"),
+    "participant": ("flight", "ground"),
+    "source": ("sim", "flight", "ground"),
+}
+
+
+def register(cls: type) -> None:
+    name = cls.__name__
+    if name in _BY_NAME and _BY_NAME[name] is not cls:
+        raise TypeError(f"message type {name} declared twice")
+    _BY_NAME[name] = cls
+    pattern = "^" + _PLACEHOLDER.sub(r"(?P<\1>[A-Za-z0-9_]+)", re.escape(cls.TOPIC).replace(r"\{", "{").replace(r"\}", "}")) + "$"
+    _TEMPLATES.append((re.compile(pattern), cls))
+
+
+def all_types() -> dict[str, type]:
+    import interfaces.messages  # noqa: F401  (registers everything)
+
+    return dict(sorted(_BY_NAME.items()))
+
+
+def topic_of(msg) -> str:
+    """The concrete topic of a message instance (template placeholders filled)."""
+    cls = type(msg)
+    topic = cls.TOPIC
+    if "{" not in topic:
+        return topic
+    return _PLACEHOLDER.sub(lambda m: str(getattr(msg, m.group(1))), topic)
+
+
+def topics_of(cls: type) -> list[str]:
+    """Every concrete topic a message type can appear on."""
+    keys = _PLACEHOLDER.findall(cls.TOPIC)
+    if not keys:
+        return [cls.TOPIC]
+    (key,) = keys
+    return [cls.TOPIC.replace("{" + key + "}", v) for v in PLACEHOLDER_VALUES[key]]
+
+
+def all_topics() -> list[str]:
+    return sorted(t for cls in all_types().values() for t in topics_of(cls))
+
+
+@lru_cache(maxsize=None)
+def type_for_topic(topic: str) -> type:
+    all_types()
+    for pattern, cls in _TEMPLATES:
+        if pattern.match(topic):
+            return cls
+    raise KeyError(f"no message type is registered for topic {topic!r}")
+
+
+def schema_name(cls: type) -> str:
+    return f"epg.{cls.__name__.removesuffix('Msg')}.v{cls.SCHEMA_VERSION}"
+
+
+def _json_type(tp) -> dict:
+    origin = typing.get_origin(tp)
+    if tp is int:
+        return {"type": "integer"}
+    if tp is float:
+        return {"type": "number"}
+    if tp is bool:
+        return {"type": "boolean"}
+    if tp is str:
+        return {"type": "string"}
+    if tp is dict:
+        return {"type": "object", "additionalProperties": {"type": "integer"}}
+    if tp is tuple:
+        return {"type": "array", "items": {"type": "number"}}
+    if origin is tuple:
+        args = typing.get_args(tp)
+        return {"type": "array", "items": _json_type(args[0]), "minItems": len(args), "maxItems": len(args)}
+    raise TypeError(f"unsupported field type {tp!r}")
+
+
+@lru_cache(maxsize=None)
+def schema_json(cls: type) -> str:
+    """JSON Schema of the encoded message (envelope fields seq and pub_ns included)."""
+    hints = typing.get_type_hints(cls)
+    props = {
+        "seq": {"type": "integer", "description": "publisher's per-topic sequence number, from 0"},
+        "pub_ns": {"type": "integer", "description": "simulated time of sending, UTC ns since 1970"},
+    }
+    for f in dataclasses.fields(cls):
+        prop = _json_type(hints[f.name])
+        prop["description"] = f.metadata.get("doc", "")
+        props[f.name] = prop
+    schema = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": schema_name(cls),
+        "description": cls.DOC,
+        "type": "object",
+        "properties": props,
+        "required": list(props),
+        "additionalProperties": False,
+    }
+    return json.dumps(schema, indent=None, sort_keys=False)
+
+
+def dictionary() -> dict:
+    """Command / telemetry / event dictionary of the project (F Prime style)."""
+    from interfaces import __version__
+
+    return {
+        "project_version": __version__,
+        "messages": {
+            schema_name(cls): {"topics": topics_of(cls), "doc": cls.DOC,
+                               "fields": {f.name: f.metadata.get("doc", "") for f in dataclasses.fields(cls)}}
+            for cls in all_types().values()
+        },
+    }
