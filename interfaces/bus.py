@@ -1,0 +1,62 @@
+"""The bus protocol, and the in-memory bus used for in-process runs and tests.
+
+A bus moves encoded payloads (bytes) between nodes; it knows nothing of message types
+or time. Key expressions follow zenoh: ``*`` matches one chunk, ``**`` any number.
+Transports (zenoh) implement the same protocol in ``tools/zenoh_bus.py``.
+"""
+from __future__ import annotations
+
+import re
+from functools import lru_cache
+from typing import Callable, Protocol
+
+Callback = Callable[[str, bytes], None]
+
+
+class Bus(Protocol):
+    def publish(self, topic: str, payload: bytes) -> None: ...
+
+    def subscribe(self, key_expr: str, callback: Callback) -> None: ...
+
+    def close(self) -> None: ...
+
+
+@lru_cache(maxsize=None)
+def _key_regex(key_expr: str) -> re.Pattern:
+    parts = []
+    for chunk in key_expr.split("/"):
+        if chunk == "**":
+            parts.append("(?:[^/]+(?:/[^/]+)*)?")
+        elif chunk == "*":
+            parts.append("[^/]+")
+        else:
+            parts.append(re.escape(chunk))
+    rx = "/".join(parts).replace("/(?:[^/]+(?:/[^/]+)*)?", "(?:/[^/]+)*")
+    return re.compile("^" + rx + "$")
+
+
+def key_matches(key_expr: str, topic: str) -> bool:
+    return bool(_key_regex(key_expr).match(topic))
+
+
+class InMemoryBus:
+    """Synchronous bus: publish() calls every matching subscriber before returning."""
+
+    def __init__(self) -> None:
+        self._subs: list[tuple[str, Callback]] = []
+        self._route: dict[str, list[Callback]] = {}
+
+    def publish(self, topic: str, payload: bytes) -> None:
+        route = self._route.get(topic)
+        if route is None:
+            route = self._route[topic] = [cb for k, cb in self._subs if key_matches(k, topic)]
+        for cb in route:
+            cb(topic, payload)
+
+    def subscribe(self, key_expr: str, callback: Callback) -> None:
+        self._subs.append((key_expr, callback))
+        self._route.clear()
+
+    def close(self) -> None:
+        self._subs.clear()
+        self._route.clear()

@@ -1,0 +1,248 @@
+"""The truth simulator component: both spacecraft, the chaser's thrust, GNSS, illumination.
+
+Plain object driven by the time protocol (see ``interfaces/component.py``): the node calls
+``on_message`` with thrust commands and ``advance_to(t_ns)`` with each grant; it returns
+every message stamped in (previous grant, t_ns], in time order. Integration stops exactly
+at every commanded thrust switch (no step quantisation); samples (GNSS fixes, truth log,
+illumination) come from the propagator at their exact times.
+
+Frames and units: states in GCRF, SI; ``y = [r (m), v (m/s), mass (kg)]``; time as
+integer UTC ns since 1970, converted to seconds since the scenario epoch only for the
+propagator.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from interfaces.astro.constants import G0_M_S2, MU_EARTH_M3_S2, NS_PER_S
+from interfaces.astro.elements import keplerian_to_cartesian
+from interfaces.astro.frames import rsw_matrix
+from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
+                                 ThrusterEventMsg, TruthStateMsg)
+from interfaces.timeutil import NS_PER_DAY
+try:  # INTERIM until the full propagator lands
+    from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
+except ImportError:
+    from sim.dynamics._interim_j2 import SpacecraftPhysical, ThrustSpec
+
+AXES = {"R": 0, "S": 1, "W": 2}
+SPACECRAFT = ("target", "chaser")
+
+
+@dataclasses.dataclass
+class _Burn:
+    cmd: ThrustCommandMsg
+    started: bool = False
+    dv_m_s: float = 0.0
+
+
+def initial_states(data: dict) -> dict[str, np.ndarray]:
+    """Osculating GCRF states at the epoch: the target's elements, the chaser's after separation."""
+    el = data["target"]["initial_elements"]
+    sep = data["chaser"]["separation"]
+    out = {}
+    for name, da_km, de in (("target", 0.0, 0.0), ("chaser", sep["delta_a_km"], sep["delta_e"])):
+        r, v = keplerian_to_cartesian((el["a_km"] + da_km) * 1e3, el["e"] + de, math.radians(el["i_deg"]),
+                                      math.radians(el["raan_deg"]), math.radians(el["argp_deg"]),
+                                      math.radians(el["nu_deg"]), MU_EARTH_M3_S2)
+        out[name] = np.concatenate([np.asarray(r, float), np.asarray(v, float), [data[name]["mass_kg"]]])
+    return out
+
+
+def physical(data: dict, name: str) -> SpacecraftPhysical:
+    s = data[name]
+    return SpacecraftPhysical(mass_kg=s["mass_kg"], drag_area_m2=s["drag_area_m2"], cd=s["cd"],
+                              srp_area_m2=s["srp_area_m2"], cr=s["cr"])
+
+
+class TruthSimulator:
+    """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
+
+    name = "sim"
+    inputs = (ThrustCommandMsg,)
+    outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
+
+    def __init__(self, data: dict, epoch_ns: int, rngs: dict[str, np.random.Generator], propagators: dict) -> None:
+        self.data = data
+        self.epoch_ns = epoch_ns
+        self.rng = rngs
+        self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
+        g = data["gnss"]
+        self.gnss_step_ns = round(g["rate_s"] * NS_PER_S)
+        self.sigma_r, self.sigma_v = g["sigma_pos_m"], g["sigma_vel_m_s"]
+        self.outages = [(epoch_ns + round(o["start_days"] * NS_PER_DAY), epoch_ns + round(o["end_days"] * NS_PER_DAY),
+                         o["spacecraft"]) for o in g.get("outages", [])]
+        self.truth_step_ns = round(data["truth_log"]["rate_s"] * NS_PER_S)
+        th = data["chaser"]["thruster"]
+        self.max_thrust_n = th["thrust_n"]
+        self.isp_s = th["isp_s"]
+        self.max_firing_ns = round(th["max_firing_s"] * NS_PER_S)
+        self.dry_mass_kg = data["chaser"]["mass_kg"] - th["total_impulse_n_s"] / (th["isp_s"] * G0_M_S2)
+        self.burns: list[_Burn] = []
+        self.reset(epoch_ns)
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, t_ns: int) -> None:
+        self.now_ns = t_ns
+        self.y = initial_states(self.data)
+        self.burns = []
+        self._started = False
+        self._events: list = []
+
+    def on_message(self, msg) -> None:
+        if isinstance(msg, ThrustCommandMsg):
+            self._accept_or_refuse(msg)
+
+    def next_event_ns(self) -> int | None:
+        return None  # thrust switches are internal events; nobody else needs a grant for them
+
+    def advance_to(self, t_ns: int) -> list:
+        out = self._events
+        self._events = []
+        if not self._started:
+            out += self._samples(self.now_ns, self.now_ns, inclusive_start=True)
+            self._started = True
+        if t_ns > self.now_ns:
+            out += self._propagate(self.now_ns, t_ns)
+            self.now_ns = t_ns
+        out.sort(key=lambda m: m.t_ns)  # stable: same-time messages keep their construction order
+        return out
+
+    # ------------------------------------------------------------------ thrust
+    def _propellant_kg(self) -> float:
+        return self.y["chaser"][6] - self.dry_mass_kg
+
+    def _refuse(self, cmd: ThrustCommandMsg, reason: str) -> None:
+        t = max(cmd.t_ns, self.now_ns)
+        self._events.append(ThrusterEventMsg(t, cmd.burn_id, "refused", reason, 0.0, self._propellant_kg(),
+                                             float(self.y["chaser"][6])))
+        self._events.append(EventMsg(t, "sim", "warning", "thrust_refused", f"burn {cmd.burn_id}: {reason}"))
+
+    def _accept_or_refuse(self, cmd: ThrustCommandMsg) -> None:
+        if cmd.axis not in AXES or cmd.sign not in (-1, 1):
+            return self._refuse(cmd, f"invalid axis/sign {cmd.sign:+d}{cmd.axis}")
+        if not (0.0 < cmd.thrust_n <= self.max_thrust_n * (1 + 1e-12)):
+            return self._refuse(cmd, f"thrust {cmd.thrust_n} N outside (0, {self.max_thrust_n}] N")
+        if cmd.start_ns < self.now_ns:
+            return self._refuse(cmd, f"start {cmd.start_ns} is in the past (now {self.now_ns})")
+        if cmd.stop_ns <= cmd.start_ns:
+            return self._refuse(cmd, "stop is not after start")
+        if cmd.stop_ns - cmd.start_ns > self.max_firing_ns:
+            return self._refuse(cmd, f"firing of {(cmd.stop_ns - cmd.start_ns) / 1e9:.1f} s exceeds the thruster limit")
+        for b in self.burns:
+            if cmd.start_ns < b.cmd.stop_ns and b.cmd.start_ns < cmd.stop_ns:
+                return self._refuse(cmd, f"overlaps burn {b.cmd.burn_id}")
+        need_kg = cmd.thrust_n * (cmd.stop_ns - cmd.start_ns) / NS_PER_S / (self.isp_s * G0_M_S2)
+        committed = sum(b.cmd.thrust_n * (b.cmd.stop_ns - b.cmd.start_ns) / NS_PER_S / (self.isp_s * G0_M_S2)
+                        for b in self.burns)
+        if need_kg + committed > self._propellant_kg():
+            return self._refuse(cmd, f"not enough propellant ({self._propellant_kg():.4f} kg left)")
+        self.burns.append(_Burn(cmd))
+        self.burns.sort(key=lambda b: b.cmd.start_ns)
+        self._events.append(ThrusterEventMsg(max(cmd.t_ns, self.now_ns), cmd.burn_id, "accepted", "", 0.0,
+                                             self._propellant_kg(), float(self.y["chaser"][6])))
+
+    # ------------------------------------------------------------------ propagation
+    def _grid(self, t0: int, t1: int, step: int, inclusive_start: bool) -> list[int]:
+        k0 = (t0 - self.epoch_ns) // step + (0 if inclusive_start and (t0 - self.epoch_ns) % step == 0 else 1)
+        k1 = (t1 - self.epoch_ns) // step
+        return [self.epoch_ns + k * step for k in range(k0, k1 + 1)]
+
+    def _in_outage(self, t: int, name: str) -> bool:
+        return any(a <= t < b and who in (name, "both") for a, b, who in self.outages)
+
+    def _propagate(self, t0: int, t1: int) -> list:
+        """Propagate both spacecraft over (t0, t1]: segments split at thrust switches."""
+        cuts = {t1}
+        for b in self.burns:
+            for s in (b.cmd.start_ns, b.cmd.stop_ns):
+                if t0 < s < t1:
+                    cuts.add(s)
+        out = []
+        seg0 = t0
+        for seg1 in sorted(cuts):
+            out += self._segment(seg0, seg1)
+            seg0 = seg1
+        return out
+
+    def _active_burn(self, t0: int, t1: int) -> _Burn | None:
+        for b in self.burns:
+            if b.cmd.start_ns <= t0 and t1 <= b.cmd.stop_ns:
+                return b
+        return None
+
+    def _segment(self, t0: int, t1: int) -> list:
+        e = self.epoch_ns
+        s0, s1 = (t0 - e) / NS_PER_S, (t1 - e) / NS_PER_S
+        times = sorted(set(self._grid(t0, t1, self.gnss_step_ns, False)) | set(self._grid(t0, t1, self.truth_step_ns, False)))
+        ts = np.array([(t - e) / NS_PER_S for t in times])
+        out = []
+        burn = self._active_burn(t0, t1)
+        samples = {}
+        for name in SPACECRAFT:
+            thrust = None
+            if name == "chaser" and burn is not None:
+                c = burn.cmd
+                thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=self.isp_s)
+            y1, ys = self.prop[name].propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
+            if name == "chaser" and burn is not None:
+                burn.dv_m_s += self.isp_s * G0_M_S2 * math.log(self.y[name][6] / y1[6])
+            self.y[name] = np.asarray(y1, float)
+            samples[name] = ys
+        if burn is not None and not burn.started and burn.cmd.start_ns == t0:
+            burn.started = True
+            out.append(ThrusterEventMsg(t0, burn.cmd.burn_id, "started", "", 0.0, self._propellant_kg(),
+                                        float(self.y["chaser"][6])))
+        for k, t in enumerate(times):
+            out += self._sample_messages(t, {n: samples[n][k] for n in SPACECRAFT})
+        if burn is not None and burn.cmd.stop_ns == t1:
+            out.append(ThrusterEventMsg(t1, burn.cmd.burn_id, "stopped", "", burn.dv_m_s, self._propellant_kg(),
+                                        float(self.y["chaser"][6])))
+            self.burns.remove(burn)
+        # a burn that starts exactly at t1 starts in the next segment; one that started at t0 is marked there
+        return out
+
+    def _samples(self, t0: int, t1: int, inclusive_start: bool) -> list:
+        return self._sample_messages(t0, self.y) if inclusive_start else []
+
+    def _sample_messages(self, t: int, ys: dict) -> list:
+        out = []
+        on_gnss = (t - self.epoch_ns) % self.gnss_step_ns == 0
+        on_truth = (t - self.epoch_ns) % self.truth_step_ns == 0
+        if on_gnss:
+            for name in SPACECRAFT:
+                if self._in_outage(t, name):
+                    continue
+                y = ys[name]
+                nr = self.rng[name].normal(0.0, 1.0, 6)
+                r = tuple(float(x) for x in (y[:3] + self.sigma_r * nr[:3]))
+                v = tuple(float(x) for x in (y[3:6] + self.sigma_v * nr[3:]))
+                out.append(GnssFixMsg(t, name, r, v, self.sigma_r, self.sigma_v))
+            yc = ys["chaser"]
+            lit, sun = self.prop["chaser"].illumination((t - self.epoch_ns) / NS_PER_S, yc[:3])
+            sun = np.asarray(sun, float)
+            out.append(IlluminationMsg(t, float(lit), tuple(float(x) for x in sun),
+                                       tuple(float(x) for x in rsw_matrix(yc[:3], yc[3:6]) @ sun)))
+        if on_truth:
+            for name in SPACECRAFT:
+                y = ys[name]
+                out.append(TruthStateMsg(t, name, tuple(float(x) for x in y[:3]), tuple(float(x) for x in y[3:6]),
+                                         float(y[6])))
+            out.append(relative_state(t, ys["target"], ys["chaser"]))
+        return out
+
+
+def relative_state(t_ns: int, y_target: np.ndarray, y_chaser: np.ndarray) -> RelativeStateMsg:
+    """Chaser relative to target in the target's RSW frame (position, and velocity seen in that rotating frame)."""
+    r1, v1 = y_target[:3], y_target[3:6]
+    m = rsw_matrix(r1, v1)
+    dr = y_chaser[:3] - r1
+    dv = y_chaser[3:6] - v1
+    w = np.cross(r1, v1) / np.dot(r1, r1)  # frame angular velocity (rad/s), GCRF
+    rel_v = m @ (dv - np.cross(w, dr))
+    rel_r = m @ dr
+    return RelativeStateMsg(t_ns, tuple(float(x) for x in rel_r), tuple(float(x) for x in rel_v),
+                            float(np.linalg.norm(dr)))

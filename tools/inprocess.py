@@ -1,0 +1,51 @@
+"""One-process run: the same components and nodes over the in-memory bus.
+
+Used for fast tests and Monte Carlo. It produces the same messages, byte for byte, as the
+three-process zenoh run of the same scenario and seed (tests/integration checks this).
+"""
+from __future__ import annotations
+
+import pathlib
+import time
+from typing import Callable
+
+from interfaces import manifest as manifest_mod
+from interfaces import topics
+from interfaces.bus import InMemoryBus
+from interfaces.scenario import Scenario
+from tools import composition
+from tools.node import ParticipantNode, SimNode
+from tools.recorder import Recorder
+
+
+def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,
+                   progress: Callable[[int, int, int], None] | None = None, record: bool = True) -> dict:
+    """Run a scenario in this process; write OUT/log.mcap. Returns run facts (counts, steps, wall time)."""
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    bus = InMemoryBus()
+    recorder = None
+    if record:
+        recorder = Recorder(str(out / "log.mcap"), manifest_mod.build(scenario, command_line, mode="in-process"),
+                            threaded=False)
+        bus.subscribe(topics.ROOT, recorder.on_payload)
+    parts = [ParticipantNode(composition.build_participant(n, scenario), bus) for n in composition.PARTICIPANTS]
+    simnode = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
+                      scenario.end_ns, composition.HEARTBEAT_NS)
+    while True:
+        grant = simnode.grant()
+        if grant is None:
+            break
+        for p in parts:
+            p.grants.popleft()
+            p.handle_grant(grant)
+        if progress:
+            progress(grant.t_ns - scenario.epoch_ns, scenario.end_ns - scenario.epoch_ns, grant.step)
+    wall = time.perf_counter() - wall0
+    facts = {"steps": simnode.step_no, "wall_s": wall, "published": simnode.run_end.published,
+             "sim_days": (scenario.end_ns - scenario.epoch_ns) / 86400e9}
+    if recorder:
+        check = recorder.close({"wall_s": f"{wall:.3f}", "steps": str(simnode.step_no)})
+        facts["count_check"] = check
+    return facts
