@@ -1,0 +1,221 @@
+"""Mean elements at an epoch from the GNSS fixes of one contact, by weighted least squares.
+
+Method
+------
+1. Each fix (t_k, r_k, v_k) (GCRF, SI) is converted to Eckstein-Hechler mean elements
+   ``y_k = (a, ex, ey, i, raan, alpha)`` (``ground.mean_elements``). A single fix's mean
+   elements carry the GNSS noise amplified by the conversion (5 cm/s of velocity noise is
+   ~2 dv / n ~ 90 m of semi-major axis), so one fix is not an estimate.
+2. The model maps the epoch parameters ``x = (a, ex, ey, i, raan, alpha)[, a_dot]`` to
+   each fix time with the theory's secular drift (``propagate_mean``: node and argument
+   of latitude drift linearly, the eccentricity vector turns about the frozen point). With
+   ``fit_a_dot`` the semi-major axis drifts linearly, ``a(t) = a + a_dot dt``, and the
+   argument of latitude gets the matching quadratic term ``0.5 (d alpha_dot / d a) a_dot dt^2``.
+3. Gauss-Newton on all fixes with a 6x6 weight ``W = S^-1``, where ``S`` is the covariance
+   of the per-fix mean-element residuals estimated from the residuals themselves (full
+   matrix when there are at least 20 fixes, diagonal otherwise), iterated to convergence.
+   The estimate's covariance is ``(sum_k J_k^T W J_k)^-1``; it scales as 1/N.
+
+Choice on drag (``fit_a_dot``): off by default. At 547 km the decay is ~30 m/day, i.e.
+~4 m over a 3-hour contact arc, below the ~5-10 m 1-sigma of the fitted a from ~180 fixes,
+and an extra parameter correlated with a and alpha inflates their uncertainty. The
+along-track effect it leaves (an alpha bias ~ a_dot T^2 n / (4 a), ~1e-6 rad or ~6 m at
+the arc end) is within the noise. Turn it on for arcs of many hours or high drag.
+
+The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in
+``S``; the covariance is therefore an honest scatter-based figure, not the GNSS noise
+model.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ground import mean_elements as me
+from interfaces.astro import elements as _el
+
+PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
+PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
+_ANGLE_COLS = (3, 4, 5)
+
+__all__ = ["MeanEstimate", "estimate_mean_elements", "PARAMS", "PARAMS_WITH_A_DOT"]
+
+
+@dataclass(frozen=True, slots=True)
+class MeanEstimate:
+    """Mean elements at ``epoch_t_s`` with their 1-sigma uncertainty.
+
+    ``covariance`` is in the order of ``params`` (SI, rad); ``sigma`` maps each
+    parameter name to its 1-sigma; ``residual_rms`` maps the six mean elements to the
+    RMS of the post-fit residuals; ``a_dot_m_s`` is 0.0 when it was not fitted.
+    """
+
+    epoch_t_s: float
+    mean: me.MeanElements
+    a_dot_m_s: float
+    params: tuple
+    covariance: np.ndarray
+    sigma: dict
+    residual_rms: dict
+    n_fixes: int
+    iterations: int
+
+    def to_dict(self) -> dict:
+        """Plain-float dictionary (for messages and uplink payloads)."""
+        d = self.mean.as_dict()
+        out = {"epoch_t_s": float(self.epoch_t_s), "n_fixes": int(self.n_fixes)}
+        out.update({k: float(v) for k, v in d.items()})
+        out["a_dot_m_s"] = float(self.a_dot_m_s)
+        out["sigma"] = {k: float(v) for k, v in self.sigma.items()}
+        return out
+
+
+def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
+    """Predicted mean elements (N, 6) at offsets dt (s) from parameters x."""
+    mean0 = me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
+    p = me.propagate_mean(mean0, dt, field)
+    a = np.broadcast_to(p.a_m, dt.shape).copy()
+    alpha = np.asarray(p.alpha_rad, dtype=float)
+    if x.shape[0] > 6:
+        a_dot = x[6]
+        rates = me.secular_rates(mean0, field)
+        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / x[0]
+        a = a + a_dot * dt
+        alpha = alpha + 0.5 * dalpha_da * a_dot * dt * dt
+    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, dt.shape), p.raan_rad, alpha], axis=-1)
+
+
+def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
+    res = y - _model(x, dt, field)
+    res[:, _ANGLE_COLS] = _el.wrap_pi(res[:, _ANGLE_COLS])
+    return res
+
+
+def _jacobian(x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
+    """d model / d x by central differences, shape (N, 6, p)."""
+    steps = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])[: x.shape[0]]
+    cols = []
+    for j, h in enumerate(steps):
+        xp = x.copy()
+        xm = x.copy()
+        xp[j] += h
+        xm[j] -= h
+        d = _model(xp, dt, field) - _model(xm, dt, field)
+        d[:, _ANGLE_COLS] = _el.wrap_pi(d[:, _ANGLE_COLS])
+        cols.append(d / (2.0 * h))
+    return np.stack(cols, axis=-1)
+
+
+def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
+    """Each fix's mean elements mapped to the epoch with the secular drift, then averaged."""
+    mapped = me.propagate_mean(me.MeanElements(*(y[:, k] for k in range(6))), -dt, field)
+    m = np.stack([np.broadcast_to(c, dt.shape) for c in mapped.as_tuple()], axis=-1)
+    x = np.mean(m, axis=0)
+    for k in _ANGLE_COLS:
+        x[k] = np.arctan2(np.mean(np.sin(m[:, k])), np.mean(np.cos(m[:, k])))
+    return x
+
+
+def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve normal @ x = rhs after equilibration (parameters have very different units)."""
+    d = np.sqrt(np.diag(normal))
+    if not np.all(d > 0) or not np.all(np.isfinite(d)):
+        raise ValueError("singular normal matrix: the fixes do not determine the elements")
+    scaled = normal / np.outer(d, d)
+    if np.linalg.cond(scaled) > 1e12:
+        raise ValueError("singular normal matrix: the fixes do not determine the elements")
+    sol = np.linalg.solve(scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
+    return sol / (d if sol.ndim == 1 else d[:, None])
+
+
+def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
+                           field: me.ZonalField = me.EGM96_ZONALS, fit_a_dot: bool = False,
+                           max_iter: int = 20) -> MeanEstimate:
+    """Weighted least-squares mean elements at an epoch from the fixes of one contact.
+
+    Parameters
+    ----------
+    t_s : array_like, shape (N,)
+        Fix times (s, from the scenario epoch).
+    r_gcrf_m, v_gcrf_m_s : array_like, shape (N, 3)
+        GNSS positions (m) and velocities (m/s), GCRF.
+    epoch_t_s : float, optional
+        Reference epoch (s); default the last fix time.
+    field : ZonalField
+        Gravity field of the mean-element theory.
+    fit_a_dot : bool
+        Also fit a linear semi-major-axis drift (drag), see the module docstring.
+    max_iter : int
+        Gauss-Newton iteration cap.
+
+    Returns
+    -------
+    MeanEstimate
+
+    Raises
+    ------
+    ValueError
+        Fewer fixes than needed (3, or 4 with ``fit_a_dot``), mismatched shapes,
+        non-finite values, or a singular normal matrix (e.g. all fixes at one time).
+    """
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    r = np.asarray(r_gcrf_m, dtype=float).reshape(-1, 3)
+    v = np.asarray(v_gcrf_m_s, dtype=float).reshape(-1, 3)
+    n = t.shape[0]
+    if r.shape[0] != n or v.shape[0] != n:
+        raise ValueError("t_s, r_gcrf_m and v_gcrf_m_s must have the same number of fixes")
+    if n < (4 if fit_a_dot else 3):
+        raise ValueError(f"need at least {4 if fit_a_dot else 3} fixes, got {n}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r)) and np.all(np.isfinite(v))):
+        raise ValueError("non-finite fix")
+    epoch = float(t.max() if epoch_t_s is None else epoch_t_s)
+    dt = t - epoch
+
+    mean_fix = me.osculating_to_mean(r, v, field)
+    y = np.stack([np.atleast_1d(c) for c in mean_fix.as_tuple()], axis=-1)
+    x = _initial_guess(y, dt, field)
+    if fit_a_dot:
+        x = np.append(x, 0.0)
+    nparam = x.shape[0]
+
+    # initial weights: a rough per-element scale, replaced by the residual covariance
+    s_cov = np.diag(np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]) ** 2)
+    iterations = 0
+    normal = np.eye(nparam)
+    for outer in range(3):
+        w = np.linalg.inv(s_cov)
+        for _ in range(max_iter):
+            iterations += 1
+            res = _residuals(y, x, dt, field)
+            jac = _jacobian(x, dt, field)
+            normal = np.einsum("kip,ij,kjq->pq", jac, w, jac)
+            rhs = np.einsum("kip,ij,kj->p", jac, w, res)
+            dx = _solve_scaled(normal, rhs)
+            x = x + dx
+            if np.all(np.abs(dx) <= 1e-12 * np.maximum(1.0, np.abs(x))):
+                break
+        res = _residuals(y, x, dt, field)
+        dof = max(n - nparam / 6.0, 1.0)
+        if n >= 20:
+            s_new = res.T @ res / dof
+        else:
+            s_new = np.diag(np.sum(res * res, axis=0) / dof)
+        # guard against a zero residual (noise-free input): keep a tiny floor
+        floor = np.diag([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14]) ** 2
+        s_cov = s_new + floor
+    w = np.linalg.inv(s_cov)
+    jac = _jacobian(x, dt, field)
+    normal = np.einsum("kip,ij,kjq->pq", jac, w, jac)
+    cov = _solve_scaled(normal, np.eye(nparam))
+    res = _residuals(y, x, dt, field)
+    names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
+    sig = np.sqrt(np.diag(cov))
+    x[4] = _el.wrap_2pi(x[4])
+    x[5] = _el.wrap_2pi(x[5])
+    mean = me.MeanElements(float(x[0]), float(x[1]), float(x[2]), float(x[3]), float(x[4]), float(x[5]))
+    return MeanEstimate(
+        epoch_t_s=epoch, mean=mean, a_dot_m_s=float(x[6]) if fit_a_dot else 0.0, params=names,
+        covariance=cov, sigma=dict(zip(names, sig.tolist())),
+        residual_rms=dict(zip(PARAMS, np.sqrt(np.mean(res * res, axis=0)).tolist())),
+        n_fixes=n, iterations=iterations)

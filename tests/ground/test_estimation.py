@@ -1,0 +1,93 @@
+"""Tests of ground.estimation: WLS mean elements from the noisy GNSS fixes of one contact.
+
+Truth: a known mean orbit propagated by the theory itself and converted to osculating
+states (so the true mean elements at the epoch are known exactly), plus white GNSS noise
+of 5 m / 5 cm/s 1-sigma per axis, one fix per minute. Measured (180 fixes over 3 h):
+1-sigma a 1.3 m, ex/ey 7.5e-7, i 4e-7 rad, raan 7e-7 rad, u 2e-6 rad; normalised errors
+over 30 seeds have a standard deviation of 0.9-1.3 (the reported sigma is honest to ~30 %).
+"""
+import numpy as np
+import pytest
+
+from ground import estimation as es
+from ground import mean_elements as me
+from interfaces.astro import elements as el
+
+TRUTH = me.MeanElements(6922.5e3, 0.0008, 0.0003, np.radians(35.008), 1.0, 0.3)
+
+
+def _fixes(t, seed, a_dot=0.0, epoch=None):
+    rng = np.random.default_rng(seed)
+    dt = t - (t[-1] if epoch is None else epoch)
+    m = me.propagate_mean(TRUTH, dt)
+    if a_dot:
+        rates = me.secular_rates(TRUTH)
+        m = me.MeanElements(m.a_m + a_dot * dt, m.ex, m.ey, m.i_rad, m.raan_rad,
+                            m.alpha_rad - 0.75 * rates["alpha_dot_rad_s"] / TRUTH.a_m * a_dot * dt ** 2)
+    r, v = me.mean_to_osculating(m)
+    return r + rng.normal(0.0, 5.0, r.shape), v + rng.normal(0.0, 0.05, v.shape)
+
+
+def _normalised_error(est):
+    d = np.array(est.mean.as_tuple()) - np.array(TRUTH.as_tuple())
+    d[4:] = el.wrap_pi(d[4:])
+    return d / np.array([est.sigma[k] for k in es.PARAMS])
+
+
+def test_estimate_within_reported_uncertainty():
+    t = np.arange(180) * 60.0
+    r, v = _fixes(t, 1)
+    est = es.estimate_mean_elements(t, r, v)
+    assert est.epoch_t_s == t[-1] and est.n_fixes == 180
+    assert np.all(np.abs(_normalised_error(est)) < 4.0)
+    assert est.sigma["a_m"] < 5.0                 # m; single-fix mean a scatter is ~90 m
+    assert est.sigma["alpha_rad"] * TRUTH.a_m < 50.0   # along-track, m
+    assert est.residual_rms["a_m"] > 30.0         # the per-fix noise really was large
+
+
+def test_uncertainty_is_calibrated_over_seeds():
+    t = np.arange(180) * 60.0
+    z = np.array([_normalised_error(es.estimate_mean_elements(t, *_fixes(t, 100 + s))) for s in range(30)])
+    assert np.all(z.std(axis=0) < 1.7) and np.all(z.std(axis=0) > 0.5)
+    assert np.all(np.abs(z.mean(axis=0)) < 1.0)
+
+
+def test_uncertainty_shrinks_as_one_over_sqrt_n():
+    """Same 3-hour arc, one fix per minute vs one every 4 minutes: sigma ratio ~ sqrt(4)."""
+    t_dense = np.arange(0.0, 10800.0, 60.0)
+    t_sparse = t_dense[::4]
+    ratios = []
+    for seed in range(5):
+        dense = es.estimate_mean_elements(t_dense, *_fixes(t_dense, seed), epoch_t_s=10800.0)
+        sparse = es.estimate_mean_elements(t_sparse, *_fixes(t_sparse, seed, epoch=10800.0), epoch_t_s=10800.0)
+        ratios.append([sparse.sigma[k] / dense.sigma[k] for k in es.PARAMS])
+    ratio = np.mean(ratios, axis=0)
+    np.testing.assert_allclose(ratio, 2.0, rtol=0.3)
+
+
+def test_given_epoch_and_a_dot_fit():
+    t = np.arange(180) * 60.0
+    r, v = _fixes(t, 3, a_dot=-3.5e-4, epoch=5000.0)
+    est = es.estimate_mean_elements(t, r, v, epoch_t_s=5000.0, fit_a_dot=True)
+    assert est.params[-1] == "a_dot_m_s"
+    assert abs(est.a_dot_m_s + 3.5e-4) < 4 * est.sigma["a_dot_m_s"]
+    assert abs(est.mean.a_m - TRUTH.a_m) < 4 * est.sigma["a_m"]
+    # not fitting the 30 m/day decay costs well under the noise over 3 h
+    est0 = es.estimate_mean_elements(t, r, v, epoch_t_s=5000.0)
+    assert abs(est0.mean.a_m - TRUTH.a_m) < 4 * est0.sigma["a_m"]
+    d = est0.to_dict()
+    assert d["epoch_t_s"] == 5000.0 and "u_rad" in d and "a_m" in d["sigma"]
+
+
+def test_bad_input():
+    t = np.arange(2) * 60.0
+    r, v = _fixes(t, 0)
+    with pytest.raises(ValueError, match="at least"):
+        es.estimate_mean_elements(t, r, v)
+    t = np.zeros(10)
+    r, v = _fixes(np.arange(10) * 60.0, 0)
+    with pytest.raises(ValueError):
+        es.estimate_mean_elements(t[:5], r, v)
+    r[0, 0] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        es.estimate_mean_elements(np.arange(10) * 60.0, r, v)
