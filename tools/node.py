@@ -25,13 +25,13 @@ class ProtocolError(RuntimeError):
     """The time protocol was broken (a bug or a lost message): the run must stop."""
 
 
-Waiter = Callable[[Callable[[], bool], str], None]
+Waiter = Callable[[Callable[[], bool], Callable[[], str]], None]
 
 
-def immediate_waiter(predicate: Callable[[], bool], what: str) -> None:
+def immediate_waiter(predicate: Callable[[], bool], what: Callable[[], str]) -> None:
     """In-memory bus: delivery is synchronous, so anything awaited must already be there."""
     if not predicate():
-        raise ProtocolError(f"in-process run: {what} has not arrived (a node or bus bug)")
+        raise ProtocolError(f"in-process run: {what()} has not arrived (a node or bus bug)")
 
 
 class _Counter:
@@ -128,7 +128,7 @@ class ParticipantNode:
             self._reset = True
         counts = grant.published
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
-                  f"{self.name}: inputs of grant {grant.step} ({self.inbox.missing(counts, self.input_topics)})")
+                  lambda: f"{self.name}: inputs of grant {grant.step} ({self.inbox.missing(counts, self.input_topics)})")
         for msg in self.inbox.take(counts):
             self.component.on_message(msg)
         outputs = self.component.update(grant.t_ns)
@@ -242,14 +242,15 @@ class SimNode:
     def collect(self) -> None:
         """Wait for every participant's answer to the last grant and its messages."""
         step = self.step_no - 1
-        self.wait(lambda: self._requests_in(step), f"time requests for grant {step} from {', '.join(self.participants)}")
+        self.wait(lambda: self._requests_in(step),
+                  lambda: f"time requests for grant {step} from {', '.join(self.participants)}")
         with self.inbox.lock:
             self.requests = {p: self._pending_requests[p] for p in self.participants}
         for p, r in self.requests.items():
             self.totals[p] = dict(r.sent_total)
         counts = self._published()
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
-                  f"sim inputs after grant {step} ({self.inbox.missing(counts, self.input_topics)})")
+                  lambda: f"sim inputs after grant {step} ({self.inbox.missing(counts, self.input_topics)})")
         for msg in self.inbox.take(counts):
             self.sim.on_message(msg)
 

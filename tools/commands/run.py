@@ -1,0 +1,82 @@
+"""`epg run [SCENARIO]`: run a whole scenario end to end and write OUT/log.mcap (+ summary, report)."""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import pathlib
+import sys
+
+from tools.runargs import add_scenario_args, free_port, load_scenario
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a scenario end to end (sim, flight, ground, recorder as processes)")
+    add_scenario_args(p, port=False)
+    p.add_argument("--out", default=None, help="output directory (default runs/<scenario>-<time>/)")
+    p.add_argument("--in-process", action="store_true",
+                   help="run the same components in one process over the in-memory bus")
+    p.add_argument("--port", type=int, default=0, help="zenoh router port (default: a free one)")
+    p.add_argument("--no-report", action="store_true", help="skip the summary and plots at the end")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+
+def default_out(name: str) -> pathlib.Path:
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")  # a file name, not simulation logic
+    return pathlib.Path("runs") / f"{name}-{stamp}"
+
+
+def _run(args) -> int:
+    sc = load_scenario(args)
+    out = pathlib.Path(args.out) if args.out else default_out(sc.name)
+    cmdline = ["epg", *sys.argv[1:]]
+    days = (sc.end_ns - sc.epoch_ns) / 86400e9
+    print(f"epg run: {sc.name} ({days:.2f} simulated days, seed {sc.seed}, "
+          f"{'in-process' if args.in_process else 'zenoh, 4 processes'}) -> {out}/", file=sys.stderr)
+    if args.in_process:
+        from tools.inprocess import run_in_process
+        from tools.progress import ProgressBar
+        from tools.recorder import describe_mismatch
+
+        bar = None if args.quiet else ProgressBar(days, "epg run")
+        cb = None if bar is None else (lambda done, total, steps: bar.update(done / 86400e9, steps + 1))
+        facts = run_in_process(sc, out, cmdline, progress=cb)
+        if bar:
+            bar.close()
+        if not facts["count_check"]["ok"]:
+            print(f"epg run: MESSAGES LOST: {describe_mismatch(facts['count_check'])}", file=sys.stderr)
+            return 1
+    else:
+        from tools.orchestrator import run_processes
+
+        port = args.port or free_port()
+        try:
+            facts = run_processes(args.scenario or "ep_gemini", sc, out, port, args.days, args.seed, cmdline,
+                                  show_progress=not args.quiet)
+        except RuntimeError as exc:
+            print(f"epg run: {exc}", file=sys.stderr)
+            return 1
+    log = out / "log.mcap"
+    print(f"epg run: done in {facts['wall_s']:.1f} s wall ({days * 86400 / max(facts['wall_s'], 1e-9):,.0f}x real "
+          f"time, {facts['steps']} grants); log: {log}", file=sys.stderr)
+    if not args.no_report:
+        post_run(out, facts)
+    return 0
+
+
+def post_run(out: pathlib.Path, facts: dict) -> None:
+    """Summary and report from the log (each piece only if its module is installed)."""
+    import importlib.util
+
+    if importlib.util.find_spec("tools.summary"):
+        from tools.summary import compute_summary
+
+        summary = compute_summary(str(out / "log.mcap"))
+        summary["wall_s"] = round(facts["wall_s"], 3)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
+    if importlib.util.find_spec("tools.report"):
+        from tools.report import write_report
+
+        page = write_report(str(out / "log.mcap"), out)
+        print(f"epg run: report: {page}", file=sys.stderr)

@@ -1,0 +1,150 @@
+"""Process main loops: one component (or the recorder) per OS process, over zenoh.
+
+Each loop owns exactly one zenoh session (context-managed: an unclosed session hangs the
+interpreter at exit). Wall-clock time appears here only as timeouts and liveness checks,
+never in any component's logic.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+
+from interfaces import topics
+from interfaces.scenario import Scenario
+from tools import composition
+from tools.node import ParticipantNode, ProtocolError, SimNode
+from tools.recorder import Recorder, describe_mismatch
+from tools.zenoh_bus import ZenohBus
+
+REQUIRED = ("flight", "ground", "recorder")
+STARTUP_TIMEOUT_S = 120.0
+STEP_TIMEOUT_S = 300.0
+
+
+class PeerDied(RuntimeError):
+    pass
+
+
+def _say(name: str, text: str) -> None:
+    print(f"epg {name}: {text}", file=sys.stderr, flush=True)
+
+
+def _make_waiter(cv: threading.Condition, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float):
+    def check() -> None:
+        gone = [n for n in watch if n not in bus.alive()]
+        if gone:
+            raise PeerDied(f"the {gone[0]} process is gone (its zenoh liveliness token disappeared)")
+
+    def wait(predicate, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        with cv:
+            while not predicate():
+                cv.wait(0.25)
+                if predicate():
+                    break
+                check()
+                if time.monotonic() > deadline:
+                    raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {what()}")
+    return wait, check
+
+
+def run_sim(scenario: Scenario, port: int) -> int:
+    with ZenohBus("sim", "router", port) as bus:
+        bus.watch_alive()
+        missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
+        if missing:
+            _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
+            return 1
+        node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
+                       scenario.end_ns, composition.HEARTBEAT_NS)
+        node.wait, check = _make_waiter(node.inbox.lock, bus, REQUIRED, STEP_TIMEOUT_S)
+        bus.announce()
+        try:
+            while node.grant() is not None:
+                pass
+        except (PeerDied, ProtocolError) as exc:
+            _say("sim", f"aborting the run: {exc}")
+            node.finish("aborted", str(exc))
+            time.sleep(0.5)
+            return 1
+        # Let the recorder confirm before the router (this process) goes away.
+        deadline = time.monotonic() + STEP_TIMEOUT_S
+        while "recorder" in bus.alive() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return 0
+
+
+def run_participant(name: str, scenario: Scenario, port: int) -> int:
+    with ZenohBus(name, "client", port) as bus:
+        bus.watch_alive()
+        node = ParticipantNode(composition.build_participant(name, scenario), bus)
+        node.wait, check = _make_waiter(node.inbox.lock, bus, ("sim",), STEP_TIMEOUT_S)
+        bus.announce()
+        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
+            _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+            return 1
+        cv = node.inbox.lock
+        try:
+            while True:
+                with cv:
+                    while not node.grants and node.run_end is None:
+                        cv.wait(0.25)
+                        if not node.grants and node.run_end is None:
+                            check()
+                    grant = node.grants.popleft() if node.grants else None
+                if grant is not None:
+                    node.handle_grant(grant)
+                    continue
+                break
+        except (PeerDied, ProtocolError) as exc:
+            _say(name, f"stopping: {exc}")
+            return 1
+        if node.run_end.status != "completed":
+            _say(name, f"run ended: {node.run_end.status}: {node.run_end.reason}")
+            return 1
+        return 0
+
+
+def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str]) -> int:
+    rec = Recorder(path, manifest, threaded=True)
+    ended = threading.Event()
+
+    def on_payload(topic: str, payload: bytes) -> None:
+        rec.on_payload(topic, payload)
+        if topic == topics.RUN_END:
+            ended.set()
+
+    with ZenohBus("recorder", "client", port) as bus:
+        bus.watch_alive()
+        bus.subscribe(topics.ROOT, on_payload)
+        bus.announce()
+        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
+            _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+            rec.close()
+            return 1
+        while not ended.wait(0.25):
+            if "sim" not in bus.alive():
+                time.sleep(0.5)  # a RunEnd may still be in flight
+                if not ended.is_set():
+                    _say("recorder", "the sim process is gone before the end of the run")
+                    rec.close()
+                    return 1
+        # Everything published before RunEnd must be in the queue now (FIFO per link);
+        # wait for the writer to catch up, then check the counts.
+        deadline = time.monotonic() + 60
+        while rec.pending() and time.monotonic() < deadline:
+            time.sleep(0.02)
+    check = rec.close()
+    if not check["ok"]:
+        _say("recorder", f"MESSAGES LOST OR DUPLICATED: {describe_mismatch(check)}")
+        return 1
+    if check["run_end_status"] != "completed":
+        _say("recorder", f"run {check['run_end_status']}: {check['run_end_reason']}")
+        return 1
+    return 0
+
+
+def manifest_json(manifest: dict[str, str]) -> str:
+    return json.dumps(manifest)

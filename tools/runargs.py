@@ -1,0 +1,36 @@
+"""Command-line arguments shared by the run commands, and scenario loading for them."""
+from __future__ import annotations
+
+import socket
+
+from interfaces import scenario as scenario_mod
+
+DEFAULT_PORT = 7447
+
+
+def add_scenario_args(p, port: bool = True) -> None:
+    p.add_argument("scenario", nargs="?", default=None,
+                   help="scenario YAML file or name in scenarios/ (default: ep_gemini)")
+    p.add_argument("--days", type=float, default=None, help="stop after N simulated days")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    if port:
+        p.add_argument("--port", type=int, default=DEFAULT_PORT,
+                       help=f"zenoh router port on 127.0.0.1 (default {DEFAULT_PORT})")
+
+
+def load_scenario(args):
+    """Scenario from the arguments, with --days/--seed applied; InputError (exit 2) on problems."""
+    from tools.cli import InputError
+
+    try:
+        path = scenario_mod.resolve(args.scenario)
+        sc = scenario_mod.load(path, kind="mission")
+        return sc.with_overrides(days=args.days, seed=args.seed)
+    except scenario_mod.ScenarioError as exc:
+        raise InputError(str(exc)) from None
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
