@@ -14,8 +14,7 @@ import sys
 import tools.commands as _commands
 
 
-class InputError(Exception):
-    """Bad user input (file, key, value): printed as one line, exit code 2."""
+from tools.errors import InputError  # noqa: F401  (re-exported: commands raise tools.cli.InputError)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,97 @@
+"""The SIL backbone end to end: real processes over zenoh, faked (simulated) time, MCAP.
+
+`epg run` on a short scenario over zenoh and `epg run --in-process` must give identical
+payloads in the same order; the MCAP must hold a channel for every topic, the counts the
+publishers reported, the manifest, and start at the scenario epoch.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from interfaces import registry, scenario
+from tools.mcap_io import iter_raw, read_metadata
+
+DAYS = "1.5"
+EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
+
+
+def _epg(*args, cwd, timeout=600):
+    return subprocess.run([sys.executable, "-m", "tools.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("sil")
+    z = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "zenoh"), "--no-report", "--quiet", cwd=base)
+    assert z.returncode == 0, z.stderr
+    i = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "inproc"), "--in-process", "--no-report",
+             "--quiet", cwd=base)
+    assert i.returncode == 0, i.stderr
+    return base / "zenoh" / "log.mcap", base / "inproc" / "log.mcap"
+
+
+def _ordered(path):
+    msgs = [(log, topic, json.loads(data)["seq"], data) for topic, data, log, _ in iter_raw(str(path))]
+    msgs.sort(key=lambda m: (m[0], m[1], m[2]))
+    return msgs
+
+
+def test_zenoh_and_in_process_runs_give_identical_payloads_in_the_same_order(runs):
+    z, i = (_ordered(p) for p in runs)
+    assert len(z) == len(i) > 1000
+    for a, b in zip(z, i):
+        assert a == b
+
+
+def test_log_has_a_schema_channel_per_topic_and_matching_counts(runs):
+    zpath, _ = runs
+    with open(zpath, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    channels = {c.topic: c for c in summary.channels.values()}
+    for topic, ch in channels.items():
+        schema = summary.schemas[ch.schema_id]
+        assert ch.message_encoding == "json" and schema.encoding == "jsonschema"
+        assert json.loads(schema.data)["title"] == registry.schema_name(registry.type_for_topic(topic))
+    for must in ("epg/sim/clock", "epg/sim/gnss/target", "epg/sim/gnss/chaser", "epg/time/request/flight",
+                 "epg/time/request/ground", "epg/sim/run_end", "epg/sim/truth/chaser"):
+        assert must in channels
+    meta = read_metadata(str(zpath))
+    check = {k: json.loads(v) for k, v in meta["count_check"].items()}
+    assert check["ok"] is True and check["differences"] == {}
+    counts = {channels_topic: n for channels_topic, n in
+              ((summary.channels[cid].topic, n) for cid, n in summary.statistics.channel_message_counts.items())}
+    assert counts == check["published"]
+    assert summary.statistics.message_start_time == EPOCH_NS
+    assert summary.statistics.message_end_time == EPOCH_NS + int(float(DAYS) * 86400e9)
+    man = meta["manifest"]
+    assert "scenario_text" in man and man["seed"] == "7" and "git_revision" in man
+    assert "numpy" in json.loads(man["package_versions"]) and "--days" in json.loads(man["command_line"])
+
+
+def test_killing_the_recorder_stops_the_run_naming_it(tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "--days", "60", "--out", str(tmp_path / "k"),
+                          "--no-report", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=tmp_path)
+    try:
+        pid = None
+        deadline = time.monotonic() + 60
+        while pid is None and time.monotonic() < deadline:
+            out = subprocess.run(["pgrep", "-f", f"tools.cli record .*{tmp_path}"], capture_output=True, text=True)
+            pid = int(out.stdout.split()[0]) if out.stdout.strip() else None
+            time.sleep(0.2)
+        assert pid, "recorder process never started"
+        time.sleep(2.0)
+        os.kill(pid, signal.SIGKILL)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1
+    assert "recorder process failed" in err and "SIGKILL" in err

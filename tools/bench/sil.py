@@ -1,0 +1,33 @@
+"""SIL loop benchmark: simulated days per wall second over zenoh and in-process."""
+from __future__ import annotations
+
+import pathlib
+import tempfile
+
+NAME = "sil"
+HELP = "SIL loop on the short scenario: sim days per wall second over zenoh and in-process, grants, ratio"
+DAYS = 3.0
+
+
+def run(args) -> dict:
+    from interfaces import scenario
+    from tools.inprocess import run_in_process
+    from tools.orchestrator import run_processes
+    from tools.runargs import free_port
+
+    sc = scenario.load(scenario.default_path()).with_overrides(days=DAYS)
+    with tempfile.TemporaryDirectory() as tmp:
+        inproc = run_in_process(sc, pathlib.Path(tmp) / "i")
+        z = run_processes("ep_gemini", sc, pathlib.Path(tmp) / "z", free_port(), DAYS, None, ["epg", "bench", "sil"],
+                          show_progress=False)
+    msgs = sum(inproc["published"].values())
+    return {
+        "scenario": f"ep_gemini, first {DAYS:g} days",
+        "grants": inproc["steps"],
+        "messages": msgs,
+        "in_process_wall_s": round(inproc["wall_s"], 2),
+        "zenoh_wall_s (4 processes, incl. start-up)": round(z["wall_s"], 2),
+        "in_process_sim_days_per_wall_s": round(DAYS / inproc["wall_s"], 2),
+        "zenoh_sim_days_per_wall_s": round(DAYS / z["wall_s"], 2),
+        "zenoh / in-process wall ratio": round(z["wall_s"] / inproc["wall_s"], 2),
+    }

@@ -1,0 +1,55 @@
+"""`epg info LOG.mcap`: topics, message counts, simulated time range, manifest."""
+from __future__ import annotations
+
+import json
+import pathlib
+
+
+def register(sub) -> None:
+    p = sub.add_parser("info", help="show topics, counts, simulated time range and manifest of a log")
+    p.add_argument("log", help="MCAP file")
+    p.add_argument("--scenario", action="store_true", help="also print the scenario text of the manifest")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from mcap.reader import make_reader
+
+    from interfaces.timeutil import ns_to_iso
+    from tools.cli import InputError
+    from tools.mcap_io import read_metadata
+
+    path = pathlib.Path(args.log)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    try:
+        with open(path, "rb") as fh:
+            summary = make_reader(fh).get_summary()
+    except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
+        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+    if summary is None or summary.statistics is None:
+        raise InputError(f"{path}: MCAP file has no summary (writer killed?); epg replay can still read its chunks")
+    st = summary.statistics
+    print(f"file        {path} ({path.stat().st_size / 1e6:.2f} MB)")
+    print(f"messages    {st.message_count}")
+    print(f"sim time    {ns_to_iso(st.message_start_time)} .. {ns_to_iso(st.message_end_time)} "
+          f"({(st.message_end_time - st.message_start_time) / 86400e9:.3f} days)")
+    print("topics")
+    for cid, n in sorted(st.channel_message_counts.items(), key=lambda kv: summary.channels[kv[0]].topic):
+        ch = summary.channels[cid]
+        print(f"  {ch.topic:34s} {n:9d}  {summary.schemas[ch.schema_id].name}")
+    meta = read_metadata(str(path))
+    man = meta.get("manifest", {})
+    if man:
+        print("manifest")
+        for k in ("scenario_name", "scenario_path", "seed", "mode", "git_revision", "python", "command_line"):
+            if k in man:
+                print(f"  {k:16s} {man[k]}")
+        if "package_versions" in man:
+            print(f"  {'packages':16s} " + ", ".join(f"{k} {v}" for k, v in json.loads(man["package_versions"]).items()))
+        if args.scenario:
+            print(man.get("scenario_text", ""))
+    cc = meta.get("count_check")
+    if cc:
+        print(f"count check {'ok: every published message was recorded' if json.loads(cc['ok']) else 'FAILED: ' + cc['differences']}")
+    return 0
