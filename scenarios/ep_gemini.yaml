@@ -75,7 +75,8 @@ ground:
   processing_latency_s: 600.0
   uplink:
     key_env: EPG_UPLINK_KEY      # hex key read from this environment variable if set; never logged
-    key_file: ~/.config/epg/uplink.key   # else this file (created with a random key if missing)
+    # else the key file ~/.config/epg/uplink.key (created with a random key if missing);
+    # set key_file: PATH to use another one (it must exist)
     window: 64                  # accepted sequence-number window
     key_id: ground-key-1
 

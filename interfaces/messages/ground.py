@@ -41,7 +41,7 @@ class MeanElementsEstimateMsg:
     u_rad: float = field("mean argument of latitude (rad)")
     sigma: tuple = field("1-sigma of (a_m, ex, ey, i_rad, raan_rad, u_rad)")
     n_fixes: int = field("fixes used")
-    rms_pos_m: float = field("post-fit position residual RMS (m)")
+    residual_a_rms_m: float = field("post-fit RMS of the per-fix mean semi-major-axis residuals (m)")
 
 
 @message("epg/ground/uplink", version=1)
