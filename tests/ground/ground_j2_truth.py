@@ -24,3 +24,33 @@ def propagate_j2(r0, v0, t_s, mu, r_ref, j2):
                     t_eval=t_s, rtol=1e-12, atol=1e-6)
     assert sol.success
     return sol.y[:3].T, sol.y[3:].T
+
+
+def zonal_acceleration(r, mu, r_ref, j):
+    """Point mass + zonal harmonics J_n (dict n -> J_n), gradient of
+    U = mu/r [1 - sum_n J_n (R/r)^n P_n(z/r)] (Vallado eq. 8-19, zonal terms only)."""
+    from numpy.polynomial import legendre as L
+    rn = np.linalg.norm(r)
+    rhat = r / rn
+    s = rhat[2]
+    grad_s = (np.array([0.0, 0.0, 1.0]) - s * rhat) / rn
+    acc = -mu * r / rn ** 3
+    for n, jn in j.items():
+        c = np.zeros(n + 1)
+        c[n] = 1.0
+        pn = L.legval(s, c)
+        dpn = L.legval(s, L.legder(c))
+        k = -mu * jn * r_ref ** n
+        # d/dr of k r^-(n+1) P_n(s)
+        acc = acc + k * (-(n + 1) * rn ** (-(n + 2)) * pn * rhat + rn ** (-(n + 1)) * dpn * grad_s)
+    return acc
+
+
+def propagate_zonal(r0, v0, t_s, mu, r_ref, j):
+    """Like propagate_j2 with zonal harmonics J_n (dict n -> J_n)."""
+    def rhs(_t, y):
+        return np.concatenate([y[3:], zonal_acceleration(y[:3], mu, r_ref, j)])
+    sol = solve_ivp(rhs, (0.0, float(t_s[-1])), np.concatenate([r0, v0]), method="DOP853",
+                    t_eval=t_s, rtol=1e-12, atol=1e-6)
+    assert sol.success
+    return sol.y[:3].T, sol.y[3:].T

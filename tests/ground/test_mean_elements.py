@@ -139,3 +139,28 @@ def test_frozen_eccentricity_with_j3():
     later = me.propagate_mean(frozen, 30 * 86400.0, me.EGM96_ZONALS)
     # stays within eps1*eps2 (~4e-7) of the frozen point: the theory's ellipse is not a circle
     assert abs(later.ex) < 1e-6 and later.ey == pytest.approx(rates["eps2"], abs=1e-6)
+
+
+def test_j2_to_j6_truth_needs_the_full_theory():
+    """Truth with EGM96 zonals J2..J6 (DOP853): the J2..J6 theory keeps mean a constant to
+    0.28 m and the e-vector on its predicted path to 8e-6; the J2-only theory does not
+    (29.6 m, 9e-5: the J3/J5 frozen-eccentricity terms are missing)."""
+    from ground_j2_truth import j2_acceleration, propagate_zonal, zonal_acceleration
+    from interfaces.astro.constants import J_ZONALS_EGM96
+    f = me.EGM96_ZONALS
+    r_test = np.array([3e6, 4e6, 5e6])
+    np.testing.assert_allclose(zonal_acceleration(r_test, f.mu_m3_s2, f.r_ref_m, {2: f.j2}),
+                               j2_acceleration(r_test, f.mu_m3_s2, f.r_ref_m, f.j2), rtol=1e-14)
+    r0, v0 = me.mean_to_osculating(M0, f)
+    t = np.arange(0.0, 86400.0 + 1.0, 120.0)
+    r, v = propagate_zonal(r0, v0, t, f.mu_m3_s2, f.r_ref_m, J_ZONALS_EGM96)
+    figures = {}
+    for name, field in (("full", f), ("j2", F)):
+        mean = me.osculating_to_mean(r, v, field)
+        first = me.MeanElements(*(x[0] for x in mean.as_tuple()))
+        pred = me.propagate_mean(first, t, field)
+        figures[name] = (np.ptp(mean.a_m), np.max(np.hypot(mean.ex - pred.ex, mean.ey - pred.ey)),
+                         np.max(np.abs(el.wrap_pi(mean.raan_rad - pred.raan_rad))))
+    assert figures["full"][0] <= 2.0 and figures["j2"][0] > 10.0
+    assert figures["full"][1] < 2e-5 and figures["j2"][1] > 5e-5
+    assert figures["full"][2] < 2e-5
