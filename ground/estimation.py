@@ -38,6 +38,7 @@ from interfaces.astro import elements as _el
 PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
 PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
 _ANGLE_COLS = (3, 4, 5)
+_STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
 
 __all__ = ["MeanEstimate", "estimate_mean_elements", "PARAMS", "PARAMS_WITH_A_DOT"]
 
@@ -189,11 +190,13 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
             iterations += 1
             res = _residuals(y, x, dt, field)
             jac = _jacobian(x, dt, field)
-            normal = np.einsum("kip,ij,kjq->pq", jac, w, jac)
-            rhs = np.einsum("kip,ij,kj->p", jac, w, res)
+            normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
+            rhs = np.einsum("kip,ij,kj->p", jac, w, res, optimize=True)
             dx = _solve_scaled(normal, rhs)
             x = x + dx
-            if np.all(np.abs(dx) <= 1e-12 * np.maximum(1.0, np.abs(x))):
+            # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
+            # level where finite-difference Jacobian noise makes the steps wander
+            if np.all(np.abs(dx) <= _STEP_TOL[:nparam]):
                 break
         res = _residuals(y, x, dt, field)
         dof = max(n - nparam / 6.0, 1.0)
@@ -206,7 +209,7 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         s_cov = s_new + floor
     w = np.linalg.inv(s_cov)
     jac = _jacobian(x, dt, field)
-    normal = np.einsum("kip,ij,kjq->pq", jac, w, jac)
+    normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
     cov = _solve_scaled(normal, np.eye(nparam))
     res = _residuals(y, x, dt, field)
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
