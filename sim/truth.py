@@ -196,8 +196,7 @@ class TruthSimulator:
             burn.started = True
             out.append(ThrusterEventMsg(t0, burn.cmd.burn_id, "started", "", 0.0, self._propellant_kg(),
                                         float(self.y["chaser"][6])))
-        for k, t in enumerate(times):
-            out += self._sample_messages(t, {n: samples[n][k] for n in SPACECRAFT})
+        out += self._batch_messages(times, samples)
         if burn is not None and burn.cmd.stop_ns == t1:
             out.append(ThrusterEventMsg(t1, burn.cmd.burn_id, "stopped", "", burn.dv_m_s, self._propellant_kg(),
                                         float(self.y["chaser"][6])))
@@ -206,34 +205,48 @@ class TruthSimulator:
         return out
 
     def _samples(self, t0: int, t1: int, inclusive_start: bool) -> list:
-        return self._sample_messages(t0, self.y) if inclusive_start else []
+        if not inclusive_start:
+            return []
+        return self._batch_messages([t0], {n: self.y[n][None, :] for n in SPACECRAFT})
 
-    def _sample_messages(self, t: int, ys: dict) -> list:
-        out = []
-        on_gnss = (t - self.epoch_ns) % self.gnss_step_ns == 0
-        on_truth = (t - self.epoch_ns) % self.truth_step_ns == 0
-        if on_gnss:
+    def _batch_messages(self, times: list[int], ys: dict) -> list:
+        """GNSS fixes, illumination, truth and relative states at sample times (vectorised per batch).
+
+        ``ys[name]`` has shape (len(times), 7). Noise is drawn per spacecraft in one call,
+        six normals per fix in time order, so the numbers depend only on the seed and the
+        fix grid, never on how the run was split into grants.
+        """
+        if not times:
+            return []
+        e = self.epoch_ns
+        tt = np.asarray(times, dtype=np.int64)
+        gnss = (tt - e) % self.gnss_step_ns == 0
+        truth = (tt - e) % self.truth_step_ns == 0
+        rows: list[list] = [[] for _ in times]
+        gidx = np.flatnonzero(gnss)
+        if gidx.size:
             for name in SPACECRAFT:
-                if self._in_outage(t, name):
+                keep = [k for k in gidx if not self._in_outage(times[k], name)]
+                if not keep:
                     continue
-                y = ys[name]
-                nr = self.rng[name].normal(0.0, 1.0, 6)
-                r = tuple(float(x) for x in (y[:3] + self.sigma_r * nr[:3]))
-                v = tuple(float(x) for x in (y[3:6] + self.sigma_v * nr[3:]))
-                out.append(GnssFixMsg(t, name, r, v, self.sigma_r, self.sigma_v))
-            yc = ys["chaser"]
-            lit, sun = self.prop["chaser"].illumination((t - self.epoch_ns) / NS_PER_S, yc[:3])
-            sun = np.asarray(sun, float)
-            out.append(IlluminationMsg(t, float(lit), tuple(float(x) for x in sun),
-                                       tuple(float(x) for x in rsw_matrix(yc[:3], yc[3:6]) @ sun)))
-        if on_truth:
+                y = ys[name][keep]
+                nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
+                r = (y[:, :3] + self.sigma_r * nr[:, :3]).tolist()
+                v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
+                for j, k in enumerate(keep):
+                    rows[k].append(GnssFixMsg(times[k], name, tuple(r[j]), tuple(v[j]), self.sigma_r, self.sigma_v))
+            yc = ys["chaser"][gidx]
+            m = rsw_matrix(yc[:, :3], yc[:, 3:6])
+            for j, k in enumerate(gidx):
+                lit, sun = self.prop["chaser"].illumination((times[k] - e) / NS_PER_S, yc[j, :3])
+                sun = np.asarray(sun, float)
+                rows[k].append(IlluminationMsg(times[k], float(lit), tuple(sun.tolist()), tuple((m[j] @ sun).tolist())))
+        for k in np.flatnonzero(truth):
             for name in SPACECRAFT:
-                y = ys[name]
-                out.append(TruthStateMsg(t, name, tuple(float(x) for x in y[:3]), tuple(float(x) for x in y[3:6]),
-                                         float(y[6])))
-            out.append(relative_state(t, ys["target"], ys["chaser"]))
-        return out
-
+                y = ys[name][k].tolist()
+                rows[k].append(TruthStateMsg(times[k], name, tuple(y[:3]), tuple(y[3:6]), y[6]))
+            rows[k].append(relative_state(times[k], ys["target"][k], ys["chaser"][k]))
+        return [msg for row in rows for msg in row]
 
 def relative_state(t_ns: int, y_target: np.ndarray, y_chaser: np.ndarray) -> RelativeStateMsg:
     """Chaser relative to target in the target's RSW frame (position, and velocity seen in that rotating frame)."""
