@@ -72,6 +72,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 g = codec.decode(topic, payload)[0]
                 with lock:
                     state["t_ns"], state["steps"] = g.t_ns, g.step + 1
+                    now = time.monotonic()  # display and benchmark only
+                    state.setdefault("first_grant_wall", now)
+                    state["last_grant_wall"] = now
 
             mon.subscribe(topics.CLOCK, on_clock)
             while True:
@@ -121,4 +124,6 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     if failure:
         detail = "; ".join(f"{n}: {' | '.join(t)}" for n, t in tails.items())
         raise RuntimeError(f"{failure}; stopped the others. Process output: {detail}")
-    return {"wall_s": wall, "steps": state["steps"], "exit_codes": {n: p.returncode for n, p in procs.items()}}
+    loop = state.get("last_grant_wall", 0.0) - state.get("first_grant_wall", 0.0)
+    return {"wall_s": wall, "loop_wall_s": loop, "steps": state["steps"],
+            "exit_codes": {n: p.returncode for n, p in procs.items()}}

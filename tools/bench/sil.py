@@ -29,5 +29,7 @@ def run(args) -> dict:
         "zenoh_wall_s (4 processes, incl. start-up)": round(z["wall_s"], 2),
         "in_process_sim_days_per_wall_s": round(DAYS / inproc["wall_s"], 2),
         "zenoh_sim_days_per_wall_s": round(DAYS / z["wall_s"], 2),
-        "zenoh / in-process wall ratio": round(z["wall_s"] / inproc["wall_s"], 2),
+        "zenoh_loop_wall_s (first grant to last)": round(z["loop_wall_s"], 2),
+        "zenoh / in-process wall ratio (incl. start-up)": round(z["wall_s"] / inproc["wall_s"], 2),
+        "zenoh / in-process ratio, SIL loop only": round(z["loop_wall_s"] / inproc["wall_s"], 2),
     }
