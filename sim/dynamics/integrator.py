@@ -1,0 +1,268 @@
+"""DOP853 (Dormand–Prince 8(5,3)) step loop compiled with numba, with dense output and
+restarts at the discontinuities of the force model.
+
+Method: Hairer, Nørsett & Wanner, *Solving ODEs I*, Sec. II.10 (DOP853); the tableau, error
+estimator (3rd/5th-order embedded pair) and 7th-order dense-output coefficients are scipy's
+(``scipy.integrate._ivp.dop853_coefficients``), so one step here equals one scipy DOP853 step.
+Step control: factor = 0.9 err^(-1/8) clipped to [0.2, 10] (no growth right after a rejection).
+Error norm: RMS over components of err / (atol + rtol max(|y_old|, |y_new|)).
+
+Discontinuities: after each accepted step the discrete ``regime`` (e.g. sunlit / penumbra /
+umbra) is compared with the tracked one; on a change the crossing of the boundary's
+switching function is located on the dense output (bisection to 1e-6 s), the step is redone to
+exactly that time and the integration restarts there. Samples are filled from the dense
+output of the step that contains them (``t_old < t_s <= t_new``); a sample equal to ``t_new``
+gets the step's end state itself.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dc
+
+from sim.forces.composite import derivative, has_switches, regime, switch_g
+
+N_STAGES = _dc.N_STAGES                # 12
+A = np.ascontiguousarray(_dc.A)        # (16, 16), rows 13..15 dense-output stages
+B = np.ascontiguousarray(_dc.B)        # (12,)
+C = np.ascontiguousarray(_dc.C)        # (16,)
+E3 = np.ascontiguousarray(_dc.E3)      # (13,)
+E5 = np.ascontiguousarray(_dc.E5)      # (13,)
+D = np.ascontiguousarray(_dc.D)        # (4, 16)
+
+NY = 7
+EVENT_TOL_S = 1e-6
+
+
+@nb.njit(cache=True)
+def _rk_step(t, y, h, K, y_new, ystage, env):
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    for s in range(1, N_STAGES):
+        for i in range(NY):
+            acc = 0.0
+            for j in range(s):
+                acc += A[s, j] * K[j, i]
+            ystage[i] = y[i] + h * acc
+        derivative(t + C[s] * h, ystage, K[s], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
+                   fn, buf, out, nbuf)
+    for i in range(NY):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += B[j] * K[j, i]
+        y_new[i] = y[i] + h * acc
+    derivative(t + h, y_new, K[N_STAGES], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
+               fn, buf, out, nbuf)
+
+
+@nb.njit(cache=True)
+def _error_norm(K, h, y, y_new, rtol, atol):
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(NY):
+        sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+        a5 = 0.0
+        a3 = 0.0
+        for j in range(N_STAGES + 1):
+            a5 += E5[j] * K[j, i]
+            a3 += E3[j] * K[j, i]
+        e5 += (a5 / sc) ** 2
+        e3 += (a3 / sc) ** 2
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * NY)
+
+
+@nb.njit(cache=True)
+def _dense(t, y, h, y_new, K, F, ystage, env):
+    """Fill F (7, NY) with the dense-output coefficients of the step [t, t+h] (3 extra evals)."""
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    for s in range(N_STAGES + 1, 16):
+        for i in range(NY):
+            acc = 0.0
+            for j in range(s):
+                acc += A[s, j] * K[j, i]
+            ystage[i] = y[i] + h * acc
+        derivative(t + C[s] * h, ystage, K[s], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
+                   fn, buf, out, nbuf)
+    for i in range(NY):
+        dyi = y_new[i] - y[i]
+        F[0, i] = dyi
+        F[1, i] = h * K[0, i] - dyi
+        F[2, i] = 2.0 * dyi - h * (K[N_STAGES, i] + K[0, i])
+        for r in range(4):
+            acc = 0.0
+            for j in range(16):
+                acc += D[r, j] * K[j, i]
+            F[3 + r, i] = h * acc
+
+
+@nb.njit(cache=True)
+def _dense_eval(t_old, h, y_old, F, t, out):
+    x = (t - t_old) / h
+    for i in range(NY):
+        acc = 0.0
+        for k in range(6, -1, -1):
+            acc += F[k, i]
+            if (6 - k) % 2 == 0:
+                acc *= x
+            else:
+                acc *= 1.0 - x
+        out[i] = acc + y_old[i]
+
+
+@nb.njit(cache=True)
+def _initial_step(t, y, f, rtol, atol, t_span, env):
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(NY):
+        sc = atol[i] + rtol * abs(y[i])
+        d0 += (y[i] / sc) ** 2
+        d1 += (f[i] / sc) ** 2
+    d0 = math.sqrt(d0 / NY)
+    d1 = math.sqrt(d1 / NY)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, t_span)
+    y1 = np.empty(NY)
+    f1 = np.empty(NY)
+    for i in range(NY):
+        y1[i] = y[i] + h0 * f[i]
+    derivative(t + h0, y1, f1, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf)
+    d2 = 0.0
+    for i in range(NY):
+        sc = atol[i] + rtol * abs(y[i])
+        d2 += ((f1[i] - f[i]) / sc) ** 2
+    d2 = math.sqrt(d2 / NY) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    return min(100.0 * h0, h1, t_span)
+
+
+@nb.njit(cache=True)
+def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, env):
+    """Integrate y' = derivative(t, y) from t0 to t1 (> t0).
+
+    ``samp_t`` sorted sample times in [t0, t1] (``samp_order`` their original indices);
+    states are written to ``samp_out[samp_order[k]]``. Returns (y1, n_fev, n_steps, n_events).
+    """
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    K = np.zeros((16, NY))
+    F = np.zeros((7, NY))
+    ystage = np.empty(NY)
+    y = y0.copy()
+    y_new = np.empty(NY)
+    yd = np.empty(NY)
+    t = t0
+    derivative(t, y, K[0], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf)
+    f = K[0].copy()
+    nfev = 1
+    n_samp = samp_t.shape[0]
+    isamp = 0
+    while isamp < n_samp and samp_t[isamp] <= t0:
+        samp_out[samp_order[isamp], :] = y
+        isamp += 1
+    switches = has_switches(codes)
+    reg = 0
+    if switches:
+        reg = regime(t, y, codes, fp, eph)
+    h_abs = _initial_step(t, y, f, rtol, atol, t1 - t0, env)
+    nfev += 1
+    rejected = False
+    nsteps = 0
+    nevents = 0
+    while t < t1:
+        if nsteps >= max_steps:
+            raise RuntimeError("integrate: max_steps exceeded")
+        h = h_abs
+        if t + h >= t1 or (t1 - (t + h)) < 1e-9 * h:
+            h = t1 - t
+        K[0, :] = f
+        _rk_step(t, y, h, K, y_new, ystage, env)
+        nfev += N_STAGES
+        err = _error_norm(K, h, y, y_new, rtol, atol)
+        if err > 1.0:
+            h_abs = h * max(0.2, 0.9 * err ** (-1.0 / 8.0))
+            rejected = True
+            continue
+        if err == 0.0:
+            factor = 10.0
+        else:
+            factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))
+        if rejected:
+            factor = min(1.0, factor)
+        rejected = False
+        h_next = h * factor
+        t_new = t + h
+        if h == t1 - t:
+            t_new = t1
+        have_dense = False
+        if switches:
+            reg_new = regime(t_new, y_new, codes, fp, eph)
+            if reg_new != reg:
+                _dense(t, y, h, y_new, K, F, ystage, env)
+                nfev += 3
+                if reg == 0:
+                    which = 0
+                elif reg == 2:
+                    which = 1
+                elif reg_new == 0:
+                    which = 0
+                else:
+                    which = 1
+                g_a = switch_g(t, y, fp, eph, which)
+                g_b = switch_g(t_new, y_new, fp, eph, which)
+                ta = t
+                tb = t_new
+                n_bisect = 200
+                if (g_b > 0.0) == (g_a > 0.0):
+                    n_bisect = 0   # no sign change of this boundary: accept, adopt the new regime
+                    reg = reg_new
+                for _ in range(n_bisect):
+                    if tb - ta <= EVENT_TOL_S:
+                        break
+                    tm = 0.5 * (ta + tb)
+                    _dense_eval(t, h, y, F, tm, yd)
+                    g_m = switch_g(tm, yd, fp, eph, which)
+                    if (g_m > 0.0) == (g_a > 0.0):
+                        ta = tm
+                    else:
+                        tb = tm
+                if n_bisect > 0 and tb < t_new:
+                    # redo the step up to the boundary (new-regime side of the bracket)
+                    h = tb - t
+                    K[0, :] = f
+                    _rk_step(t, y, h, K, y_new, ystage, env)
+                    nfev += N_STAGES
+                    t_new = tb
+                if n_bisect > 0:
+                    nevents += 1
+                    if which == 0:
+                        reg = 1 if reg == 0 else 0
+                    else:
+                        reg = 2 if reg == 1 else 1
+        # samples inside (t, t_new]
+        if isamp < n_samp and samp_t[isamp] <= t_new:
+            if samp_t[isamp] < t_new:
+                _dense(t, y, h, y_new, K, F, ystage, env)
+                nfev += 3
+                have_dense = True
+            while isamp < n_samp and samp_t[isamp] <= t_new:
+                if samp_t[isamp] == t_new or not have_dense:
+                    samp_out[samp_order[isamp], :] = y_new
+                else:
+                    _dense_eval(t, h, y, F, samp_t[isamp], yd)
+                    samp_out[samp_order[isamp], :] = yd
+                isamp += 1
+        t = t_new
+        y[:] = y_new
+        f[:] = K[N_STAGES]
+        h_abs = h_next
+        nsteps += 1
+    return y, nfev, nsteps, nevents

@@ -1,0 +1,307 @@
+"""Truth-orbit propagator: the public API the simulator component calls.
+
+State ``y = [x, y, z (m), vx, vy, vz (m/s), mass (kg)]`` in GCRF. Time ``t_s`` is SI seconds since
+the run epoch ``epoch_utc_ns``; UTC is treated as uniform over a run (a leap second inside a run
+is not represented: it would shift Earth orientation by 1 s of rotation, ~460 m at the equator).
+
+Force models come from the scenario's ``force_model`` section (see ``scenarios/*.yaml``), the
+integrator settings from ``integrator``:
+
+- ``gravity``: ``{model: egm96, degree, order}`` (EGM96 spherical harmonics in ITRF, shipped file
+  up to 36×36) or ``{model: j2, mu_m3_s2, j2, re_m, axis: gcrf_z}`` (point mass + J2 about GCRF z);
+- ``drag``: ``null`` or ``{model: nrlmsise00, f107_sfu, f107a_sfu, ap, ap_mode: three_hourly|daily}``;
+- ``srp``: ``null`` or ``{p_1au_n_m2, shadow: conical}``;
+- ``third_body``: ``{sun: bool, moon: bool}``;
+- ``integrator``: ``{rtol, atol_m}``; the velocity tolerance is ``atol_m / 1000 s`` and the mass
+  tolerance 1e-9 kg (the mass rate is piecewise constant, so it never limits the step).
+
+Earth orientation: IAU 2006/2000A, UT1 = UTC and no polar motion (``interfaces.astro.frames``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from interfaces.astro.constants import (AU_M, G0_M_S2, MU_MOON_M3_S2, MU_SUN_M3_S2,
+                                        OMEGA_EARTH_RAD_S, R_SUN_M, WGS84_A_M, WGS84_F)
+from sim.environment.atmosphere import Nrlmsise00
+from sim.environment.context import EnvironmentContext
+from sim.environment.ephemeris import body_position
+from sim.environment.shadow import sunlit_fraction
+from sim.forces import composite as cp
+from sim.forces.gravity import GravityField
+from sim.dynamics.integrator import integrate
+
+MAX_STEPS = 5_000_000
+
+
+@dataclass(frozen=True)
+class SpacecraftPhysical:
+    """Cannonball properties: mass (kg, initial; the state carries the current mass), areas (m^2)."""
+
+    mass_kg: float
+    drag_area_m2: float
+    cd: float
+    srp_area_m2: float
+    cr: float
+
+
+@dataclass(frozen=True)
+class ThrustSpec:
+    """Constant thrust over one propagate() call along ±R/±S/±W of the spacecraft's own RSW frame."""
+
+    axis: int          # 0 = R, 1 = S, 2 = W
+    sign: int          # +1 or -1
+    thrust_n: float
+    isp_s: float
+
+
+def _require(section: dict, key: str, prefix: str):
+    if not isinstance(section, dict) or key not in section:
+        raise ValueError(f"{prefix}.{key}: missing")
+    return section[key]
+
+
+def _number(section: dict, key: str, prefix: str, lo=None, hi=None, positive=False) -> float:
+    val = _require(section, key, prefix)
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not np.isfinite(val):
+        raise ValueError(f"{prefix}.{key}: {val!r} is not a finite number")
+    val = float(val)
+    if positive and val <= 0:
+        raise ValueError(f"{prefix}.{key}: {val!r} must be > 0")
+    if lo is not None and val < lo or hi is not None and val > hi:
+        raise ValueError(f"{prefix}.{key}: {val!r} outside [{lo}, {hi}]")
+    return val
+
+
+def _no_unknown(section: dict, allowed: set, prefix: str) -> None:
+    for key in section:
+        if key not in allowed:
+            raise ValueError(f"{prefix}.{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+class Propagator:
+    """Numerical propagator of one spacecraft with the scenario force model.
+
+    Parameters
+    ----------
+    force_model, integrator : dict
+        The scenario YAML sections (module docstring). Bad values raise ``ValueError`` whose
+        message starts with the key path, e.g. ``"force_model.drag.ap_mode: ..."``.
+    epoch_utc_ns : int
+        Run epoch, POSIX UTC nanoseconds.
+    physical : SpacecraftPhysical
+    """
+
+    def __init__(self, force_model: dict, integrator: dict, epoch_utc_ns: int,
+                 physical: SpacecraftPhysical):
+        if not isinstance(force_model, dict):
+            raise ValueError("force_model: must be a mapping")
+        if not isinstance(integrator, dict):
+            raise ValueError("integrator: must be a mapping")
+        self.physical = physical
+        self.epoch_utc_ns = int(epoch_utc_ns)
+        self.env = EnvironmentContext(self.epoch_utc_ns)
+        _no_unknown(force_model, {"gravity", "drag", "srp", "third_body"}, "force_model")
+        _no_unknown(integrator, {"rtol", "atol_m"}, "integrator")
+        self.rtol = _number(integrator, "rtol", "integrator", lo=1e-15, hi=1e-3)
+        atol_m = _number(integrator, "atol_m", "integrator", positive=True)
+        self.atol = np.array([atol_m] * 3 + [atol_m * 1e-2] * 3 + [1e-9])
+
+        fp = np.zeros(cp.P_SIZE)
+        codes = []
+        cnm = snm = np.zeros((2, 2))
+        n_scratch = 4
+        grav = _require(force_model, "gravity", "force_model")
+        if not isinstance(grav, dict):
+            raise ValueError("force_model.gravity: must be a mapping")
+        model = grav.get("model")
+        if model == "egm96":
+            _no_unknown(grav, {"model", "degree", "order"}, "force_model.gravity")
+            deg = _require(grav, "degree", "force_model.gravity")
+            order = _require(grav, "order", "force_model.gravity")
+            if not isinstance(deg, int) or isinstance(deg, bool):
+                raise ValueError(f"force_model.gravity.degree: {deg!r} is not an integer")
+            if not isinstance(order, int) or isinstance(order, bool):
+                raise ValueError(f"force_model.gravity.order: {order!r} is not an integer")
+            field = GravityField(deg, order)
+            cnm, snm = field.cnm, field.snm
+            fp[cp.P_GM], fp[cp.P_RADIUS] = field.gm_m3_s2, field.radius_m
+            fp[cp.P_NMAX], fp[cp.P_MMAX] = deg, order
+            n_scratch = deg + 3
+            codes.append(cp.M_HARMONIC)
+            self.mu_m3_s2 = field.gm_m3_s2
+        elif model == "j2":
+            _no_unknown(grav, {"model", "mu_m3_s2", "j2", "re_m", "axis"}, "force_model.gravity")
+            if grav.get("axis", "gcrf_z") != "gcrf_z":
+                raise ValueError(f"force_model.gravity.axis: {grav.get('axis')!r} (only gcrf_z)")
+            fp[cp.P_MU_J2] = _number(grav, "mu_m3_s2", "force_model.gravity", positive=True)
+            fp[cp.P_J2] = _number(grav, "j2", "force_model.gravity")
+            fp[cp.P_RE_J2] = _number(grav, "re_m", "force_model.gravity", positive=True)
+            codes.append(cp.M_J2)
+            self.mu_m3_s2 = fp[cp.P_MU_J2]
+        else:
+            raise ValueError(f"force_model.gravity.model: {model!r} is not one of egm96, j2")
+
+        drag = force_model.get("drag")
+        atm_cfg = dict(f107_sfu=150.0, f107a_sfu=150.0, ap=15.0, ap_mode="three_hourly")
+        if drag is not None:
+            if not isinstance(drag, dict):
+                raise ValueError("force_model.drag: must be a mapping or null")
+            _no_unknown(drag, {"model", "f107_sfu", "f107a_sfu", "ap", "ap_mode"}, "force_model.drag")
+            if drag.get("model") != "nrlmsise00":
+                raise ValueError(f"force_model.drag.model: {drag.get('model')!r} (only nrlmsise00)")
+            atm_cfg = dict(f107_sfu=_number(drag, "f107_sfu", "force_model.drag", lo=0.0, hi=1000.0),
+                           f107a_sfu=_number(drag, "f107a_sfu", "force_model.drag", lo=0.0, hi=1000.0),
+                           ap=_number(drag, "ap", "force_model.drag", lo=0.0, hi=400.0),
+                           ap_mode=_require(drag, "ap_mode", "force_model.drag"))
+            codes.append(cp.M_DRAG)
+        self.atmosphere = Nrlmsise00(**atm_cfg)
+        self.drag_enabled = drag is not None
+        fp[cp.P_CDA] = physical.cd * physical.drag_area_m2
+        fp[cp.P_OMEGA_E] = OMEGA_EARTH_RAD_S
+        fp[cp.P_DOY0], fp[cp.P_SOD0] = self.env.epoch_doy, self.env.epoch_sod_s
+        fp[cp.P_YEAR_DAYS] = self.env.year_days
+        fp[cp.P_WGS_A], fp[cp.P_WGS_F] = WGS84_A_M, WGS84_F
+
+        srp = force_model.get("srp")
+        fp[cp.P_P1AU], fp[cp.P_AU] = 4.56e-6, AU_M
+        fp[cp.P_R_EARTH_SHADOW], fp[cp.P_R_SUN] = WGS84_A_M, R_SUN_M
+        if srp is not None:
+            if not isinstance(srp, dict):
+                raise ValueError("force_model.srp: must be a mapping or null")
+            _no_unknown(srp, {"p_1au_n_m2", "shadow"}, "force_model.srp")
+            fp[cp.P_P1AU] = _number(srp, "p_1au_n_m2", "force_model.srp", positive=True)
+            if srp.get("shadow") != "conical":
+                raise ValueError(f"force_model.srp.shadow: {srp.get('shadow')!r} (only conical)")
+            codes.append(cp.M_SRP)
+        fp[cp.P_CRA] = physical.cr * physical.srp_area_m2
+
+        tb = force_model.get("third_body") or {}
+        if not isinstance(tb, dict):
+            raise ValueError("force_model.third_body: must be a mapping")
+        _no_unknown(tb, {"sun", "moon"}, "force_model.third_body")
+        for key, code in (("sun", cp.M_SUN), ("moon", cp.M_MOON)):
+            val = tb.get(key, False)
+            if not isinstance(val, bool):
+                raise ValueError(f"force_model.third_body.{key}: {val!r} is not true/false")
+            if val:
+                codes.append(code)
+        fp[cp.P_MU_SUN], fp[cp.P_MU_MOON] = MU_SUN_M3_S2, MU_MOON_M3_S2
+        fp[cp.P_NODE_STEP] = self.env.node_step_s
+
+        if physical.mass_kg <= 0:
+            raise ValueError("spacecraft.mass_kg: must be > 0")
+        self.codes = np.array(codes, dtype=np.int64)
+        self._fp = fp
+        self._cnm = np.ascontiguousarray(cnm)
+        self._snm = np.ascontiguousarray(snm)
+        self._vv = np.zeros((n_scratch, n_scratch))
+        self._ww = np.zeros((n_scratch, n_scratch))
+        self.n_fev = 0          # force evaluations over the life of this object
+        self.n_steps = 0
+        self.n_events = 0
+
+    def propagate(self, t0_s: float, y0: np.ndarray, t1_s: float,
+                  sample_times_s: np.ndarray | None = None,
+                  thrust: ThrustSpec | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate from ``t0_s`` to ``t1_s`` (s since the epoch, ``t1_s >= t0_s``).
+
+        Parameters
+        ----------
+        t0_s, t1_s : float
+            Start and end (SI s since ``epoch_utc_ns``; UTC treated as uniform over the run).
+        y0 : ndarray, shape (7,)
+            [r (m), v (m/s), mass (kg)] in GCRF at ``t0_s``.
+        sample_times_s : ndarray, optional
+            Times in [t0_s, t1_s] (any order) at which states are wanted: filled from the
+            7th-order dense output of the step containing them (as accurate as the steps).
+        thrust : ThrustSpec, optional
+            Constant thrust over the whole call (switch on/off by splitting calls).
+
+        Returns
+        -------
+        y1 : ndarray, shape (7,)
+        samples : ndarray, shape (n, 7) (n = 0 without sample times)
+
+        Deterministic: identical calls give identical results (no state is carried between
+        calls except cached Earth-orientation and ephemeris nodes, which are exact functions of
+        time). Splitting [t0, t1] at other points changes results at the integration-error level.
+        """
+        t0 = float(t0_s)
+        t1 = float(t1_s)
+        y = np.array(y0, dtype=float).reshape(-1)
+        if y.shape != (7,) or not np.all(np.isfinite(y)):
+            raise ValueError("propagate: y0 must be 7 finite numbers [r, v, mass]")
+        if y[6] <= 0:
+            raise ValueError("propagate: mass must be > 0")
+        if not (t1 >= t0) or t0 < 0:
+            raise ValueError(f"propagate: need 0 <= t0_s <= t1_s (got {t0}, {t1})")
+        if sample_times_s is None:
+            st = np.zeros(0)
+        else:
+            st = np.asarray(sample_times_s, dtype=float).reshape(-1)
+        if st.size and (st.min() < t0 or st.max() > t1):
+            raise ValueError("propagate: sample_times_s must lie in [t0_s, t1_s]")
+        order = np.argsort(st, kind="stable").astype(np.int64)
+        st_sorted = np.ascontiguousarray(st[order])
+        samples = np.zeros((st.size, 7))
+        fp = self._fp.copy()
+        if thrust is not None:
+            if thrust.axis not in (0, 1, 2) or thrust.sign not in (1, -1):
+                raise ValueError("thrust: axis must be 0/1/2 and sign +1/-1")
+            if not (thrust.thrust_n >= 0 and thrust.isp_s > 0):
+                raise ValueError("thrust: thrust_n must be >= 0 and isp_s > 0")
+            fp[cp.P_THRUST_N] = thrust.thrust_n
+            fp[cp.P_MDOT] = thrust.thrust_n / (thrust.isp_s * G0_M_S2)
+            fp[cp.P_AXIS] = thrust.axis
+            fp[cp.P_SIGN] = thrust.sign
+        if t1 == t0:
+            samples[:] = y
+            return y, samples
+        self.env.ensure(t1)
+        atm = self.atmosphere
+        env = (self.codes, fp, self._cnm, self._snm, self._vv, self._ww,
+               self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
+               atm.fn, atm.buf, atm.out, atm.n)
+        # segments: UTC days when drag is on (integer day of year in NRLMSISE-00), else one
+        bounds = [t0]
+        if self.drag_enabled:
+            sod0 = self.env.epoch_sod_s
+            k = int(np.floor((sod0 + t0) / 86400.0)) + 1
+            while k * 86400.0 - sod0 < t1:
+                bounds.append(k * 86400.0 - sod0)
+                k += 1
+        bounds.append(t1)
+        nfev = nsteps = nev = 0
+        y1 = y
+        with atm.lock:
+            atm.activate()
+            for ta, tb in zip(bounds[:-1], bounds[1:]):
+                if tb <= ta:
+                    continue
+                fp[cp.P_DAY_INDEX] = np.floor((self.env.epoch_sod_s + ta) / 86400.0 + 1e-12)
+                sel = (st_sorted >= ta) & (st_sorted <= tb)
+                seg_t = np.ascontiguousarray(st_sorted[sel])
+                seg_o = np.ascontiguousarray(order[sel])
+                y1, n1, n2, n3 = integrate(ta, y1, tb, seg_t, seg_o, samples, self.rtol, self.atol,
+                                           MAX_STEPS, env)
+                nfev += n1
+                nsteps += n2
+                nev += n3
+        self.n_fev += int(nfev)
+        self.n_steps += int(nsteps)
+        self.n_events += int(nev)
+        return y1, samples
+
+    def illumination(self, t_s: float, r_gcrf_m: np.ndarray) -> tuple[float, np.ndarray]:
+        """Sunlit fraction (1 full sunlight, 0 umbra; conical shadow) and the unit vector from
+        the spacecraft to the Sun (GCRF) at ``t_s``."""
+        self.env.ensure(float(t_s))
+        r = np.asarray(r_gcrf_m, dtype=float)
+        r_sun = np.empty(3)
+        body_position(float(t_s), self.env.eph, self.env.node_step_s, 0, r_sun)
+        nu = sunlit_fraction(r, r_sun, self._fp[cp.P_R_EARTH_SHADOW], self._fp[cp.P_R_SUN])
+        s = r_sun - r
+        return float(nu), s / np.linalg.norm(s)
