@@ -1,0 +1,126 @@
+"""`epg propagate CASE.yaml --days N --out states.csv`: run the truth propagator on a case file.
+
+The case file has ``case.epoch_utc``, ``spacecraft`` (``r_gcrf_m``, ``v_gcrf_m_s``, ``mass_kg``,
+``drag_area_m2``, ``cd``, ``srp_area_m2``, ``cr``), ``force_model``, ``integrator`` and
+``output.step_s`` (see ``scenarios/validation_full.yaml``). Writes CSV
+``t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps`` (GCRF) every ``output.step_s``; progress on stderr.
+Bad input: one line naming the file and key, exit code 2.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("propagate", help="propagate a validation case with the truth simulator, write GCRF CSV")
+    p.add_argument("case", help="case YAML (e.g. scenarios/validation_full.yaml)")
+    p.add_argument("--days", type=float, required=True, help="propagation span (days)")
+    p.add_argument("--out", required=True, help="output CSV path")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_run)
+
+
+def load_case(path: str):
+    """Parse and check a case file -> (epoch_ns, y0, physical, force_model, integrator, step_s)."""
+    import numpy as np
+    import yaml
+
+    from interfaces.astro.timescales import parse_utc_iso
+    from sim.dynamics.propagator import SpacecraftPhysical
+    from tools.cli import InputError
+
+    fp = Path(path)
+    try:
+        doc = yaml.safe_load(fp.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{path}: top level must be a mapping")
+
+    def get(*keys):
+        node = doc
+        for i, k in enumerate(keys):
+            if not isinstance(node, dict) or k not in node:
+                raise InputError(f"{path}: {'.'.join(keys[: i + 1])}: missing")
+            node = node[k]
+        return node
+
+    def number(*keys, positive=False):
+        v = get(*keys)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{path}: {'.'.join(keys)}: must be a finite number, got {v!r}")
+        if positive and v <= 0:
+            raise InputError(f"{path}: {'.'.join(keys)}: must be > 0, got {v!r}")
+        return float(v)
+
+    def vec3(*keys):
+        v = get(*keys)
+        if (not isinstance(v, list) or len(v) != 3
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            raise InputError(f"{path}: {'.'.join(keys)}: must be a list of 3 numbers")
+        return [float(x) for x in v]
+
+    epoch_txt = get("case", "epoch_utc")
+    try:
+        epoch_ns = parse_utc_iso(str(epoch_txt))
+    except (ValueError, TypeError):
+        raise InputError(f"{path}: case.epoch_utc: not an ISO UTC time: {epoch_txt!r}") from None
+    r = vec3("spacecraft", "r_gcrf_m")
+    v = vec3("spacecraft", "v_gcrf_m_s")
+    phys = SpacecraftPhysical(number("spacecraft", "mass_kg", positive=True),
+                              number("spacecraft", "drag_area_m2"), number("spacecraft", "cd"),
+                              number("spacecraft", "srp_area_m2"), number("spacecraft", "cr"))
+    y0 = np.array(r + v + [phys.mass_kg])
+    step = number("output", "step_s", positive=True)
+    return epoch_ns, y0, phys, get("force_model"), get("integrator"), step
+
+
+def _run(args) -> int:
+    import numpy as np
+
+    from sim.dynamics.propagator import Propagator
+    from tools.cli import InputError
+
+    if not (args.days > 0 and math.isfinite(args.days)):
+        raise InputError(f"--days: must be > 0, got {args.days}")
+    epoch_ns, y0, phys, fm, integ, step = load_case(args.case)
+    try:
+        prop = Propagator(fm, integ, epoch_ns, phys)
+    except ValueError as exc:
+        raise InputError(f"{args.case}: {exc}") from None
+    t_end = args.days * 86400.0
+    n_out = int(math.floor(t_end / step + 1e-9)) + 1
+    times = np.arange(n_out) * step
+    chunk_s = 86400.0 / 4.0
+    wall0 = time.perf_counter()
+    try:
+        out = open(args.out, "w", encoding="ascii", newline="\n")
+    except OSError as exc:
+        raise InputError(f"--out: cannot write {args.out} ({exc.strerror})") from None
+    with out:
+        out.write("t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps\n")
+        y = y0
+        t = 0.0
+        written = 0
+        while t < t_end:
+            t_next = min(t + chunk_s, t_end)
+            sel = times[(times > t) | ((times == t) & (written == 0))]
+            sel = sel[sel <= t_next]
+            y, samples = prop.propagate(t, y, t_next, sample_times_s=sel)
+            for ti, s in zip(sel, samples):
+                out.write(f"{ti:.3f},{s[0]:.6f},{s[1]:.6f},{s[2]:.6f},{s[3]:.9f},{s[4]:.9f},{s[5]:.9f}\n")
+            written += sel.size
+            t = t_next
+            if not args.quiet:
+                print(f"\rpropagate: {t / 86400.0:7.2f} / {args.days:g} days  "
+                      f"({time.perf_counter() - wall0:6.1f} s)", end="", file=sys.stderr, flush=True)
+    if not args.quiet:
+        print(f"\npropagate: {written} states -> {args.out}; {prop.n_fev} force evaluations, "
+              f"{prop.n_events} shadow boundaries, {time.perf_counter() - wall0:.2f} s",
+              file=sys.stderr)
+    return 0
