@@ -118,8 +118,16 @@ MISSION_SCHEMA = {
     "flight": {
         "commissioning_days": NONNEG, "circumnavigation_days": NONNEG,
         "desired": {"delta_a_km": num(), "delta_e": num(0.0, 0.1), "delta_i_deg": num(-10.0, 10.0),
-                    "delta_raan_deg": num(), "delta_u_deg": num(), "e_direction_deg": num(-360.0, 360.0)},
+                    "delta_raan_deg": num(), "delta_u_deg": num(), "e_direction_deg": num(-360.0, 360.0),
+                    "cancel_j2_drift": BOOL},
         "approach_distance_km": POS, "charging_orbits": num(0.0), "stale_data_limit_min": POS,
+        "guidance?": {
+            "raan_phase_days": POS, "max_hold_offset_km": POS, "approach_reserve_km": POS,
+            "approach_days": POS, "centring_days": POS, "setup_lead_days": NONNEG, "setup_days": POS,
+            "e_cor_mode": enum("pair", "paper"), "fix_raan_in_i_cor": BOOL, "min_burn_s": integer(1, 900),
+            "da_tol_m": POS, "i_tol_deg": POS, "e_tol": POS, "centre_tol_km": POS,
+            "planning_lead_s": num(0.0, 3600.0), "telemetry_interval_s": num(60.0, 86400.0),
+        },
     },
 }
 
@@ -136,7 +144,7 @@ CASE_SCHEMA = {
 OPTIONAL = {
     "force_model.gravity.degree", "force_model.gravity.order", "force_model.gravity.mu_m3_s2",
     "force_model.gravity.j2", "force_model.gravity.re_m", "force_model.gravity.axis",
-    "ground.uplink.window", "gnss.outages", "ground.contacts.stations", "ground.contacts.jitter_min",
+    "ground.uplink.window", "gnss.outages", "flight.desired.cancel_j2_drift", "ground.contacts.stations", "ground.contacts.jitter_min",
 }
 
 

@@ -89,7 +89,29 @@ flight:
     delta_i_deg: 0.02
     delta_raan_deg: 0.0
     delta_u_deg: 0.0
-    e_direction_deg: 90.0       # direction of the relative e-vector (parallel to the i-vector: passively safe)
+    # Phase of the relative e-vector measured from the relative i-vector (Delta i, sin i dRAAN),
+    # at the end of the ellipse setup: 0 = parallel (radial and cross-track never vanish
+    # together: passively safe). J2 turns the e-vector +8.8 deg/day against the i-vector, so
+    # -13 deg makes them parallel 1.5 days into circumnavigation (middle of the nominal 3 days).
+    e_direction_deg: -13.0
+    cancel_j2_drift: true       # add the drift-free Delta a (about -7 m for 0.02 deg of Delta i)
   approach_distance_km: 50.0
   charging_orbits: 1.0          # at least one full orbit of charging between firings
   stale_data_limit_min: 700.0   # several missed uplinks -> stop firing
+  guidance:                     # flight/controller.py GUIDANCE_DEFAULTS documents each key
+    raan_phase_days: 30.0       # coast at the RAAN hold level (longer: less dV, longer RPO)
+    max_hold_offset_km: 20.0
+    approach_reserve_km: 25.0   # along-track offset the RAAN phase aims at
+    approach_days: 2.0
+    centring_days: 1.0
+    setup_lead_days: 1.5        # RAAN end -> circumnavigation, for aiming the e-vector early
+    setup_days: 1.0             # ellipse setup: the e-vector aim is for this long after its start
+    e_cor_mode: pair            # pair (+S/-S half an orbit apart) | paper (t_e and two t_e/2)
+    fix_raan_in_i_cor: true
+    min_burn_s: 2
+    da_tol_m: 6.0
+    i_tol_deg: 0.0015
+    e_tol: 4.0e-5
+    centre_tol_km: 1.5
+    planning_lead_s: 300.0
+    telemetry_interval_s: 1800.0

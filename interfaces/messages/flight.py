@@ -15,7 +15,7 @@ class TelecommandResponseMsg:
     frame_sha256: str = field("SHA-256 of the frame bytes, hex (binds the verdict to the frame)")
 
 
-@message("epg/flight/telemetry", version=1)
+@message("epg/flight/telemetry", version=2)
 class FlightTelemetryMsg:
     """Housekeeping and guidance telemetry of the chaser."""
 
@@ -33,6 +33,11 @@ class FlightTelemetryMsg:
     delta_u_rad: float = field("mean u chaser - target (rad)")
     have_uplink: bool = field("an accepted uplink has been received")
     data_age_s: float = field("age of the newest uplinked elements (s)")
+    along_track_m: float = field("mean along-track offset a (du + cos i dRAAN), chaser - target (m)", default=0.0)
+    n_tc_rejected: int = field("telecommand frames rejected so far", default=0)
+    n_burns: int = field("firings executed so far", default=0)
+    n_burns_refused: int = field("firing requests refused by the scheduler so far", default=0)
+    firing_inhibited: bool = field("firing stopped: uplinked elements missing or stale", default=False)
 
 
 @message("epg/flight/phase", version=1)

@@ -1,0 +1,172 @@
+"""What the chaser knows: uplinked mean elements propagated on board, and its own GNSS.
+
+- From each accepted uplink: target and chaser mean elements (Eckstein-Hechler, from the
+  ground) at their epochs, with 1-sigma. Propagated with J2 secular rates
+  (:mod:`flight.orbit`); firings executed after the chaser's epoch are added with the
+  finite-burn Gauss equations, so the estimate stays current between uplinks.
+- Uncertainty: sigma of (a, ex, ey, i, raan, u) at epoch, with the along-track part
+  growing as ``sigma_u(t)^2 = sigma_u0^2 + (3/2 n sigma_a / a * dt)^2``.
+- From its own GNSS fixes: the current argument of latitude and its rate, to put burns at
+  given orbit locations (nodes, apsides of the relative e-vector, quarter orbits).
+- Data older than ``stale_limit_s`` (several missed uplinks) is *stale*: no firing.
+Every quantity has an explicit "not yet" state (``None``) until its first input arrives.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flight.orbit import TWO_PI, MeanState, apply_burn, mean_motion, propagate, secular_rates
+from flight.targets import Relative, relative
+from interfaces.astro.constants import MU_EARTH_M3_S2
+from interfaces.astro.elements import argument_of_latitude
+
+
+@dataclass(frozen=True, slots=True)
+class ExecutedBurn:
+    start_ns: int
+    stop_ns: int
+    axis: str
+    accel_m_s2: float   # signed
+
+
+@dataclass(frozen=True, slots=True)
+class Fix:
+    t_ns: int
+    u_rad: float
+    r_m: float
+
+
+SIGMA_ORDER = ("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad")
+
+
+def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanState, tuple]:
+    """MeanState and sigma from one uplinked element set.
+
+    Keys ``a_m, ex, ey, i_rad, raan_rad, u_rad`` and the epoch as ``epoch_t_s`` (s since the
+    scenario epoch, ``interfaces.uplink_frame``) or ``epoch_ns`` (UTC ns); ``sigma`` a dict
+    with the same element keys or a sequence in that order.
+    """
+    if "epoch_ns" in d:
+        epoch_ns = int(d["epoch_ns"])
+    else:
+        epoch_ns = scenario_epoch_ns + int(round(float(d["epoch_t_s"]) * 1e9))
+    s = MeanState(epoch_ns, float(d["a_m"]), float(d["ex"]), float(d["ey"]), float(d["i_rad"]),
+                  float(d["raan_rad"]) % TWO_PI, float(d["u_rad"]) % TWO_PI)
+    for k, x in zip(("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad"), (s.a_m, s.ex, s.ey, s.i_rad, s.raan_rad, s.u_rad)):
+        if not math.isfinite(x):
+            raise ValueError(f"{k} is not finite")
+    if not (6.4e6 < s.a_m < 8e6):
+        raise ValueError(f"a_m {s.a_m} out of range")
+    sig = d.get("sigma", (0.0,) * 6)
+    if isinstance(sig, dict):
+        sig = [sig.get(k, 0.0) for k in SIGMA_ORDER]
+    sigma = tuple(float(x) for x in sig)
+    return s, sigma
+
+
+class OnboardState:
+    """Onboard navigation knowledge (mean elements + own orbit position)."""
+
+    def __init__(self, stale_limit_s: float, scenario_epoch_ns: int = 0) -> None:
+        self.stale_limit_s = stale_limit_s
+        self.scenario_epoch_ns = scenario_epoch_ns
+        self.target: MeanState | None = None
+        self.chaser: MeanState | None = None
+        self.sigma_target: tuple = (0.0,) * 6
+        self.sigma_chaser: tuple = (0.0,) * 6
+        self.burns: list[ExecutedBurn] = []
+        self.fix: Fix | None = None
+        self.n_uplinks = 0
+
+    # ------------------------------------------------------------------ inputs
+    def set_uplink(self, payload: dict) -> None:
+        """Accept an uplinked pair of element sets (raises ValueError on a bad payload)."""
+        t, st = mean_state_from_payload(payload["target"], self.scenario_epoch_ns)
+        c, sc = mean_state_from_payload(payload["chaser"], self.scenario_epoch_ns)
+        self.target, self.sigma_target = t, st
+        self.chaser, self.sigma_chaser = c, sc
+        self.burns = [b for b in self.burns if b.stop_ns > c.t_ns]
+        self.n_uplinks += 1
+
+    def add_burn(self, start_ns: int, stop_ns: int, axis: str, accel_m_s2: float) -> None:
+        self.burns.append(ExecutedBurn(start_ns, stop_ns, axis, accel_m_s2))
+        self.burns.sort(key=lambda b: b.start_ns)
+
+    def set_fix(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> None:
+        if self.fix is not None and t_ns <= self.fix.t_ns:
+            return
+        r = np.asarray(r_gcrf_m, dtype=float)
+        u = float(argument_of_latitude(r, np.asarray(v_gcrf_m_s, dtype=float)))
+        self.fix = Fix(t_ns, u, float(np.linalg.norm(r)))
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def have_elements(self) -> bool:
+        return self.target is not None and self.chaser is not None
+
+    def data_age_s(self, t_ns: int) -> float:
+        if not self.have_elements:
+            return math.inf
+        return (t_ns - min(self.target.t_ns, self.chaser.t_ns)) * 1e-9
+
+    def stale(self, t_ns: int) -> bool:
+        return self.data_age_s(t_ns) > self.stale_limit_s
+
+    def target_at(self, t_ns: int) -> MeanState:
+        return propagate(self.target, t_ns)
+
+    def chaser_at(self, t_ns: int) -> MeanState:
+        s = self.chaser
+        for b in self.burns:
+            if b.stop_ns <= s.t_ns or b.start_ns >= t_ns:
+                continue
+            start = max(b.start_ns, s.t_ns)
+            stop = min(b.stop_ns, t_ns)
+            s = apply_burn(propagate(s, start), start, stop, b.accel_m_s2, b.axis)
+        return propagate(s, t_ns)
+
+    def relative_at(self, t_ns: int) -> Relative:
+        return relative(self.target_at(t_ns), self.chaser_at(t_ns))
+
+    def sigma_along_track_m(self, t_ns: int) -> float:
+        """1-sigma of the relative mean along-track offset at ``t_ns`` (m)."""
+        if not self.have_elements:
+            return math.inf
+        a = self.target.a_m
+        n = mean_motion(a)
+        out = 0.0
+        for s, sig in ((self.target, self.sigma_target), (self.chaser, self.sigma_chaser)):
+            dt = (t_ns - s.t_ns) * 1e-9
+            out += (a * sig[5]) ** 2 + (1.5 * n * sig[0] * dt) ** 2
+        return math.sqrt(out)
+
+    def u_rate_rad_s(self) -> float:
+        if self.chaser is not None:
+            return secular_rates(self.chaser.a_m, self.chaser.ex, self.chaser.ey, self.chaser.i_rad)[2]
+        if self.fix is not None:
+            return math.sqrt(MU_EARTH_M3_S2 / self.fix.r_m ** 3)
+        raise ValueError("no orbit knowledge yet")
+
+    def period_s(self) -> float:
+        return TWO_PI / self.u_rate_rad_s()
+
+    def time_at_u(self, u_rad: float, not_before_ns: int) -> int | None:
+        """First time >= ``not_before_ns`` the chaser passes argument of latitude ``u_rad``
+        (from the newest GNSS fix and the mean rate), whole seconds; None without a fix."""
+        if self.fix is None:
+            return None
+        rate = self.u_rate_rad_s()
+        dt = ((u_rad - self.fix.u_rad) % TWO_PI) / rate
+        t = self.fix.t_ns + int(round(dt * 1e9))
+        period_ns = int(round(TWO_PI / rate * 1e9))
+        if t < not_before_ns:
+            t += ((not_before_ns - t) // period_ns + 1) * period_ns
+        return -(-t // 1_000_000_000) * 1_000_000_000
+
+    def u_at(self, t_ns: int) -> float | None:
+        if self.fix is None:
+            return None
+        return (self.fix.u_rad + self.u_rate_rad_s() * (t_ns - self.fix.t_ns) * 1e-9) % TWO_PI
