@@ -1,0 +1,101 @@
+"""Propagator API: configuration checks, determinism, splitting, samples, thrust, illumination."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from interfaces.astro.timescales import parse_utc_iso
+from sim.dynamics.propagator import Propagator, SpacecraftPhysical, ThrustSpec
+
+ROOT = Path(__file__).resolve().parents[2]
+CASE = yaml.safe_load((ROOT / "scenarios" / "validation_full.yaml").read_text(encoding="utf-8"))
+SC = CASE["spacecraft"]
+Y0 = np.r_[SC["r_gcrf_m"], SC["v_gcrf_m_s"], SC["mass_kg"]]
+PHYS = SpacecraftPhysical(SC["mass_kg"], SC["drag_area_m2"], SC["cd"], SC["srp_area_m2"], SC["cr"])
+EPOCH = parse_utc_iso(CASE["case"]["epoch_utc"])
+
+
+def make(fm=None, integ=None):
+    return Propagator(fm or CASE["force_model"], integ or CASE["integrator"], EPOCH, PHYS)
+
+
+@pytest.mark.parametrize("patch, key", [
+    ({"drag": {**CASE["force_model"]["drag"], "ap_mode": "x"}}, "force_model.drag.ap_mode"),
+    ({"drag": {**CASE["force_model"]["drag"], "f107_sfu": -1.0}}, "force_model.drag.f107_sfu"),
+    ({"gravity": {"model": "egm2008", "degree": 20, "order": 20}}, "force_model.gravity.model"),
+    ({"gravity": {"model": "egm96", "degree": 20, "order": 30}}, "force_model.gravity.order"),
+    ({"srp": {"p_1au_n_m2": 4.56e-6, "shadow": "cylindrical"}}, "force_model.srp.shadow"),
+    ({"third_body": {"sun": "yes", "moon": True}}, "force_model.third_body.sun"),
+    ({"tides": True}, "force_model.tides"),
+])
+def test_bad_force_model_names_key(patch, key):
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        make(fm={**CASE["force_model"], **patch})
+
+
+def test_bad_integrator_names_key():
+    with pytest.raises(ValueError, match=r"integrator\.rtol"):
+        make(integ={"rtol": 0.5, "atol_m": 1e-4})
+    with pytest.raises(ValueError, match=r"integrator\.atol_m"):
+        make(integ={"rtol": 1e-12})
+
+
+def test_identical_calls_identical_results():
+    p = make()
+    a, _ = p.propagate(0.0, Y0, 5000.0)
+    make().propagate(0.0, Y0, 20000.0)   # other work in between, other instance
+    b, _ = p.propagate(0.0, Y0, 5000.0)
+    assert np.array_equal(a, b)
+
+
+def test_split_calls_agree():
+    p = make()
+    one, _ = p.propagate(0.0, Y0, 86400.0)
+    y = Y0
+    for t0 in np.arange(0.0, 86400.0, 3600.0):
+        y, _ = p.propagate(t0, y, t0 + 3600.0)
+    # restarting every hour only changes the integration error (mm level at tol 1e-12)
+    assert np.linalg.norm(one[:3] - y[:3]) < 0.02
+
+
+def test_samples_as_accurate_as_stops():
+    p = make()
+    ts = np.array([1234.5, 60.0, 86000.0, 40000.25])
+    _, s = p.propagate(0.0, Y0, 86400.0, sample_times_s=ts)
+    for t, row in zip(ts, s):
+        stop, _ = p.propagate(0.0, Y0, t)
+        # DOP853 7th-order dense output vs integrating to the time: same error level (< 5 mm)
+        assert np.linalg.norm(row[:3] - stop[:3]) < 5e-3
+
+
+def test_sample_outside_interval_rejected():
+    with pytest.raises(ValueError, match="sample_times_s"):
+        make().propagate(0.0, Y0, 100.0, sample_times_s=np.array([200.0]))
+
+
+def test_thrust_mass_flow_and_direction():
+    p = make()
+    spec = ThrustSpec(axis=2, sign=-1, thrust_n=6e-3, isp_s=100.0)
+    y_burn, _ = p.propagate(0.0, Y0, 600.0, thrust=spec)
+    y_free, _ = p.propagate(0.0, Y0, 600.0)
+    assert y_burn[6] == pytest.approx(Y0[6] - 6e-3 / (100.0 * 9.80665) * 600.0, rel=1e-12)
+    h = np.cross(Y0[:3], Y0[3:6])
+    dv = y_burn[3:6] - y_free[3:6]
+    # -W burn: velocity change anti-parallel to the orbit normal; Hill's cross-track equation
+    # gives |dv_W| = (F/m) sin(nT)/n (0.836 m/s here; 0.9 m/s without the orbit's rotation),
+    # to ~1 % (mass decrease 0.015 %, eccentricity 0.002, J2/drag differential effects)
+    assert np.dot(dv, h) / (np.linalg.norm(dv) * np.linalg.norm(h)) < -0.99
+    n = np.sqrt(3.986004415e14 / 6925.68e3**3)
+    assert np.linalg.norm(dv) == pytest.approx(1.5e-3 * np.sin(n * 600.0) / n, rel=0.01)
+
+
+def test_illumination():
+    p = make()
+    nu, s_hat = p.illumination(0.0, Y0[:3])
+    assert 0.0 <= nu <= 1.0 and np.linalg.norm(s_hat) == pytest.approx(1.0)
+    # opposite the Sun at LEO radius: umbra
+    nu_night, _ = p.illumination(0.0, -7.0e6 * s_hat)
+    assert nu_night == 0.0
+    nu_day, _ = p.illumination(0.0, 7.0e6 * s_hat)
+    assert nu_day == 1.0
