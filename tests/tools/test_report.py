@@ -1,0 +1,99 @@
+"""tools.report and `epg report`: plots, HTML page, missing data, Foxglove copy."""
+import json
+import re
+
+import pytest
+
+from interfaces import topics
+from interfaces.scenario import default_path, load
+from tools import report
+from tools.cli import main
+from tools.mcap_io import McapLogWriter, iter_raw, read_metadata, summary_counts
+
+PNGS = {"trajectory_3d", "trajectory_planes", "range", "delta_oe", "thrust", "delta_v", "soc"}
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory) -> str:
+    from tools.inprocess import run_in_process
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("EPG_UPLINK_KEY", "7c" * 32)
+        out = tmp_path_factory.mktemp("report")
+        run_in_process(load(default_path()).with_overrides(days=1.0), out, ["pytest"])
+    return str(out / "log.mcap")
+
+
+def test_report_writes_every_png_and_one_self_contained_page(log, tmp_path):
+    pytest.importorskip("matplotlib")
+    page = report.write_report(log, tmp_path)
+    assert page == tmp_path / "report.html"
+    stems = {p.stem for p in tmp_path.glob("*.png")}
+    assert PNGS <= stems
+    for p in tmp_path.glob("*.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
+    text = page.read_text()
+    assert text.count("data:image/png;base64,") == len(stems)
+    assert not re.search(r"src=['\"](?!data:)", text)  # nothing outside the page
+    for figure in ("41 d", "29.4 m/s", "14 × 27 × 8 km"):
+        assert figure in text
+
+
+def test_minimal_summary_from_the_log(log):
+    s = report.load(log)
+    m = report.minimal_summary(s)
+    assert m["simulated_days"] == 1.0
+    assert m["phases_reached"][0] == "commissioning"
+    assert m["rpo_days"] is None and m["ellipse_rsw_km"] is None  # a one-day run reaches neither
+    assert m["final_range_km"] > 0
+    assert len(s.rel_t) == summary_counts(log)[topics.RELATIVE]
+
+
+def test_a_log_without_the_plotted_topics_says_no_data(log, tmp_path):
+    pytest.importorskip("matplotlib")
+    bare = tmp_path / "bare.mcap"
+    w = McapLogWriter(str(bare), read_metadata(log).get("manifest"))
+    for t, p, _, _ in iter_raw(log, [topics.CLOCK, topics.RUN_END]):
+        w.write(t, p)
+    w.close()
+    page = report.write_report(str(bare), tmp_path / "out")
+    assert PNGS <= {p.stem for p in (tmp_path / "out").glob("*.png")}
+    assert "not reached" in page.read_text()
+
+
+def test_without_matplotlib_the_page_says_so(log, tmp_path, monkeypatch, capsys):
+    def missing():
+        raise report.ReportUnavailable("matplotlib is not installed: no plots (install it with pip install -e '.[report]')")
+
+    monkeypatch.setattr(report, "_mpl", missing)
+    page = report.write_report(log, tmp_path)
+    assert "matplotlib is not installed" in page.read_text()
+    assert "matplotlib is not installed" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_phase_lookup_applies_each_change_from_its_time():
+    import numpy as np
+
+    s = report.Series(0, 100, np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0),
+                      [(10, "commissioning", "raan", ""), (20, "raan", "approach", "")], {}, [],
+                      np.zeros(0, dtype=np.int64), np.zeros(0), {}, "t")
+    assert list(s.phase_at(np.array([0, 9, 10, 19, 20, 99]))) == [
+        "commissioning", "commissioning", "raan", "raan", "approach", "approach"]
+
+
+def test_cli_report_and_foxglove_copy(log, tmp_path):
+    fox = tmp_path / "fox.mcap"
+    assert main(["report", log, "--out", str(tmp_path / "r"), "--foxglove", str(fox)]) == 0
+    assert (tmp_path / "r" / "report.html").is_file()
+    counts = summary_counts(str(fox))
+    original = summary_counts(log)
+    assert {k: v for k, v in counts.items() if not k.startswith("/foxglove/")} == original
+    assert counts[report.FOXGLOVE_POSE_TOPIC] == original[topics.RELATIVE]
+    assert 0 < counts[report.FOXGLOVE_PATH_TOPIC] <= original[topics.RELATIVE]
+    first = next(p for t, p, _, _ in iter_raw(str(fox), [report.FOXGLOVE_PATH_TOPIC]))
+    d = json.loads(first)
+    assert d["frame_id"] == "target_rsw" and set(d["timestamp"]) == {"sec", "nsec"}
+    assert set(d["poses"][0]) == {"position", "orientation"} and d["poses"][0]["orientation"]["w"] == 1.0
+    assert read_metadata(str(fox))["manifest"] == read_metadata(log)["manifest"]
+    assert main(["report", log, "--no-plots", "--foxglove", log]) == 2  # never overwrites the log

@@ -1,0 +1,645 @@
+"""Mission report from an MCAP log: PNG plots and one self-contained HTML page.
+
+:func:`write_report` (what ``epg run`` calls at the end, and ``epg report``) reads the log
+once (only the topics it plots), then draws, in km and days with the paper's phase colours
+(RAAN red, approach green, ellipse setup blue, circumnavigation cyan; commissioning grey):
+
+* the chaser's trajectory in the target's RSW frame (``epg/sim/relative``): 3D and the
+  R-S, R-W and S-W planes, over the proximity phases (ellipse setup, circumnavigation)
+  when the run reached them, and over the whole run;
+* relative distance over time; ΔOE (a, e, i, Ω, u) from ``epg/flight/telemetry`` against
+  the scenario's ``flight.desired``; thrust commands (``epg/flight/thrust``); cumulative
+  ΔV (``epg/sim/thruster`` "stopped" events); battery state of charge;
+* a summary table beside the paper's figures (41 d RPO, 29.4 m/s, 14 × 27 × 8 km), from
+  ``tools.summary.compute_summary`` when that module exists, and a minimal table computed
+  here in any case.
+
+A plot whose topic is missing (a short run, no phase change yet) says "no data" instead
+of failing. matplotlib is an optional dependency (``pip install -e '.[report]'``): without
+it the page holds the tables and says so.
+
+:func:`write_foxglove` writes a copy of the log with Foxglove-friendly channels for the
+relative trajectory (``foxglove.PoseInFrame`` and ``foxglove.PosesInFrame`` JSON in frame
+``target_rsw``, metres).
+"""
+from __future__ import annotations
+
+import base64
+import dataclasses
+import html
+import importlib.util
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from interfaces import topics
+from interfaces.timeutil import NS_PER_DAY, ns_to_iso
+
+#: The paper's phase colours (AAS 23-296 figures); commissioning is not in the paper's plots.
+PHASE_COLOURS = {
+    "commissioning": "#9a9a9a",
+    "raan": "red",
+    "approach": "green",
+    "ellipse_setup": "blue",
+    "circumnavigation": "cyan",
+}
+PHASE_LABELS = {"commissioning": "commissioning", "raan": "RAAN", "approach": "approach",
+                "ellipse_setup": "ellipse setup", "circumnavigation": "circumnavigation"}
+PROXIMITY = ("ellipse_setup", "circumnavigation")
+#: The paper's results (AAS 23-296): RPO duration, total delta-v, safety ellipse R x S x W.
+PAPER = {"rpo_days": 41.0, "dv_m_s": 29.4, "ellipse_km": (14.0, 27.0, 8.0)}
+_TOPICS = [topics.RELATIVE, topics.PHASE, topics.TELEMETRY, topics.THRUST, topics.THRUSTER]
+
+
+class ReportUnavailable(RuntimeError):
+    """matplotlib is not installed: plots cannot be drawn."""
+
+
+# ------------------------------------------------------------------------------ data
+@dataclasses.dataclass
+class Series:
+    """What the plots need, in SI and UTC ns (converted to km/days only when drawn)."""
+
+    epoch_ns: int
+    end_ns: int | None
+    rel_t: np.ndarray          # (n,) ns
+    rel_r_m: np.ndarray        # (n, 3) R, S, W
+    rel_range_m: np.ndarray    # (n,)
+    phase_changes: list        # [(t_ns, from, to, reason)]
+    tm: dict                   # telemetry field -> array (t_ns under "t_ns")
+    thrust: list               # ThrustCommandMsg
+    stopped_t: np.ndarray      # thruster "stopped" events: time (ns)
+    stopped_dv: np.ndarray     # and delta-v of that burn (m/s)
+    desired: dict              # flight.desired of the scenario (km, deg as in the YAML)
+    scenario_name: str
+
+    def days(self, t_ns) -> np.ndarray:
+        return (np.asarray(t_ns, dtype=np.int64) - self.epoch_ns) / NS_PER_DAY
+
+    def initial_phase(self) -> str:
+        if self.phase_changes:
+            return self.phase_changes[0][1]
+        if len(self.tm.get("phase", [])):
+            return str(self.tm["phase"][0])
+        return "commissioning"
+
+    def phase_at(self, t_ns: np.ndarray) -> np.ndarray:
+        """Phase name at each time (the change applies from its own time on)."""
+        names = [self.initial_phase()] + [c[2] for c in self.phase_changes]
+        times = np.array([c[0] for c in self.phase_changes], dtype=np.int64)
+        idx = np.searchsorted(times, np.asarray(t_ns, dtype=np.int64), side="right")
+        return np.array(names, dtype=object)[idx]
+
+
+def load(log_path: str) -> Series:
+    """Read the plotted topics of a log (one pass)."""
+    from interfaces import codec, scenario as scenario_mod
+    from tools.mcap_io import iter_raw, read_metadata
+
+    man = read_metadata(log_path).get("manifest", {})
+    desired, name = {}, man.get("scenario_name", "")
+    if "scenario_text" in man:
+        try:
+            desired = dict(scenario_mod.parse(man["scenario_text"]).data.get("flight", {}).get("desired", {}))
+        except scenario_mod.ScenarioError:
+            desired = {}
+    rel_t, rel_r, rel_d, phases, thrust, st_t, st_dv = [], [], [], [], [], [], []
+    tm: dict[str, list] = {}
+    first = None
+    for topic, payload, log_ns, _ in iter_raw(log_path, _TOPICS):
+        first = log_ns if first is None else first
+        msg, _, _ = codec.decode(topic, payload)
+        if topic == topics.RELATIVE:
+            rel_t.append(msg.t_ns)
+            rel_r.append(msg.r_chaser_target_rsw_m)
+            rel_d.append(msg.range_m)
+        elif topic == topics.PHASE:
+            phases.append((msg.t_ns, msg.from_phase, msg.to_phase, msg.reason))
+        elif topic == topics.TELEMETRY:
+            for f in dataclasses.fields(msg):
+                tm.setdefault(f.name, []).append(getattr(msg, f.name))
+        elif topic == topics.THRUST:
+            thrust.append(msg)
+        elif topic == topics.THRUSTER and msg.kind == "stopped":
+            st_t.append(msg.t_ns)
+            st_dv.append(msg.dv_m_s)
+    epoch = int(man["epoch_ns"]) if "epoch_ns" in man else int(first or 0)
+    end = int(man["end_ns"]) if "end_ns" in man else None
+    phases.sort(key=lambda c: c[0])
+    return Series(epoch, end, np.array(rel_t, dtype=np.int64), np.array(rel_r, dtype=float).reshape(-1, 3),
+                  np.array(rel_d, dtype=float), phases,
+                  {k: np.array(v) for k, v in tm.items()}, thrust,
+                  np.array(st_t, dtype=np.int64), np.array(st_dv, dtype=float), desired, name)
+
+
+# ------------------------------------------------------------------------------ summary
+def _rpo_days(s: Series) -> float | None:
+    """Time from the end of commissioning to the start of circumnavigation (days)."""
+    start = next((c[0] for c in s.phase_changes if c[1] == "commissioning"), None)
+    end = next((c[0] for c in s.phase_changes if c[2] == "circumnavigation"), None)
+    if start is None or end is None:
+        return None
+    return (end - start) / NS_PER_DAY
+
+
+def ellipse_extent_km(s: Series) -> tuple[float, float, float] | None:
+    """Peak-to-peak R, S, W extent (km) over the circumnavigation phase."""
+    if not len(s.rel_t):
+        return None
+    mask = s.phase_at(s.rel_t) == "circumnavigation"
+    if not mask.any():
+        return None
+    r = s.rel_r_m[mask]
+    return tuple(float(x) for x in (r.max(axis=0) - r.min(axis=0)) / 1e3)
+
+
+def minimal_summary(s: Series) -> dict:
+    """The figures compared with the paper, computed from the log alone."""
+    out = {
+        "scenario": s.scenario_name,
+        "simulated_days": round(((s.end_ns or (int(s.rel_t[-1]) if len(s.rel_t) else s.epoch_ns)) - s.epoch_ns)
+                                / NS_PER_DAY, 3),
+        "phases_reached": [s.initial_phase()] + [c[2] for c in s.phase_changes],
+        "total_dv_m_s": round(float(s.stopped_dv.sum()), 3),
+        "burns": int(len(s.stopped_dv)),
+        "final_range_km": round(float(s.rel_range_m[-1]) / 1e3, 3) if len(s.rel_range_m) else None,
+    }
+    rpo = _rpo_days(s)
+    out["rpo_days"] = None if rpo is None else round(rpo, 2)
+    ext = ellipse_extent_km(s)
+    out["ellipse_rsw_km"] = None if ext is None else [round(x, 2) for x in ext]
+    if len(s.tm.get("soc", [])):
+        out["min_soc"] = round(float(np.min(s.tm["soc"])), 4)
+    return out
+
+
+def _paper_rows(mine: dict, ext_summary: dict | None = None) -> list[tuple[str, str, str]]:
+    """Rows beside the paper; tools.summary's figures win over the report's own when present."""
+    def f(v, fmt):
+        return "not reached" if v is None else fmt.format(v)
+
+    mine = dict(mine)
+    x = ext_summary or {}
+    if isinstance(x.get("rpo_days"), (int, float)):
+        mine["rpo_days"] = x["rpo_days"]
+    if isinstance(x.get("total_dv_mps"), (int, float)):
+        mine["total_dv_m_s"] = x["total_dv_mps"]
+    el = x.get("ellipse_km")
+    if isinstance(el, dict) and all(k in el for k in ("radial", "along_track", "cross_track")):
+        mine["ellipse_rsw_km"] = [el["radial"], el["along_track"], el["cross_track"]]
+    ext = mine.get("ellipse_rsw_km")
+    return [
+        ("RPO duration (end of commissioning → circumnavigation)", f(mine.get("rpo_days"), "{:.1f} d"),
+         f"{PAPER['rpo_days']:.0f} d"),
+        ("total ΔV", f(mine.get("total_dv_m_s"), "{:.2f} m/s"), f"{PAPER['dv_m_s']} m/s"),
+        ("safety ellipse R × S × W (peak to peak)",
+         "not reached" if ext is None else " × ".join(f"{x:.1f}" for x in ext) + " km",
+         " × ".join(f"{x:g}" for x in PAPER["ellipse_km"]) + " km"),
+    ]
+
+
+def external_summary(log_path: str) -> tuple[dict | None, str | None]:
+    """``tools.summary.compute_summary`` if that module exists: (summary, error text)."""
+    if importlib.util.find_spec("tools.summary") is None:
+        return None, None
+    try:
+        from tools.summary import compute_summary
+
+        return dict(compute_summary(log_path)), None
+    except Exception as exc:  # noqa: BLE001 - a broken summary must not lose the plots
+        return None, f"tools.summary.compute_summary failed: {type(exc).__name__}: {exc}"
+
+
+# ------------------------------------------------------------------------------ plots
+def _mpl():
+    if importlib.util.find_spec("matplotlib") is None:
+        raise ReportUnavailable("matplotlib is not installed: no plots (install it with pip install -e '.[report]')")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _no_data(ax, what: str) -> None:
+    text = getattr(ax, "text2D", ax.text)  # 3D axes place 2D text with text2D
+    text(0.5, 0.5, f"no data\n({what})", ha="center", va="center", transform=ax.transAxes,
+         fontsize=11, color="#666666")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if hasattr(ax, "set_zticks"):
+        ax.set_zticks([])
+
+
+def _phase_runs(phase: np.ndarray):
+    """(start, stop, phase) of contiguous runs; each run includes the next sample so lines join."""
+    if not len(phase):
+        return
+    cut = np.flatnonzero(phase[1:] != phase[:-1]) + 1
+    bounds = np.concatenate([[0], cut, [len(phase)]])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        yield a, min(b + 1, len(phase)), phase[a]
+
+
+def _phase_legend(ax, present, loc="best", **kw) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=PHASE_COLOURS.get(p, "k"), lw=2.5, label=PHASE_LABELS.get(p, p))
+               for p in PHASE_COLOURS if p in present]
+    if handles:
+        ax.legend(handles=handles, loc=loc, fontsize=8, **kw)
+
+
+def _shade_phases(ax, s: Series) -> None:
+    """Background bands of the phases on a time axis (days)."""
+    if not s.phase_changes:
+        return
+    t = [s.epoch_ns] + [c[0] for c in s.phase_changes]
+    names = [s.initial_phase()] + [c[2] for c in s.phase_changes]
+    t_end = s.end_ns or max(t)
+    t.append(t_end)
+    for a, b, p in zip(t[:-1], t[1:], names):
+        ax.axvspan(*s.days([a, b]), color=PHASE_COLOURS.get(p, "k"), alpha=0.08, lw=0)
+
+
+def _trajectory_planes(plt, s: Series, mask, title: str):
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
+    planes = [("R–S plane", 1, 0, "S, along-track (km)", "R, radial (km)"),
+              ("R–W plane", 2, 0, "W, cross-track (km)", "R, radial (km)"),
+              ("S–W plane", 1, 2, "S, along-track (km)", "W, cross-track (km)")]
+    if not mask.any():
+        for ax, (name, *_rest) in zip(axes, planes):
+            ax.set_title(name)
+            _no_data(ax, "no epg/sim/relative samples")
+        fig.suptitle(title)
+        return fig
+    r = s.rel_r_m[mask] / 1e3
+    ph = s.phase_at(s.rel_t[mask])
+    for ax, (name, ix, iy, xl, yl) in zip(axes, planes):
+        for a, b, p in _phase_runs(ph):
+            ax.plot(r[a:b, ix], r[a:b, iy], color=PHASE_COLOURS.get(p, "k"), lw=0.5)
+        ax.plot(0, 0, marker="*", color="k", ms=10, ls="none", label="target")
+        ax.set_title(name)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+        ax.set_aspect("equal", adjustable="datalim")
+    _phase_legend(axes[0], set(ph))
+    fig.suptitle(title)
+    return fig
+
+
+def _trajectory_3d(plt, s: Series, mask, title: str):
+    fig = plt.figure(figsize=(8, 7), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    ax.set_title(title)
+    if not mask.any():
+        _no_data(ax, "no epg/sim/relative samples")
+        return fig
+    r = s.rel_r_m[mask] / 1e3
+    ph = s.phase_at(s.rel_t[mask])
+    for a, b, p in _phase_runs(ph):
+        ax.plot(r[a:b, 1], r[a:b, 2], r[a:b, 0], color=PHASE_COLOURS.get(p, "k"), lw=0.5)
+    ax.scatter([0], [0], [0], marker="*", color="k", s=80)
+    ax.set_xlabel("S, along-track (km)")
+    ax.set_ylabel("W, cross-track (km)")
+    ax.set_zlabel("R, radial (km)")
+    _phase_legend(ax, set(ph), loc="upper left")
+    return fig
+
+
+def _range(plt, s: Series):
+    fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+    ax.set_title("Relative distance chaser–target")
+    if not len(s.rel_t):
+        _no_data(ax, "no epg/sim/relative samples")
+        return fig
+    d = s.days(s.rel_t)
+    ph = s.phase_at(s.rel_t)
+    for a, b, p in _phase_runs(ph):
+        ax.plot(d[a:b], s.rel_range_m[a:b] / 1e3, color=PHASE_COLOURS.get(p, "k"), lw=1.0)
+    if np.all(s.rel_range_m > 0) and s.rel_range_m.max() / max(s.rel_range_m.min(), 1e-9) > 50:
+        ax.set_yscale("log")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("distance (km)")
+    ax.grid(alpha=0.3, which="both")
+    _phase_legend(ax, set(ph))
+    return fig
+
+
+def _delta_oe(plt, s: Series):
+    rows = [("delta_a_m", "Δa (km)", 1e-3, "delta_a_km", 1.0),
+            ("delta_e_vec", "|Δe vector|", 1.0, "delta_e", 1.0),
+            ("delta_i_rad", "Δi (deg)", 180 / math.pi, "delta_i_deg", 1.0),
+            ("delta_raan_rad", "ΔΩ (deg)", 180 / math.pi, "delta_raan_deg", 1.0),
+            ("delta_u_rad", "Δu (deg)", 180 / math.pi, "delta_u_deg", 1.0)]
+    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 12), sharex=True, constrained_layout=True)
+    fig.suptitle("Mean-element differences chaser − target (onboard, epg/flight/telemetry) vs desired")
+    t = s.tm.get("t_ns")
+    have = t is not None and len(t) > 0
+    if have and "have_uplink" in s.tm:
+        keep = s.tm["have_uplink"].astype(bool)
+        have = keep.any()
+    for ax, (key, label, scale, dkey, dscale) in zip(axes, rows):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if key == "delta_e_vec" and "delta_ex" in s.tm and "delta_ey" in s.tm:
+            s.tm[key] = np.hypot(s.tm["delta_ex"], s.tm["delta_ey"])
+        if not have or key not in s.tm:
+            _no_data(ax, "no telemetry with uplinked elements yet")
+            continue
+        d = s.days(t[keep])
+        y = s.tm[key][keep] * scale
+        if key == "delta_e_vec" and "delta_e" in s.tm:
+            ax.plot(d, s.tm["delta_e"][keep], color="k", lw=0.6, ls=":", label="|e chaser| − |e target|")
+        ph = s.phase_at(t[keep])
+        _shade_phases(ax, s)
+        for a, b, p in _phase_runs(ph):
+            ax.plot(d[a:b], y[a:b], color=PHASE_COLOURS.get(p, "k"), lw=1.0)
+        if dkey in s.desired:
+            ax.axhline(float(s.desired[dkey]) * dscale, color="k", ls="--", lw=1.0, label="desired")
+            ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time since epoch (days)")
+    if have:
+        _phase_legend(axes[0], set(s.phase_at(t[keep])), loc="upper left")
+    return fig
+
+
+def _thrust(plt, s: Series):
+    fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
+    fig.suptitle("Thrust commands (epg/flight/thrust), chaser RSW axes")
+    for ax, axis in zip(axes, "RSW"):
+        ax.set_ylabel(f"{axis} thrust (mN)")
+        ax.grid(alpha=0.3)
+        cmds = [c for c in s.thrust if c.axis == axis]
+        if not s.thrust:
+            _no_data(ax, "no thrust commands")
+            continue
+        if not cmds:
+            ax.text(0.5, 0.5, f"no commands along {axis}", ha="center", va="center", transform=ax.transAxes,
+                    color="#666666")
+            ax.set_ylim(-1, 1)
+        for c in cmds:
+            a, b = s.days([c.start_ns, c.stop_ns])
+            ax.fill_between([a, max(b, a + 1e-4)], 0, c.sign * c.thrust_n * 1e3,
+                            color=PHASE_COLOURS.get(s.phase_at([c.t_ns])[0], "k"), step="pre", lw=0.8)
+        ax.axhline(0, color="k", lw=0.5)
+    if s.thrust:
+        present = set(s.phase_at([c.t_ns for c in s.thrust]))
+        _phase_legend(axes[0], present, loc="upper left")
+        lo, hi = s.days([s.epoch_ns, s.end_ns or max(c.stop_ns for c in s.thrust)])
+        axes[-1].set_xlim(lo, hi)
+    axes[-1].set_xlabel("time since epoch (days)")
+    return fig
+
+
+def _dv(plt, s: Series):
+    fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+    ax.set_title("Cumulative ΔV")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("ΔV (m/s)")
+    ax.grid(alpha=0.3)
+    if not len(s.stopped_t) and not len(s.tm.get("dv_used_m_s", [])):
+        _no_data(ax, "no burns")
+        return fig
+    _shade_phases(ax, s)
+    if len(s.stopped_t):
+        d = s.days(s.stopped_t)
+        cum = np.cumsum(s.stopped_dv)
+        end = s.days([s.end_ns])[0] if s.end_ns else d[-1]
+        ax.step(np.concatenate([[0.0], d, [end]]), np.concatenate([[0.0], cum, [cum[-1]]]), where="post",
+                color="k", lw=1.5, label="delivered (epg/sim/thruster, stopped burns)")
+    if len(s.tm.get("dv_used_m_s", [])):
+        ax.plot(s.days(s.tm["t_ns"]), s.tm["dv_used_m_s"], color="tab:orange", lw=1.0, ls="--",
+                label="commanded, onboard (telemetry)")
+    ax.axhline(PAPER["dv_m_s"], color="tab:purple", ls=":", lw=1.2, label=f"paper total {PAPER['dv_m_s']} m/s")
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def _soc(plt, s: Series):
+    fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
+    ax.set_title("Battery state of charge (telemetry)")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("SoC (%)")
+    ax.grid(alpha=0.3)
+    if not len(s.tm.get("soc", [])):
+        _no_data(ax, "no telemetry")
+        return fig
+    _shade_phases(ax, s)
+    soc = s.tm["soc"] * 100
+    ax.plot(s.days(s.tm["t_ns"]), soc, color="k", lw=0.5)
+    ax.set_ylim(max(0.0, float(soc.min()) - 5.0), 101)
+    _phase_legend(ax, set(s.phase_at(s.tm["t_ns"])), loc="lower left")
+    return fig
+
+
+def plot_all(s: Series, out_dir: pathlib.Path) -> list[tuple[str, pathlib.Path]]:
+    """Draw every figure as a PNG in ``out_dir``; returns (caption, path) pairs."""
+    plt = _mpl()
+    all_mask = np.ones(len(s.rel_t), dtype=bool)
+    prox = s.phase_at(s.rel_t) if len(s.rel_t) else np.array([], dtype=object)
+    prox_mask = np.isin(prox, PROXIMITY) if len(prox) else all_mask
+    near = bool(prox_mask.any())
+    near_title = ("Relative trajectory in the target's RSW frame: ellipse setup and circumnavigation" if near
+                  else "Relative trajectory in the target's RSW frame (proximity phases not reached)")
+    figures = [
+        ("trajectory_3d", "Relative trajectory, 3D (target RSW)",
+         lambda: _trajectory_3d(plt, s, prox_mask if near else all_mask, near_title if near else
+                                "Relative trajectory in the target's RSW frame (whole run)")),
+        ("trajectory_planes", "Relative trajectory, R–S, R–W, S–W planes",
+         lambda: _trajectory_planes(plt, s, prox_mask if near else all_mask, near_title if near else
+                                    "Relative trajectory in the target's RSW frame (whole run)")),
+        ("trajectory_full", "Relative trajectory over the whole run",
+         lambda: _trajectory_planes(plt, s, all_mask, "Relative trajectory in the target's RSW frame (whole run)")),
+        ("range", "Relative distance", lambda: _range(plt, s)),
+        ("delta_oe", "ΔOE against the desired values", lambda: _delta_oe(plt, s)),
+        ("thrust", "Thrust commands", lambda: _thrust(plt, s)),
+        ("delta_v", "Cumulative ΔV", lambda: _dv(plt, s)),
+        ("soc", "Battery state of charge", lambda: _soc(plt, s)),
+    ]
+    if not near:
+        figures = [f for f in figures if f[0] != "trajectory_full"]
+    out = []
+    for stem, caption, make in figures:
+        fig = make()
+        path = out_dir / f"{stem}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append((caption, path))
+    return out
+
+
+# ------------------------------------------------------------------------------ HTML
+def _table(rows, head) -> str:
+    cells = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{cells}</tr>{body}</table>"
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_fmt(x) for x in v)
+    if isinstance(v, dict):
+        return json.dumps(v)
+    return str(v)
+
+
+def write_report(log_path: str, out_dir) -> pathlib.Path:
+    """Write the PNGs and ``report.html`` (images embedded) for a log; returns the HTML path.
+
+    Without matplotlib the page holds the tables and a note, and a line goes to stderr.
+    """
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    s = load(str(log_path))
+    mine = minimal_summary(s)
+    ext, ext_err = external_summary(str(log_path))
+    notes = []
+    try:
+        images = plot_all(s, out)
+    except ReportUnavailable as exc:
+        images = []
+        notes.append(str(exc))
+        print(f"epg report: {exc}", file=sys.stderr)
+    if ext_err:
+        notes.append(ext_err)
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'>",
+        f"<title>EP-Gemini report: {html.escape(s.scenario_name)}</title>",
+        "<style>body{font-family:sans-serif;margin:2em;max-width:1200px}table{border-collapse:collapse;"
+        "margin:1em 0}td,th{border:1px solid #bbb;padding:4px 10px;text-align:left}th{background:#eee}"
+        "img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}.note{color:#a00}</style></head><body>",
+        f"<h1>EP-Gemini run report: {html.escape(s.scenario_name)}</h1>",
+        f"<p>log <code>{html.escape(str(log_path))}</code>; epoch {ns_to_iso(s.epoch_ns)}"
+        + (f", end {ns_to_iso(s.end_ns)}" if s.end_ns else "") + "</p>",
+    ]
+    parts += [f"<p class='note'>{html.escape(n)}</p>" for n in notes]
+    parts.append("<h2>This run beside the paper (AAS 23-296)</h2>")
+    parts.append(_table(_paper_rows(mine, ext), ("figure", "this run", "paper")))
+    parts.append("<h2>Summary</h2>")
+    table = ext if ext is not None else mine
+    src = "tools.summary.compute_summary" if ext is not None else "computed by the report from the log"
+    parts.append(f"<p>({src})</p>")
+    parts.append(_table([(k, _fmt(v)) for k, v in table.items()], ("quantity", "value")))
+    if s.phase_changes:
+        parts.append("<h2>Phase changes</h2>")
+        parts.append(_table([(ns_to_iso(t), f"{(t - s.epoch_ns) / NS_PER_DAY:.2f}", a, b, r)
+                             for t, a, b, r in s.phase_changes], ("time", "day", "from", "to", "reason")))
+    for caption, path in images:
+        data = base64.b64encode(path.read_bytes()).decode()
+        parts.append(f"<h2>{html.escape(caption)}</h2><img alt='{html.escape(caption)}' "
+                     f"src='data:image/png;base64,{data}'>")
+    parts.append("</body></html>")
+    page = out / "report.html"
+    page.write_text("\n".join(parts), encoding="utf-8")
+    return page
+
+
+# ------------------------------------------------------------------------------ Foxglove
+FOXGLOVE_POSE_TOPIC = "/foxglove/relative_pose"
+FOXGLOVE_PATH_TOPIC = "/foxglove/relative_trajectory"
+FOXGLOVE_FRAME = "target_rsw"
+_TS_SCHEMA = {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
+                                               "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
+_VEC = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
+_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
+_POSE = {"type": "object", "properties": {"position": _VEC, "orientation": _QUAT}}
+FOXGLOVE_SCHEMAS = {
+    "foxglove.PoseInFrame": {"title": "foxglove.PoseInFrame", "type": "object", "properties": {
+        "timestamp": _TS_SCHEMA, "frame_id": {"type": "string"}, "pose": _POSE}},
+    "foxglove.PosesInFrame": {"title": "foxglove.PosesInFrame", "type": "object", "properties": {
+        "timestamp": _TS_SCHEMA, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}}},
+}
+
+
+def _pose(r) -> dict:
+    return {"position": {"x": round(float(r[0]), 3), "y": round(float(r[1]), 3), "z": round(float(r[2]), 3)},
+            "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+
+
+TRAIL_NS = NS_PER_DAY // 2
+PATH_EVERY_NS = 3600 * 10**9
+
+
+def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: int = PATH_EVERY_NS):
+    """(topic, log_ns, JSON bytes) of the Foxglove channels: per RelativeStateMsg the chaser's
+    pose (position = chaser - target in the target RSW frame, metres, mm resolution: x = R,
+    y = S, z = W; identity orientation), and every ``path_every_ns`` the trajectory over the
+    last ``trail_ns`` (a trail, so the copy stays a few times the size of the log)."""
+    from collections import deque
+
+    from interfaces import codec
+    from tools.mcap_io import iter_raw
+
+    trail: deque = deque()
+    last_path = None
+    for topic, payload, log_ns, _ in iter_raw(log_path, [topics.RELATIVE]):
+        msg, _, _ = codec.decode(topic, payload)
+        ts = {"sec": msg.t_ns // 10**9, "nsec": msg.t_ns % 10**9}
+        trail.append((msg.t_ns, _pose(msg.r_chaser_target_rsw_m)))
+        while trail[0][0] < msg.t_ns - trail_ns:
+            trail.popleft()
+        yield FOXGLOVE_POSE_TOPIC, log_ns, json.dumps(
+            {"timestamp": ts, "frame_id": FOXGLOVE_FRAME, "pose": trail[-1][1]}, separators=(",", ":")).encode()
+        if last_path is not None and msg.t_ns - last_path < path_every_ns:
+            continue
+        last_path = msg.t_ns
+        yield FOXGLOVE_PATH_TOPIC, log_ns, json.dumps(
+            {"timestamp": ts, "frame_id": FOXGLOVE_FRAME, "poses": [p for _, p in trail]},
+            separators=(",", ":")).encode()
+
+
+def _foxglove_writer(path: str, manifest: dict | None):
+    """The log writer, able to add foreign (non-registry) JSON channels too."""
+    from tools.mcap_io import McapLogWriter
+
+    class FoxgloveWriter(McapLogWriter):
+        # Uses the writer's underlying mcap Writer so that only tools.mcap_io imports mcap.
+        def add_json_channel(self, topic: str, schema_name: str, schema_text: str) -> int:
+            sid = self._w.register_schema(schema_name, "jsonschema", schema_text.encode())
+            return self._w.register_channel(topic, "json", sid)
+
+        def write_json(self, channel_id: int, log_ns: int, payload: bytes, seq: int) -> None:
+            self._w.add_message(channel_id, log_time=log_ns, data=payload, publish_time=log_ns, sequence=seq)
+
+    return FoxgloveWriter(path, manifest)
+
+
+def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> dict:
+    """Copy of the log (every channel, manifest) plus the Foxglove channels; returns counts.
+
+    MCAP writing goes through :class:`tools.mcap_io.McapLogWriter` (the one MCAP module);
+    the Foxglove channels are JSON with the ``foxglove.*`` JSON Schemas.
+    """
+    import heapq
+
+    from tools.mcap_io import iter_raw, read_metadata
+
+    meta = read_metadata(log_path)
+    if pathlib.Path(out_path).resolve() == pathlib.Path(log_path).resolve():
+        raise ValueError("the Foxglove copy must not overwrite the log")
+    w = _foxglove_writer(str(out_path), meta.get("manifest"))
+    for name, data in meta.items():
+        if name != "manifest":
+            w.add_metadata(name, data)
+    fox_ids = {}
+    for topic, schema in ((FOXGLOVE_POSE_TOPIC, "foxglove.PoseInFrame"), (FOXGLOVE_PATH_TOPIC, "foxglove.PosesInFrame")):
+        fox_ids[topic] = w.add_json_channel(topic, schema, json.dumps(FOXGLOVE_SCHEMAS[schema]))
+    n_fox = 0
+    base = ((log_ns, 0, topic, payload) for topic, payload, log_ns, _ in iter_raw(log_path))
+    fox = ((log_ns, 1, topic, payload) for topic, log_ns, payload in foxglove_messages(log_path, trail_ns))
+    for log_ns, kind, topic, payload in heapq.merge(base, fox, key=lambda e: (e[0], e[1])):
+        if kind == 0:
+            w.write(topic, payload)
+        else:
+            w.write_json(fox_ids[topic], log_ns, payload, n_fox)
+            n_fox += 1
+    w.close()
+    return {"copied": sum(w.counts.values()), "foxglove": n_fox}
