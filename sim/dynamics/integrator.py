@@ -146,7 +146,7 @@ def _initial_step(t, y, f, rtol, atol, t_span, env):
 
 
 @nb.njit(cache=True)
-def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, env):
+def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h_first, env):
     """Integrate y' = derivative(t, y) from t0 to t1 (> t0).
 
     ``samp_t`` sorted sample times in [t0, t1] (``samp_order`` their original indices);
@@ -172,8 +172,11 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, e
     reg = 0
     if switches:
         reg = regime(t, y, codes, fp, eph)
-    h_abs = _initial_step(t, y, f, rtol, atol, t1 - t0, env)
-    nfev += 1
+    if h_first > 0.0:
+        h_abs = min(h_first, t1 - t0)
+    else:
+        h_abs = _initial_step(t, y, f, rtol, atol, t1 - t0, env)
+        nfev += 1
     rejected = False
     nsteps = 0
     nevents = 0

@@ -25,6 +25,7 @@ import numpy as np
 
 from interfaces.astro.constants import (AU_M, G0_M_S2, MU_MOON_M3_S2, MU_SUN_M3_S2,
                                         OMEGA_EARTH_RAD_S, R_SUN_M, WGS84_A_M, WGS84_F)
+from interfaces.astro.timescales import EarthOrientationTable
 from sim.environment.atmosphere import Nrlmsise00
 from sim.environment.context import EnvironmentContext
 from sim.environment.ephemeris import body_position
@@ -92,17 +93,20 @@ class Propagator:
     epoch_utc_ns : int
         Run epoch, POSIX UTC nanoseconds.
     physical : SpacecraftPhysical
+    eop : EarthOrientationTable, optional
+        UT1-UTC and polar motion (e.g. ``EarthOrientationTable.from_finals2000a(path)``);
+        default none: UT1 = UTC, no polar motion.
     """
 
     def __init__(self, force_model: dict, integrator: dict, epoch_utc_ns: int,
-                 physical: SpacecraftPhysical):
+                 physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None):
         if not isinstance(force_model, dict):
             raise ValueError("force_model: must be a mapping")
         if not isinstance(integrator, dict):
             raise ValueError("integrator: must be a mapping")
         self.physical = physical
         self.epoch_utc_ns = int(epoch_utc_ns)
-        self.env = EnvironmentContext(self.epoch_utc_ns)
+        self.env = EnvironmentContext(self.epoch_utc_ns, eop)
         _no_unknown(force_model, {"gravity", "drag", "srp", "third_body"}, "force_model")
         _no_unknown(integrator, {"rtol", "atol_m"}, "integrator")
         self.rtol = _number(integrator, "rtol", "integrator", lo=1e-15, hi=1e-3)
@@ -286,7 +290,7 @@ class Propagator:
                 seg_t = np.ascontiguousarray(st_sorted[sel])
                 seg_o = np.ascontiguousarray(order[sel])
                 y1, n1, n2, n3 = integrate(ta, y1, tb, seg_t, seg_o, samples, self.rtol, self.atol,
-                                           MAX_STEPS, env)
+                                           MAX_STEPS, self._first_step(y1), env)
                 nfev += n1
                 nsteps += n2
                 nev += n3
@@ -294,6 +298,15 @@ class Propagator:
         self.n_steps += int(nsteps)
         self.n_events += int(nev)
         return y1, samples
+
+    def _first_step(self, y: np.ndarray) -> float:
+        """First trial step (s): DOP853's local error scales as (h n)^9 r, so
+        h ~ K / n (tol / r)^(1/8); K = 2 calibrated on the validation orbit (accepted steps there
+        average ~150 s at rtol 1e-12, atol 1e-4 m), so a first step is rarely rejected. A function
+        of the call's own inputs only, so identical calls stay identical."""
+        rn = float(np.linalg.norm(y[:3]))
+        tol = self.atol[0] + self.rtol * rn
+        return 2.0 * np.sqrt(rn**3 / self.mu_m3_s2) * (tol / rn) ** 0.125
 
     def illumination(self, t_s: float, r_gcrf_m: np.ndarray) -> tuple[float, np.ndarray]:
         """Sunlit fraction (1 full sunlight, 0 umbra; conical shadow) and the unit vector from

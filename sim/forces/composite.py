@@ -12,16 +12,20 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from sim.environment.atmosphere import density_kg_m3, itrf_to_geodetic
-from sim.environment.earth_orientation import gcrf_to_itrf
-from sim.environment.ephemeris import body_position
-from sim.environment.shadow import boundary_g, regime as shadow_regime, sunlit_fraction
-from sim.forces.drag import accel_drag
-from sim.forces.gravity import accel_harmonic
-from sim.forces.j2 import accel_j2
-from sim.forces.srp import accel_srp
-from sim.forces.third_body import accel_third_body
-from sim.forces.thrust import accel_thrust
+from sim.forces._jit_cache import purge_if_sources_changed
+
+purge_if_sources_changed()
+
+from sim.environment.atmosphere import density_kg_m3, itrf_to_geodetic  # noqa: E402
+from sim.environment.earth_orientation import gcrf_to_itrf  # noqa: E402
+from sim.environment.ephemeris import body_position  # noqa: E402
+from sim.environment.shadow import boundary_g, regime as shadow_regime, sunlit_fraction  # noqa: E402
+from sim.forces.drag import accel_drag  # noqa: E402
+from sim.forces.gravity import accel_harmonic  # noqa: E402
+from sim.forces.j2 import accel_j2  # noqa: E402
+from sim.forces.srp import accel_srp  # noqa: E402
+from sim.forces.third_body import accel_third_body  # noqa: E402
+from sim.forces.thrust import accel_thrust  # noqa: E402
 
 # model codes
 M_J2 = 1

@@ -43,7 +43,18 @@ def oracle():
     sk.frametransform.disable_eop_time_warning()
     sk.spaceweather.init_from_bytes((_DATA / "sw_const_f150_ap15.csv").read_bytes())
     _STATE["sk"] = sk
+    _STATE["eop_path"] = eop
     return sk
+
+
+def eop_table():
+    """The finals2000A.all table satkit uses, for giving our propagator the same EOP."""
+    from interfaces.astro.timescales import EarthOrientationTable
+    if oracle() is None:
+        return None
+    if "eop" not in _STATE:
+        _STATE["eop"] = EarthOrientationTable.from_finals2000a(_STATE["eop_path"])
+    return _STATE["eop"]
 
 
 def propagate_full(state6: np.ndarray, days: float) -> np.ndarray:
