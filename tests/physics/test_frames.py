@@ -59,3 +59,19 @@ def test_rsw_matrix_orthonormal():
     m = frames.rsw_matrix([7e6, 0.0, 0.0], [0.0, 7.5e3, 10.0])
     assert np.allclose(m @ m.T, np.eye(3), atol=1e-15)
     assert np.allclose(m[0], [1, 0, 0]) and m[1, 1] > 0.99 and m[2, 2] > 0.99
+
+
+def test_with_eop_table_matches_c2t06a():
+    mjd = np.arange(60460.0, 60470.0)
+    eop = ts.EarthOrientationTable(mjd, -0.0201 - 0.0002 * (mjd - 60460.0),
+                                   np.full(10, 1.6e-7), np.full(10, 2.2e-6))
+    t = T0_NS + 43_200 * 10**9   # MJD 60462.5
+    u1, u2 = ts.utc_jd(t)
+    tt1, tt2 = erfa.taitt(*erfa.utctai(u1, u2))
+    ut1, ut2 = erfa.utcut1(u1, u2, -0.0206)
+    ref = erfa.c2t06a(tt1, tt2, ut1, ut2, 1.6e-7, 2.2e-6)
+    assert np.max(np.abs(frames.gcrf_to_itrf_matrix(t, eop) - ref)) < 1e-14
+    nodes = frames.EarthOrientationNodes(T0_NS, eop=eop)
+    r = np.array([6903009.9, 362496.3, 0.0])
+    # node scheme with DUT1 / polar motion interpolated: < 1 mm at 7000 km
+    assert np.linalg.norm((nodes.matrix(43_200.0) - ref) @ r) < 1e-3
