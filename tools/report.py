@@ -266,7 +266,7 @@ def _shade_phases(ax, s: Series) -> None:
         ax.axvspan(*s.days([a, b]), color=PHASE_COLOURS.get(p, "k"), alpha=0.08, lw=0)
 
 
-def _trajectory_planes(plt, s: Series, mask, title: str):
+def _trajectory_planes(plt, s: Series, mask, title: str, equal: bool = True):
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
     planes = [("R–S plane", 1, 0, "S, along-track (km)", "R, radial (km)"),
               ("R–W plane", 2, 0, "W, cross-track (km)", "R, radial (km)"),
@@ -287,7 +287,8 @@ def _trajectory_planes(plt, s: Series, mask, title: str):
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
-        ax.set_aspect("equal", adjustable="datalim")
+        if equal:  # true shape of the ellipse; far-range views use the space instead
+            ax.set_aspect("equal", adjustable="datalim")
     _phase_legend(axes[0], set(ph))
     fig.suptitle(title)
     return fig
@@ -453,9 +454,10 @@ def plot_all(s: Series, out_dir: pathlib.Path) -> list[tuple[str, pathlib.Path]]
                                 "Relative trajectory in the target's RSW frame (whole run)")),
         ("trajectory_planes", "Relative trajectory, R–S, R–W, S–W planes",
          lambda: _trajectory_planes(plt, s, prox_mask if near else all_mask, near_title if near else
-                                    "Relative trajectory in the target's RSW frame (whole run)")),
+                                    "Relative trajectory in the target's RSW frame (whole run)", equal=near)),
         ("trajectory_full", "Relative trajectory over the whole run",
-         lambda: _trajectory_planes(plt, s, all_mask, "Relative trajectory in the target's RSW frame (whole run)")),
+         lambda: _trajectory_planes(plt, s, all_mask, "Relative trajectory in the target's RSW frame (whole run)",
+                                    equal=False)),
         ("range", "Relative distance", lambda: _range(plt, s)),
         ("delta_oe", "ΔOE against the desired values", lambda: _delta_oe(plt, s)),
         ("thrust", "Thrust commands", lambda: _thrust(plt, s)),
