@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--wait-for", nargs="+", default=None, metavar="NAME",
                    help="wait for these processes (liveliness epg/alive/NAME) before replaying, and until they "
                         "leave (at most 60 s) before closing")
+    p.add_argument("--name", default="sim",
+                   help="liveliness name announced (default sim: the replay stands in for the simulator, so a "
+                        "live epg flight / epg ground starts on it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--verify", action="store_true",
                    help="re-fly a fresh component against the recorded inputs and compare every output")
@@ -109,7 +112,7 @@ def _replay(args, path: pathlib.Path) -> int:
     where = f"tcp/127.0.0.1:{args.port}"
     print(f"epg replay: {path} ({total} messages) as zenoh {mode} on {where}, "
           f"{'x' + format(args.rate, 'g') + ' real time' if args.rate else 'as fast as possible'}", file=sys.stderr)
-    with ZenohBus("replay", mode, args.port) as bus:
+    with ZenohBus(args.name, mode, args.port) as bus:
         bus.announce()
         names = set(args.wait_for or ())
         gone = threading.Event()
