@@ -5,7 +5,6 @@ Montenbruck & Gill (2000) eq. (3.37). Frame GCRF, SI.
 """
 from __future__ import annotations
 
-import math
 
 import numba as nb
 
