@@ -23,10 +23,7 @@ from interfaces.astro.frames import rsw_matrix
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
                                  ThrusterEventMsg, TruthStateMsg)
 from interfaces.timeutil import NS_PER_DAY
-try:  # INTERIM until the full propagator lands
-    from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
-except ImportError:
-    from sim.dynamics._interim_j2 import SpacecraftPhysical, ThrustSpec
+from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
 
 AXES = {"R": 0, "S": 1, "W": 2}
 SPACECRAFT = ("target", "chaser")

@@ -23,10 +23,7 @@ def rng_for(seed: int, consumer: str) -> np.random.Generator:
 def build_sim(scenario: Scenario):
     from sim.truth import TruthSimulator, physical
 
-    try:  # INTERIM until the full propagator lands
-        from sim.dynamics.propagator import Propagator
-    except ImportError:
-        from sim.dynamics._interim_j2 import Propagator
+    from sim.dynamics.propagator import Propagator
     d = scenario.data
     props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n))
              for n in ("target", "chaser")}
@@ -41,11 +38,7 @@ def build_participant(name: str, scenario: Scenario):
 
         return GroundSegment(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
     if name == "flight":
-        try:
-            from flight.controller import FlightController
-        except ImportError:  # INTERIM
-            from tools._interim_flight import LoggingFlight
+        from flight.controller import FlightController
 
-            return LoggingFlight(d, scenario.epoch_ns, rng_for(scenario.seed, "flight"))
         return FlightController(d, rng_for(scenario.seed, "flight"))
     raise ValueError(f"unknown participant {name!r}")

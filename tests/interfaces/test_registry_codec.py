@@ -68,10 +68,12 @@ def test_field_names_carry_units_or_are_dimensionless():
                      "kind", "burn_id", "axis", "sign", "block", "station", "theory", "ex", "ey", "sigma",
                      "n_fixes", "frame_seq", "accepted", "phase", "soc", "delta_e", "delta_ex", "delta_ey",
                      "have_uplink", "from_phase", "to_phase", "n_burns", "detail", "source", "severity",
-                     "event_id", "text", "sunlit_fraction", "steps"}
+                     "event_id", "text", "sunlit_fraction", "steps", "firing_inhibited"}
     for cls in registry.all_types().values():
         for f in dataclasses.fields(cls):
-            assert f.name in dimensionless or f.name.endswith(units), f"{cls.__name__}.{f.name}: no unit in the name"
+            counter = f.name.startswith("n_")  # counts are dimensionless by construction
+            assert f.name in dimensionless or counter or f.name.endswith(units), \
+                f"{cls.__name__}.{f.name}: no unit in the name"
 
 
 def test_nan_is_refused_loudly():
