@@ -202,9 +202,19 @@ def _paper_rows(mine: dict, ext_summary: dict | None = None) -> list[tuple[str, 
 
 
 def external_summary(log_path: str) -> tuple[dict | None, str | None]:
-    """``tools.summary.compute_summary`` if that module exists: (summary, error text)."""
+    """``tools.summary.compute_summary`` if that module exists: (summary, error text).
+
+    A ``summary.json`` beside the log, newer than it (``epg run`` writes one just before
+    the report), is used instead of computing the summary again.
+    """
     if importlib.util.find_spec("tools.summary") is None:
         return None, None
+    cached = pathlib.Path(log_path).with_name("summary.json")
+    try:
+        if cached.stat().st_mtime >= pathlib.Path(log_path).stat().st_mtime:
+            return dict(json.loads(cached.read_text())), None
+    except (OSError, ValueError):
+        pass
     try:
         from tools.summary import compute_summary
 
