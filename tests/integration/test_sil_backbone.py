@@ -81,8 +81,10 @@ def test_killing_the_recorder_stops_the_run_naming_it(tmp_path):
                          cwd=tmp_path)
     try:
         pid = None
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while pid is None and time.monotonic() < deadline:
+            if p.poll() is not None:
+                pytest.fail(f"epg run ended before the recorder could be killed: {p.communicate()[1]}")
             out = subprocess.run(["pgrep", "-f", f"tools.cli record .*{tmp_path}"], capture_output=True, text=True)
             pid = int(out.stdout.split()[0]) if out.stdout.strip() else None
             time.sleep(0.2)
