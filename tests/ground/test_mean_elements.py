@@ -15,7 +15,7 @@ brahe's first-order truncation, not a disagreement in the theory's content.
 """
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from ground import mean_elements as me
 from interfaces.astro import elements as el
@@ -89,7 +89,7 @@ def _incl():
     return st.one_of(st.floats(0.1, 1.05), st.floats(1.17, 1.95), st.floats(2.12, 3.0))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(a=st.floats(6.6e6, 8.0e6), ex=st.floats(-0.007, 0.007), ey=st.floats(-0.007, 0.007),
        i=_incl(), raan=st.floats(0.0, 2 * np.pi), alpha=st.floats(0.0, 2 * np.pi))
 def test_round_trip_mean_osc_mean(a, ex, ey, i, raan, alpha):

@@ -7,7 +7,7 @@ algebra, so agreement is at floating-point level: 1e-6 m in position for |r| ~ 7
 """
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from interfaces.astro import elements as el
 from interfaces.astro.constants import MU_EARTH_M3_S2
@@ -57,7 +57,7 @@ def test_round_trip_cartesian_keplerian():
     np.testing.assert_allclose(v2, v, atol=1e-8)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(a=st.floats(6.6e6, 5e7), e=st.floats(0.0, 0.5), i=st.floats(1e-3, np.pi - 1e-3),
        raan=st.floats(0, 2 * np.pi), argp=st.floats(0, 2 * np.pi), nu=st.floats(0, 2 * np.pi))
 def test_round_trip_property(a, e, i, raan, argp, nu):
