@@ -31,7 +31,7 @@ import numpy as np
 from flight import phases
 from flight.battery import Battery, BatteryParams
 from flight.blocks import e_cor, i_cor, raan_cor, u_cor
-from flight.blocks.common import BurnIntent, along_track_seconds_for_da, along_track_step
+from flight.blocks.common import BurnIntent, along_track_seconds_for_da, along_track_seconds_for_de, along_track_step
 from flight.onboard_state import OnboardState
 from flight.orbit import TWO_PI, mean_motion, secular_rates
 from flight.phases import Phase, PhaseMachine
@@ -107,7 +107,7 @@ class FlightController:
     def reset(self, t_ns: int) -> None:
         self.t_ns = t_ns
         self.separation_ns = t_ns
-        self.nav = OnboardState(self.stale_limit_s, self.epoch_ns)
+        self.nav = OnboardState(self.stale_limit_s, self.epoch_ns, self.data["gnss"]["rate_s"])
         self.battery = Battery(self.bparams, t_ns)
         self.sched = FiringScheduler(self.max_firing_s, self.charging_orbits, self.bparams.min_soc)
         self.machine = PhaseMachine(t_ns)
@@ -124,15 +124,13 @@ class FlightController:
         self.stale_reported = False
         self.next_tm_ns = t_ns
         self.sub = ""               # sub-step inside the phase
-        self.hold_da_m = 0.0
-        self.y_goal_m = 0.0
-        self.raise_ns: int | None = None
-        self.raan_end_plan_ns: int | None = None
+        self.transfer: u_cor.AlongTrackTransfer | None = None
         self.queue: list[BurnIntent] = []
         self.wake_hint_ns: int | None = None
         self.last_plan_fail_ns: int | None = None
         self.paper_op = 1
         self.e_ref_ns = t_ns
+        self.tm_now = False
 
     def on_message(self, msg) -> None:
         if isinstance(msg, GnssFixMsg):
@@ -154,7 +152,8 @@ class FlightController:
         self._phase_logic(t_ns, out)
         if self.machine.may_fire and not self.nav.stale(t_ns) and self.nav.fix is not None:
             self._maybe_fire(t_ns, out)
-        if t_ns >= self.next_tm_ns or any(isinstance(m, (PhaseChangeMsg, ThrustCommandMsg)) for m in out):
+        if self.tm_now or t_ns >= self.next_tm_ns or any(isinstance(m, (PhaseChangeMsg, ThrustCommandMsg)) for m in out):
+            self.tm_now = False
             out.append(self._telemetry(t_ns))
             self.next_tm_ns = t_ns + int(self.g["telemetry_interval_s"] * NS_PER_S)
         return out
@@ -229,6 +228,7 @@ class FlightController:
         ph = self.machine.phase.value
         self.dv_by_phase[ph] = self.dv_by_phase.get(ph, 0.0) + (dv_m_s if dv_m_s > 0 else accel * dur)
         self.n_burns += 1
+        self.tm_now = True
         for bid, r in list(self.commanded.items()):
             if r is req:
                 del self.commanded[bid]
@@ -284,6 +284,8 @@ class FlightController:
         self.sub = ""
         self.queue = []
         self.wake_hint_ns = None
+        if to is not Phase.RAAN:
+            self.transfer = None
 
     def _phase_logic(self, t_ns: int, out: list) -> None:
         ph = self.machine.phase
@@ -292,17 +294,19 @@ class FlightController:
             why = phases.commissioning_done(t_ns, self.separation_ns, self.commissioning_s, fresh)
             if why:
                 rel = self._rel(t_ns)
-                self.y_goal_m = math.copysign(self.g["approach_reserve_km"] * 1e3, rel.along_track_m)
-                dur = self.g["raan_phase_days"] * 86400.0
-                self.hold_da_m = raan_cor.hold_level_m(rel, self.y_goal_m, dur, self._slope(rel),
-                                                       self.g["max_hold_offset_km"] * 1e3)
-                self.raan_end_plan_ns = t_ns + int(dur * NS_PER_S)
-                self.sub = "series"
-                self._go(Phase.RAAN, t_ns, why + f"; hold Delta a {self.hold_da_m / 1e3:+.3f} km for "
+                y_goal = math.copysign(self.g["approach_reserve_km"] * 1e3, rel.along_track_m)
+                dur_max = self.g["raan_phase_days"] * 86400.0
+                lead_s = self.g["setup_lead_days"] * 86400.0
+                hold, dur = raan_cor.plan_hold(
+                    rel, y_goal, dur_max, self._slope(rel), self.g["max_hold_offset_km"] * 1e3, self._da_star(rel),
+                    lambda coast_s: self._e_need(rel, t_ns, t_ns + int((coast_s + lead_s) * NS_PER_S)),
+                    mean_motion(rel.a_m))
+                self.transfer = u_cor.AlongTrackTransfer("raan_cor", y_goal, dur, self.g["max_hold_offset_km"] * 1e3,
+                                                         start_ns=t_ns)
+                self._go(Phase.RAAN, t_ns, why + f"; hold Delta a {hold / 1e3:+.3f} km for "
                          f"{dur / 86400:.1f} d to bring the along-track offset {rel.along_track_m / 1e3:+.0f} km to "
-                         f"{self.y_goal_m / 1e3:+.0f} km and Delta Omega {math.degrees(rel.draan_rad):+.4f} deg to ~0", out)
-                self.sub = "series"
-        elif ph is Phase.APPROACH and fresh and not self.commanded:
+                         f"{y_goal / 1e3:+.0f} km and Delta Omega {math.degrees(rel.draan_rad):+.4f} deg to ~0", out)
+        elif ph is Phase.APPROACH and fresh and not self.commanded and (self.transfer is None or self.transfer.done):
             rel = self._rel(t_ns)
             why = phases.approach_done(rel.along_track_m, rel.da_m - self._da_star(rel), self.approach_distance_m,
                                        self.g["da_tol_m"] * 2)
@@ -310,7 +314,8 @@ class FlightController:
                 self._go(Phase.ELLIPSE_SETUP, t_ns, why, out)
                 self.sub = "i"
                 self.e_ref_ns = t_ns + int(self.g["setup_days"] * DAY_NS)
-        elif ph is Phase.ELLIPSE_SETUP and fresh and not self.commanded and not self.queue:
+        elif (ph is Phase.ELLIPSE_SETUP and fresh and not self.commanded and not self.queue
+              and (self.transfer is None or self.transfer.done)):
             rel = self._rel(t_ns)
             nx, ny = i_cor.i_vector_error(rel, self.desired, self.g["fix_raan_in_i_cor"])
             ex, ey = self._e_need(rel, t_ns, self.e_ref_ns)
@@ -330,48 +335,36 @@ class FlightController:
         mn_da = max(mn, along_track_seconds_for_da(self.g["da_tol_m"], acc, n))
         i_tol = math.radians(self.g["i_tol_deg"])
         da_star = self._da_star(rel)
+        slope = self._slope(rel)
         lead_ns = int(self.g["setup_lead_days"] * DAY_NS)
+
+        def transfer_step(tr: u_cor.AlongTrackTransfer, e_need):
+            it, hint = tr.step(rel, t_ns, da_star, e_need, acc, n, mx, mn, mn_da, self.charging_orbits, slope)
+            self.wake_hint_ns = hint
+            return it
+
         if ph is Phase.RAAN:
-            t_ref = (self.raan_end_plan_ns or t_ns) + lead_ns
-            e_need = self._e_need(rel, t_ns, t_ref)
-            if self.sub == "series":
-                it = along_track_step("raan_cor", self.hold_da_m, rel.da_m, e_need, acc, n, mx, mn,
-                                      note="series to hold level")
-                if it is not None and abs(self.hold_da_m - rel.da_m) > 200.0:
-                    return it
-                self.sub = "hold"
-            if self.sub == "hold":
-                period = TWO_PI / n
-                per_burn = 2.0 * acc * mx / n
-                cycle = (self.charging_orbits + 1.0) * period + mx
-                t_r = raan_cor.raise_start_ns(rel, t_ns, self.y_goal_m, da_star, per_burn, cycle, self._slope(rel))
-                self.raise_ns = t_r
-                self.raan_end_plan_ns = t_r + int(cycle * NS_PER_S * max(1, math.ceil(abs(da_star - rel.da_m) / per_burn)))
-                if t_ns < t_r - int(period * NS_PER_S):
-                    self.wake_hint_ns = t_r - int(period * NS_PER_S)
-                    return None
-                self.wake_hint_ns = None
-                self.sub = "reverse"
-                it = along_track_step("raan_cor", da_star, rel.da_m, e_need, acc, n, mx, mn,
-                                      note="reversed series", not_before_ns=t_r - int(0.5 * period * NS_PER_S))
-                return it
-            if self.sub == "reverse":
-                it = along_track_step("raan_cor", da_star, rel.da_m, e_need, acc, n, mx, mn_da, note="reversed series")
-                if it is None:
-                    self._go(Phase.APPROACH, t_ns,
-                             f"RAAN corrected: Delta Omega {math.degrees(rel.draan_rad):+.4f} deg, Delta a "
-                             f"{rel.da_m:+.1f} m, along-track {rel.along_track_m / 1e3:+.1f} km", out)
-                return it
-            return None
+            tr = self.transfer
+            t_ref = (tr.end_plan_ns or t_ns) + lead_ns
+            it = transfer_step(tr, self._e_need(rel, t_ns, t_ref))
+            if tr.done:
+                e_need = self._e_need(rel, t_ns, t_ns + lead_ns)
+                self._go(Phase.APPROACH, t_ns,
+                         f"RAAN corrected: Delta Omega {math.degrees(rel.draan_rad):+.4f} deg, Delta a "
+                         f"{rel.da_m:+.1f} m, along-track {rel.along_track_m / 1e3:+.1f} km; e-vector "
+                         f"({rel.dex:+.2e}, {rel.dey:+.2e}), still to go ({e_need[0]:+.2e}, {e_need[1]:+.2e})", out)
+            return it
         if ph is Phase.APPROACH:
             e_need = self._e_need(rel, t_ns, t_ns + lead_ns)
-            slope = self._slope(rel)
-            y_goal = math.copysign(min(self.g["approach_reserve_km"] * 1e3, 0.8 * self.approach_distance_m),
-                                   rel.along_track_m)
-            goal = u_cor.da_goal_m(rel, da_star, y_goal, self.g["approach_days"] * 86400.0, slope,
-                                   0.2 * self.approach_distance_m if abs(rel.along_track_m) < self.approach_distance_m
-                                   else 0.0, 2000.0)
-            return along_track_step("u_cor", goal, rel.da_m, e_need, acc, n, mx, mn_da)
+            if self.transfer is None or self.transfer.done:
+                if abs(rel.along_track_m) >= self.approach_distance_m:
+                    y_goal = math.copysign(min(self.g["approach_reserve_km"] * 1e3, 0.8 * self.approach_distance_m),
+                                           rel.along_track_m)
+                    self.transfer = u_cor.AlongTrackTransfer("u_cor", y_goal, self.g["approach_days"] * 86400.0,
+                                                             self.g["max_hold_offset_km"] * 1e3)
+                else:   # inside the distance: only Delta a to its drift-free value
+                    return along_track_step("u_cor", da_star, rel.da_m, e_need, acc, n, mx, mn_da)
+            return transfer_step(self.transfer, e_need)
         if ph is Phase.ELLIPSE_SETUP:
             if self.queue:
                 return self.queue.pop(0)
@@ -380,29 +373,26 @@ class FlightController:
                 if it is not None:
                     return it
                 self.sub = "e"
-            # e_cor with along-track centring folded into the Delta a goal
             e_need = self._e_need(rel, t_ns, self.e_ref_ns)
-            slope = self._slope(rel)
-            goal = u_cor.da_goal_m(rel, da_star, 0.0, self.g["centring_days"] * 86400.0, slope,
-                                   self.g["centre_tol_km"] * 1e3 * 0.5, 300.0)
-            it = along_track_step("e_cor", goal, rel.da_m, e_need, acc, n, mx, mn_da, note="e_cor / centring")
-            if it is not None:
-                return it
-            if math.hypot(*e_need) > self.g["e_tol"]:
-                first = -1 if rel.along_track_m < 0 else 1
-                if self.g["e_cor_mode"] == "paper":
-                    ops = e_cor.paper_operation(e_need, self.paper_op, acc, n, rel.a_m, mx)
-                    self.paper_op = 2 if self.paper_op == 1 else 1
-                    if ops:
-                        self.queue = ops[1:]
-                        return ops[0]
-                else:
-                    it = e_cor.pair_first(e_need, first, acc, n, rel.a_m, mx, mn)
-                    if it is not None:
-                        return it
+            if self.transfer is not None and not self.transfer.done:
+                return transfer_step(self.transfer, e_need)
+            # between e_cor rounds: i-vector drift, Delta a trim, or the next round
             nx, ny = i_cor.i_vector_error(rel, self.desired, self.g["fix_raan_in_i_cor"])
             if math.hypot(nx, ny) > i_tol:
                 return i_cor.step(rel, self.desired, acc, n, mx, mn, self.g["fix_raan_in_i_cor"], tol_rad=0.5 * i_tol)
+            e_err = math.hypot(*e_need)
+            y = rel.along_track_m
+            if e_err <= self.g["e_tol"] and abs(y) <= self.g["centre_tol_km"] * 1e3:
+                return along_track_step("e_cor", da_star, rel.da_m, e_need, acc, n, mx, mn_da, note="Delta a trim")
+            if self.g["e_cor_mode"] == "paper" and e_err > self.g["e_tol"]:
+                ops = e_cor.paper_operation(e_need, 1 if y < 0 else 2, acc, n, rel.a_m, mx)
+                if ops:
+                    self.queue = ops[1:]
+                    return ops[0]
+            half = along_track_seconds_for_de(0.5 * e_err, acc, n, rel.a_m, mx) if e_err > self.g["e_tol"] else 0.0
+            self.transfer = u_cor.AlongTrackTransfer("e_cor", 0.0, self.g["centring_days"] * 86400.0, 300.0,
+                                                     min_first_da_m=2.0 * acc * half / n)
+            return transfer_step(self.transfer, e_need)
         return None
 
     def _maybe_fire(self, t_ns: int, out: list) -> None:

@@ -9,6 +9,8 @@
 - From its own GNSS fixes: the current argument of latitude and its rate, to put burns at
   given orbit locations (nodes, apsides of the relative e-vector, quarter orbits).
 - Data older than ``stale_limit_s`` (several missed uplinks) is *stale*: no firing.
+- The ground fits each contact's whole arc of fixes: a chaser estimate whose arc contains a
+  firing is not used (the onboard estimate, propagated through the firing, is kept).
 Every quantity has an explicit "not yet" state (``None``) until its first input arrives.
 """
 from __future__ import annotations
@@ -70,8 +72,11 @@ def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanSt
 class OnboardState:
     """Onboard navigation knowledge (mean elements + own orbit position)."""
 
-    def __init__(self, stale_limit_s: float, scenario_epoch_ns: int = 0) -> None:
+    def __init__(self, stale_limit_s: float, scenario_epoch_ns: int = 0, gnss_rate_s: float = 60.0) -> None:
         self.stale_limit_s = stale_limit_s
+        self.gnss_rate_s = gnss_rate_s
+        self.n_chaser_skipped = 0
+        self.last_update_skipped = False
         self.scenario_epoch_ns = scenario_epoch_ns
         self.target: MeanState | None = None
         self.chaser: MeanState | None = None
@@ -87,9 +92,20 @@ class OnboardState:
         t, st = mean_state_from_payload(payload["target"], self.scenario_epoch_ns)
         c, sc = mean_state_from_payload(payload["chaser"], self.scenario_epoch_ns)
         self.target, self.sigma_target = t, st
-        self.chaser, self.sigma_chaser = c, sc
-        self.burns = [b for b in self.burns if b.stop_ns > c.t_ns]
         self.n_uplinks += 1
+        # The ground fits one mean-element set to the fixes of the whole arc since the last
+        # contact: if a firing happened inside that arc, the fit mixes the orbits before and
+        # after it. Keep the onboard chaser estimate (propagated through its firings) then.
+        n_fixes = payload["chaser"].get("n_fixes")
+        arc_s = (n_fixes * self.gnss_rate_s if n_fixes else self.stale_limit_s) + 2 * self.gnss_rate_s
+        arc0 = c.t_ns - int(arc_s * 1e9)
+        if self.chaser is not None and any(b.start_ns < c.t_ns and b.stop_ns > arc0 for b in self.burns):
+            self.n_chaser_skipped += 1
+            self.last_update_skipped = True
+            return
+        self.last_update_skipped = False
+        self.chaser, self.sigma_chaser = c, sc
+        self.burns = [b for b in self.burns if b.stop_ns > c.t_ns - int(self.stale_limit_s * 1e9)]
 
     def add_burn(self, start_ns: int, stop_ns: int, axis: str, accel_m_s2: float) -> None:
         self.burns.append(ExecutedBurn(start_ns, stop_ns, axis, accel_m_s2))
@@ -110,7 +126,10 @@ class OnboardState:
     def data_age_s(self, t_ns: int) -> float:
         if not self.have_elements:
             return math.inf
-        return (t_ns - min(self.target.t_ns, self.chaser.t_ns)) * 1e-9
+        return (t_ns - self.target.t_ns) * 1e-9
+
+    def chaser_age_s(self, t_ns: int) -> float:
+        return math.inf if self.chaser is None else (t_ns - self.chaser.t_ns) * 1e-9
 
     def stale(self, t_ns: int) -> bool:
         return self.data_age_s(t_ns) > self.stale_limit_s
@@ -122,7 +141,7 @@ class OnboardState:
         s = self.chaser
         for b in self.burns:
             if b.stop_ns <= s.t_ns or b.start_ns >= t_ns:
-                continue
+                continue  # before the estimate's epoch (already in it) or not yet flown
             start = max(b.start_ns, s.t_ns)
             stop = min(b.stop_ns, t_ns)
             s = apply_burn(propagate(s, start), start, stop, b.accel_m_s2, b.axis)

@@ -76,7 +76,7 @@ def mean_motion(a_m: float, mu: float = MU_EARTH_M3_S2) -> float:
 
 
 def burn_effect(a_m: float, i_rad: float, u_start_rad: float, duration_s: float, accel_m_s2: float,
-                axis: str, mu: float = MU_EARTH_M3_S2) -> dict:
+                axis: str, mu: float = MU_EARTH_M3_S2, ex: float = 0.0, ey: float = 0.0) -> dict:
     """Change of mean elements by a constant-acceleration arc (near-circular Gauss equations).
 
     The thrust ``accel_m_s2`` (signed) acts along ``axis`` (R, S or W of the chaser's RSW
@@ -98,7 +98,9 @@ def burn_effect(a_m: float, i_rad: float, u_start_rad: float, duration_s: float,
     out = {"da_m": 0.0, "dex": 0.0, "dey": 0.0, "di_rad": 0.0, "draan_rad": 0.0, "du_rad": 0.0,
            "dv_m_s": abs(f) * duration_s}
     if axis == "S":
-        out["da_m"] = 2.0 * f * duration_s / n
+        # da/dt = (2 a^2 / h)(p / r) a_s ~ (2 / n)(1 + e cos(nu)) a_s: first order in e
+        e_term = (ex * (s2 - s1) - ey * (c2 - c1)) / n
+        out["da_m"] = 2.0 * f * (duration_s + e_term) / n
         out["dex"] = 2.0 * f / (v * n) * (s2 - s1)
         out["dey"] = 2.0 * f / (v * n) * (c1 - c2)
     elif axis == "R":
@@ -125,7 +127,8 @@ def apply_burn(s: MeanState, start_ns: int, stop_ns: int, accel_m_s2: float, axi
     if s.t_ns != start_ns:
         s = propagate(s, start_ns)
     dur = (stop_ns - start_ns) * 1e-9
-    d = burn_effect(s.a_m, s.i_rad, s.u_rad if u_start_rad is None else u_start_rad, dur, accel_m_s2, axis)
+    d = burn_effect(s.a_m, s.i_rad, s.u_rad if u_start_rad is None else u_start_rad, dur, accel_m_s2, axis,
+                    ex=s.ex, ey=s.ey)
     mid = replace(s, a_m=s.a_m + 0.5 * d["da_m"])
     p = propagate(mid, stop_ns)
     return MeanState(stop_ns, s.a_m + d["da_m"], p.ex + d["dex"], p.ey + d["dey"], s.i_rad + d["di_rad"],

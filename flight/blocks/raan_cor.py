@@ -47,3 +47,43 @@ def raise_start_ns(rel: Relative, now_ns: int, y_goal_m: float, da_final_m: floa
         return now_ns
     dt = (y_goal_m - rel.along_track_m - y_series) / rate_now
     return now_ns + int(max(0.0, dt) * 1e9)
+
+
+def coast_duration_s(rel: Relative, y_goal_m: float, hold_da_m: float, slope_1_s: float) -> float:
+    """Coast time (s) at ``hold_da_m`` that brings the along-track offset to ``y_goal_m`` (inf if never)."""
+    rate = rel.drift_m_s + slope_1_s * (hold_da_m - rel.da_m)
+    dy = y_goal_m - rel.along_track_m
+    if rate == 0 or dy / rate <= 0:
+        return math.inf
+    return dy / rate
+
+
+def plan_hold(rel: Relative, y_goal_m: float, max_duration_s: float, slope_1_s: float, max_offset_m: float,
+              da_final_m: float, e_need_after, n_rad_s: float, arc_efficiency: float = 0.96,
+              step_m: float = 25.0) -> tuple[float, float]:
+    """Hold level and coast time for the RAAN phase, doing double duty on the e-vector.
+
+    The along-track firings of the series (to the hold level and back) change the relative
+    e-vector by up to ``2 dv / v`` (times the arc efficiency), with ``dv = n |da| / 2``. The
+    shallowest hold that reaches ``y_goal_m`` within ``max_duration_s`` is the cheapest in
+    delta-v; if its firings cannot also build the e-vector change still needed at the end
+    (``e_need_after(T)``: the vector, for a coast of T seconds), a deeper hold is chosen: the
+    e_cor delta-v it saves is more than the extra along-track delta-v, and the phase is shorter.
+    Returns ``(hold_da_m, coast_s)``.
+    """
+    h0 = hold_level_m(rel, y_goal_m, max_duration_s, slope_1_s, max_offset_m)
+    sign = math.copysign(1.0, h0 - da_final_m) if h0 != da_final_m else -1.0
+    v = n_rad_s * rel.a_m
+    h = h0
+    best = (h0, min(max_duration_s, coast_duration_s(rel, y_goal_m, h0, slope_1_s)))
+    while abs(h - da_final_m) <= max_offset_m:
+        t = coast_duration_s(rel, y_goal_m, h, slope_1_s)
+        if math.isfinite(t) and t <= max_duration_s * 1.0001:
+            dv = 0.5 * n_rad_s * (abs(h - rel.da_m) + abs(da_final_m - h))
+            cap = 2.0 * dv / v * arc_efficiency
+            need = math.hypot(*e_need_after(t))
+            best = (h, t)
+            if cap >= need:
+                return best
+        h += sign * step_m
+    return best

@@ -115,6 +115,7 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
     t = epoch
     step = 60 * S
     inbox: list = []
+    arc_a: list[float] = []
     while t < end:
         t_next = t + step
         # --- truth over (t, t_next]: burns in 10-s pieces
@@ -133,7 +134,7 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
                     h = min(hi, sub + 10 * S)
                     dur = (h - sub) / S
                     acc = burn.sign * burn.thrust_n / mass
-                    e_ = burn_effect(cha.a_m, cha.i_rad, cha.u_rad, dur, acc, burn.axis)
+                    e_ = burn_effect(cha.a_m, cha.i_rad, cha.u_rad, dur, acc, burn.axis, ex=cha.ex, ey=cha.ey)
                     cha = propagate(cha, h)
                     cha = MeanState(h, cha.a_m + e_["da_m"], cha.ex + e_["dex"], cha.ey + e_["dey"],
                                     cha.i_rad + e_["di_rad"], cha.raan_rad + e_["draan_rad"], cha.u_rad + e_["du_rad"])
@@ -169,13 +170,19 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
         inbox.append(IlluminationMsg(t, lit, tuple(sun), (0.0, 0.0, 1.0)))
         # --- ground
         urgent = False
+        arc_a.append(cha.a_m)
         if t >= next_contact:
             noisy = {}
             for name, s in (("target", tgt), ("chaser", cha)):
                 vals = [s.a_m, s.ex, s.ey, s.i_rad, s.raan_rad, s.u_rad]
+                if name == "chaser":   # the ground fits the whole arc: a firing inside it blurs a
+                    vals[0] = float(np.mean(arc_a))
                 vals = [x + rng.normal(0, sg) for x, sg in zip(vals, SIGMA)]
                 noisy[name] = {"epoch_t_s": (t - epoch) / S, **dict(zip(("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad"), vals)),
                                "sigma": dict(zip(("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad"), SIGMA))}
+            for name in noisy:
+                noisy[name]["n_fixes"] = len(arc_a)
+            arc_a = []
             pending_uplinks.append((t + 600 * S, noisy))
             next_contact = t + int(rng.uniform(155, 195) * 60 * S)
         for (tu, pl) in list(pending_uplinks):
