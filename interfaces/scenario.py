@@ -277,9 +277,32 @@ class Scenario:
                 raise ScenarioError(f"--seed: must be >= 0, got {seed}")
             data["scenario"]["seed"] = int(seed)
         text = self.text
-        if days is not None or seed is not None:
-            text += f"\n# overrides from the command line: days={days} seed={seed}\n"
+        for key, value in (("duration_days", days), ("seed", seed)):
+            if value is not None:
+                text = _replace_scenario_value(text, key, repr(float(value)) if key == "duration_days" else str(int(value)))
+        # the text must stay the exact scenario that runs (the manifest stores it; replay parses it)
+        if parse(text, self.path, self.kind).data != data:
+            raise ScenarioError(f"{self.path}: cannot apply --days/--seed to the scenario text")
         return Scenario(self.path, text, data, self.kind)
+
+
+def _replace_scenario_value(text: str, key: str, value: str) -> str:
+    """Replace ``key: value`` inside the top-level ``scenario:`` section, keeping comments."""
+    import re
+
+    lines = text.splitlines(keepends=True)
+    inside = False
+    for k, line in enumerate(lines):
+        if re.match(r"^scenario:\s*(#.*)?$", line):
+            inside = True
+            continue
+        if inside and re.match(r"^\S", line):
+            break
+        m = re.match(rf"^(\s+{key}:\s*)([^#\s]+)(.*)$", line.rstrip("\n")) if inside else None
+        if m:
+            lines[k] = f"{m.group(1)}{value}  # set on the command line (the file says {m.group(2)})\n"
+            return "".join(lines)
+    raise ScenarioError(f"scenario.{key}: not found in the scenario text")
 
 
 def parse(text: str, path: str = "<string>", kind: str | None = None) -> Scenario:

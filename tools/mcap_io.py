@@ -70,6 +70,15 @@ class McapLogWriter:
         if self.last_log_ns is None or t_ns > self.last_log_ns:
             self.last_log_ns = t_ns
 
+    def add_json_channel(self, topic: str, schema_name: str, schema_text: str) -> int:
+        """A channel outside the registry (e.g. Foxglove's own schemas); returns its id."""
+        sid = self._w.register_schema(schema_name, "jsonschema", schema_text.encode())
+        return self._w.register_channel(topic, "json", sid)
+
+    def write_json(self, channel_id: int, log_ns: int, payload: bytes, seq: int = 0) -> None:
+        """A message on a channel from :meth:`add_json_channel` (log and publish time = ``log_ns``)."""
+        self._w.add_message(channel_id, log_time=log_ns, data=payload, publish_time=log_ns, sequence=seq)
+
     def add_metadata(self, name: str, data: dict) -> None:
         self._w.add_metadata(name, {k: v if isinstance(v, str) else json.dumps(v) for k, v in data.items()})
 
@@ -92,10 +101,13 @@ def _reader(fh):
 
 def iter_raw(path: str, topics: list[str] | None = None, start_ns: int | None = None,
              end_ns: int | None = None) -> Iterator[tuple[str, bytes, int, int]]:
-    """(topic, payload, log_time_ns, publish_time_ns) in log-time order (recorded order for ties)."""
+    """(topic, payload, log_time_ns, publish_time_ns) in log-time order (recorded order for ties).
+
+    ``start_ns`` inclusive, ``end_ns`` exclusive (simulated UTC ns).
+    """
     with open(path, "rb") as fh:
         r = _reader(fh)
-        for _, channel, message in r.iter_messages(topics=topics, start_time=start_ns, end_time=end_ns,
+        for _, channel, message in r.iter_messages(topics=topics, starting_at=start_ns, ending_before=end_ns,
                                                    log_time_order=True):
             yield channel.topic, message.data, message.log_time, message.publish_time
 

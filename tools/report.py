@@ -609,19 +609,10 @@ def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: in
 
 
 def _foxglove_writer(path: str, manifest: dict | None):
-    """The log writer, able to add foreign (non-registry) JSON channels too."""
+    """The log writer (it can add foreign, non-registry JSON channels too)."""
     from tools.mcap_io import McapLogWriter
 
-    class FoxgloveWriter(McapLogWriter):
-        # Uses the writer's underlying mcap Writer so that only tools.mcap_io imports mcap.
-        def add_json_channel(self, topic: str, schema_name: str, schema_text: str) -> int:
-            sid = self._w.register_schema(schema_name, "jsonschema", schema_text.encode())
-            return self._w.register_channel(topic, "json", sid)
-
-        def write_json(self, channel_id: int, log_ns: int, payload: bytes, seq: int) -> None:
-            self._w.add_message(channel_id, log_time=log_ns, data=payload, publish_time=log_ns, sequence=seq)
-
-    return FoxgloveWriter(path, manifest)
+    return McapLogWriter(path, manifest)
 
 
 def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> dict:
