@@ -8,16 +8,30 @@ elements at the contact time by least squares over those fixes (``ground.estimat
 and after the processing latency uplinks one authenticated frame with both to the chaser
 (``ground.uplink``).
 
-Contacts: ``cadence`` mode draws the gap to the next contact as mean ± uniform jitter
-from the component's own seeded generator (the paper's ~175-minute average update).
+Contacts (scenario ``ground.contacts.mode``):
+
+* ``cadence``: the gap to the next contact is the mean ± uniform jitter, from the
+  component's own seeded generator (the paper's ~175-minute average update); both
+  spacecraft downlink at each contact.
+* ``stations``: a contact is a pass of one spacecraft over a station (above its elevation
+  mask). The ground predicts passes as a real one does, from what it knows: the launch
+  provider's separation state at first, then its own latest mean-element estimate,
+  propagated with the Eckstein-Hechler theory (``ground.mean_elements``) and checked
+  against the stations' masks (``ground.contacts.station_contacts``). At a pass the
+  spacecraft downlinks its stored fixes; an uplink goes up in a pass of the chaser once
+  processing is done (the first chaser pass that is still open ``processing_latency_s``
+  after its start, or the start of the next one).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ground import mean_elements as me
+from ground.contacts import GroundStation, station_contacts
 from ground.estimation import estimate_mean_elements
-from ground.mean_elements import THEORY_NAME
 from ground.uplink import UplinkBuilder
+from interfaces.astro.constants import MU_EARTH_M3_S2
+from interfaces.astro.elements import keplerian_to_cartesian
 from interfaces.keys import load_uplink_key
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
@@ -41,6 +55,39 @@ class CadenceContacts:
         return t_ns + self.mean_ns + int(round(jitter))
 
 
+class PassPredictor:
+    """Predicted station passes of one spacecraft from its latest mean elements (EH theory)."""
+
+    HORIZON_S = 86400.0
+    SAMPLE_S = 30.0
+
+    def __init__(self, stations: list[GroundStation], epoch_ns: int) -> None:
+        self.stations = stations
+        self.epoch_ns = epoch_ns
+
+    def passes(self, mean: me.MeanElements, mean_t_ns: int, from_ns: int) -> list:
+        """Passes starting after ``from_ns`` within the horizon, predicted from ``mean`` at ``mean_t_ns``."""
+        n = int(self.HORIZON_S / self.SAMPLE_S) + 1
+        t = from_ns + np.arange(n, dtype=np.int64) * int(self.SAMPLE_S * NS_PER_S)
+        m = me.propagate_mean(mean, (t - mean_t_ns) / NS_PER_S)
+        r, _ = me.mean_to_osculating(m)
+        return [c for c in station_contacts(self.stations, t, r, min_duration_s=60.0) if c.start_ns > from_ns]
+
+
+def initial_mean_elements(data: dict) -> dict[str, me.MeanElements]:
+    """What the ground knows at separation: the deployment states (target elements and the separation)."""
+    el = data["target"]["initial_elements"]
+    sep = data["chaser"]["separation"]
+    out = {}
+    for sc, da_km, de in (("target", 0.0, 0.0), ("chaser", sep["delta_a_km"], sep["delta_e"])):
+        r, v = keplerian_to_cartesian((el["a_km"] + da_km) * 1e3, el["e"] + de, np.radians(el["i_deg"]),
+                                      np.radians(el["raan_deg"]), np.radians(el["argp_deg"]),
+                                      np.radians(el["nu_deg"]), MU_EARTH_M3_S2)
+        m = me.osculating_to_mean(np.asarray(r)[None, :], np.asarray(v)[None, :])
+        out[sc] = me.MeanElements(*(float(np.atleast_1d(x)[0]) for x in m.as_tuple()))
+    return out
+
+
 class GroundSegment:
     name = "ground"
     inputs = (GnssFixMsg,)
@@ -49,9 +96,10 @@ class GroundSegment:
     def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes | None = None) -> None:
         g = data["ground"]
         c = g["contacts"]
-        if c["mode"] != "cadence":
-            raise NotImplementedError("ground.contacts.mode 'stations' is not wired into the ground component yet")
+        self.mode = c["mode"]
         self.epoch_ns = epoch_ns
+        self.data = data
+        self.predictor = PassPredictor([GroundStation.from_config(st) for st in c.get("stations", [])], epoch_ns)
         self.contacts = CadenceContacts(round(c["mean_interval_min"] * 60 * NS_PER_S),
                                         round(c.get("jitter_min", 0.0) * 60 * NS_PER_S), rng)
         self.duration_ns = round(c["duration_min"] * 60 * NS_PER_S)
@@ -64,9 +112,17 @@ class GroundSegment:
 
     def reset(self, t_ns: int) -> None:
         self.store: dict[str, list[GnssFixMsg]] = {s: [] for s in SPACECRAFT}
-        self.next_contact_ns = self.contacts.next_after(t_ns)
         self.pending_uplink: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
+        self.estimates: dict[str, object] = {}  # newest estimate of each spacecraft (stations mode)
+        self.known = {sc: (m, t_ns) for sc, m in initial_mean_elements(self.data).items()}
+        self.passes: list = []  # (start_ns, end_ns, station, spacecraft), predicted, sorted
+        self.last_pass_end: dict[str, int] = {}
+        self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass
+        if self.mode == "cadence":
+            self.next_contact_ns = self.contacts.next_after(t_ns)
+        else:
+            self._replan(t_ns)
 
     def on_message(self, msg) -> None:
         self.store[msg.spacecraft].append(msg)
@@ -94,8 +150,59 @@ class GroundSegment:
             residual_a_rms_m=float(est.residual_rms["a_m"])))
         self.latest[sc] = est
 
+    def _replan(self, from_ns: int) -> None:
+        """Predict both spacecraft's passes from the ground's latest knowledge."""
+        passes = []
+        for sc in SPACECRAFT:
+            mean, t_mean = self.known[sc]
+            done = self.last_pass_end.get(sc, -1)  # a re-predicted pass we already had is not a new one
+            passes += [(c.start_ns, c.end_ns, c.station, sc) for c in self.predictor.passes(mean, t_mean, from_ns)
+                       if c.start_ns > done]
+        self.passes = sorted(passes)
+        self.plan_until_ns = from_ns + int(PassPredictor.HORIZON_S * NS_PER_S) // 2
+        self.next_contact_ns = self.passes[0][0] if self.passes else self.plan_until_ns
+
+    def _station_pass(self, t_ns: int, out: list) -> None:
+        start, end, station, sc = self.passes.pop(0)
+        self.last_pass_end[sc] = end
+        out.append(ContactMsg(start, end, station, sc))
+        fixes = [f for f in self.store[sc] if f.t_ns <= start]
+        self.store[sc] = [f for f in self.store[sc] if f.t_ns > start]
+        if fixes:
+            out.append(DownlinkMsg(start, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
+        self.latest.pop(sc, None)
+        self._estimate(start, sc, fixes, out)
+        if sc in self.latest:
+            est = self.latest[sc]
+            self.known[sc] = (est.mean, start)
+            self.estimates[sc] = est
+        if sc == "chaser" and self.ready_uplink is not None and self.pending_uplink is None:
+            # processing finished before this pass: uplink at its start
+            self.pending_uplink = (start, self.ready_uplink)
+            self.ready_uplink = None
+        if sc == "chaser" and all(s in self.estimates for s in SPACECRAFT) and sc in self.latest:
+            done = start + self.latency_ns
+            ests = dict(self.estimates)
+            if done <= end and self.pending_uplink is None:
+                self.pending_uplink = (done, ests)
+            else:
+                self.ready_uplink = ests
+        if t_ns >= self.plan_until_ns or not self.passes or sc in self.latest:
+            self._replan(max(t_ns, start))
+        else:
+            self.next_contact_ns = self.passes[0][0]
+
     def update(self, t_ns: int) -> list:
         out: list = []
+        if self.mode == "stations":
+            while t_ns >= self.next_contact_ns:
+                if self.passes and self.passes[0][0] <= t_ns:
+                    self._station_pass(t_ns, out)
+                else:
+                    self._replan(t_ns)
+            self._send_uplink(t_ns, out)
+            out.sort(key=lambda m: m.t_ns)
+            return out
         if t_ns >= self.next_contact_ns:
             t_c = self.next_contact_ns
             out.append(ContactMsg(t_c, t_c + self.duration_ns, "cadence", "both"))
@@ -115,13 +222,16 @@ class GroundSegment:
                                     "no uplink this contact: " + ", ".join(s for s, ok in got.items() if not ok)
                                     + " has no estimate"))
             self.next_contact_ns = self.contacts.next_after(t_c)
+        self._send_uplink(t_ns, out)
+        out.sort(key=lambda m: m.t_ns)
+        return out
+
+    def _send_uplink(self, t_ns: int, out: list) -> None:
         if self.pending_uplink is not None and t_ns >= self.pending_uplink[0]:
             t_u, ests = self.pending_uplink
             seq, frame = self.builder.build(t_u, ests["target"], ests["chaser"])
             out.append(UplinkFrameMsg(t_u, seq, frame.hex()))
             self.pending_uplink = None
-        out.sort(key=lambda m: m.t_ns)
-        return out
 
     def next_wakeup_ns(self) -> int | None:
         times = [self.next_contact_ns]
