@@ -12,7 +12,8 @@ inputs in a deterministic order and calls it at the simulated times it asked for
 
 Messages a component publishes at grant ``t`` reach other participants at the next
 grant, which the time master issues at the same ``t`` when anything was sent (a delta
-cycle), so a reply never waits for somebody else's wake-up.
+cycle), so a reply never waits for somebody else's wake-up. In a delta cycle a component
+with no new input is not called again (it already acted at that time).
 """
 from __future__ import annotations
 

@@ -109,6 +109,8 @@ class ParticipantNode:
         bus.subscribe(topics.CLOCK, self._on_clock)
         bus.subscribe(topics.RUN_END, self._on_run_end)
         self._reset = False
+        self._last_update_ns: int | None = None
+        self._next_wakeup: int | None = None
 
     def _on_clock(self, topic: str, payload: bytes) -> None:
         msg, _, _ = codec.decode(topic, payload)
@@ -129,16 +131,23 @@ class ParticipantNode:
         counts = grant.published
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
                   lambda: f"{self.name}: inputs of grant {grant.step} ({self.inbox.missing(counts, self.input_topics)})")
-        for msg in self.inbox.take(counts):
+        batch = self.inbox.take(counts)
+        for msg in batch:
             self.component.on_message(msg)
-        outputs = self.component.update(grant.t_ns)
+        if batch or grant.t_ns != self._last_update_ns:
+            outputs = self.component.update(grant.t_ns)
+            self._last_update_ns = grant.t_ns
+            self._next_wakeup = self.component.next_wakeup_ns()
+        else:
+            # A delta cycle with nothing new for this component: it already acted at this time.
+            outputs = []
         for msg in outputs:
             if type(msg) not in self._allowed_outputs:
                 raise ProtocolError(f"{self.name} produced {type(msg).__name__}, not among its declared outputs")
             if msg.t_ns > grant.t_ns:
                 raise ProtocolError(f"{self.name} stamped a {type(msg).__name__} at {msg.t_ns} > grant {grant.t_ns}")
             self.out.publish(msg, grant.t_ns)
-        nxt = self.component.next_wakeup_ns()
+        nxt = self._next_wakeup
         topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
         total = dict(self.out.sent_total)
         total[topic] = total.get(topic, 0) + 1

@@ -97,3 +97,29 @@ def test_a_counted_message_that_never_arrived_is_an_error():
     node = ParticipantNode(Echo(), InMemoryBus())
     with pytest.raises(ProtocolError, match="gnss/chaser: 0/1"):
         node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {"epg/sim/gnss/chaser": 1}))
+
+
+class Chatty(Echo):
+    """Emits an event on every update: must not be re-run in a delta cycle with no new input."""
+
+    outputs = (__import__("interfaces.messages", fromlist=["EventMsg"]).EventMsg,)
+
+    def __init__(self):
+        super().__init__()
+        self.updates = 0
+
+    def update(self, t):
+        from interfaces.messages import EventMsg
+
+        self.updates += 1
+        return [EventMsg(t, "flight", "info", "tick", "tick")]
+
+
+def test_a_delta_cycle_without_new_input_does_not_run_the_component_again():
+    comp = Chatty()
+    node = ParticipantNode(comp, InMemoryBus())
+    node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {}))
+    node.handle_grant(ClockGrantMsg(E, 1, E, E + 10, {}))  # same time, nothing new
+    assert comp.updates == 1
+    node.handle_grant(ClockGrantMsg(E + 5, 2, E, E + 10, {}))
+    assert comp.updates == 2
