@@ -127,6 +127,7 @@ class FlightController:
         self.transfer: u_cor.AlongTrackTransfer | None = None
         self.queue: list[BurnIntent] = []
         self.wake_hint_ns: int | None = None
+        self.retry_ns: int | None = None
         self.last_plan_fail_ns: int | None = None
         self.paper_op = 1
         self.e_ref_ns = t_ns
@@ -171,6 +172,8 @@ class FlightController:
                 earliest = self.sched.earliest_start_ns(t, period) - int(self.g["planning_lead_s"] * NS_PER_S)
                 if self.wake_hint_ns is not None:
                     earliest = max(earliest, self.wake_hint_ns)
+                if self.retry_ns is not None:
+                    earliest = max(earliest, self.retry_ns)
                 cands.append(earliest)
             except ValueError:
                 pass
@@ -218,6 +221,7 @@ class FlightController:
             self.battery.firings = [f for f in self.battery.firings if f != (req.start_ns, req.stop_ns)]
             self.outbox.append(EventMsg(msg.t_ns, "flight", "warning", "thruster_refused",
                                         f"burn {msg.burn_id} refused by the thruster: {msg.reason}"))
+            self.retry_ns = msg.t_ns + 3 * 3600 * NS_PER_S
 
     def _burn_executed(self, req: BurnRequest, start_ns: int, stop_ns: int, dv_m_s: float) -> None:
         dur = (stop_ns - start_ns) * 1e-9
@@ -243,7 +247,8 @@ class FlightController:
 
     def _check_stale(self, t_ns: int, out: list) -> None:
         stale = self.nav.stale(t_ns)
-        if stale and not self.stale_reported and self.machine.may_fire:
+        due = self.nav.have_elements or (t_ns - self.separation_ns) * 1e-9 >= self.commissioning_s
+        if stale and due and not self.stale_reported and self.machine.phase is not Phase.CIRCUMNAVIGATION:
             age = self.nav.data_age_s(t_ns)
             out.append(EventMsg(t_ns, "flight", "warning", "firing_inhibited_stale_data",
                                 f"uplinked elements {'missing' if math.isinf(age) else f'{age / 60:.0f} min old'} "
@@ -402,7 +407,7 @@ class FlightController:
         earliest = self.sched.earliest_start_ns(t_ns, period)
         if t_ns < earliest - int(self.g["planning_lead_s"] * NS_PER_S):
             return
-        if self.wake_hint_ns is not None and t_ns < self.wake_hint_ns:
+        if self.retry_ns is not None and t_ns < self.retry_ns:
             return
         it = self._intent(t_ns, out)
         if it is None:
@@ -418,8 +423,8 @@ class FlightController:
             out.append(EventMsg(t_ns, "flight", "warning", f"burn_refused_{v.rule}",
                                 f"{it.block} {'+' if it.sign > 0 else '-'}{it.axis} {it.duration_s} s at "
                                 f"{req.start_ns}: refused ({v.text})"))
-            if v.rule == "battery":
-                self.wake_hint_ns = t_ns + int(period * NS_PER_S)
+            # do not ask again at once (a refusal must not start a delta-cycle loop)
+            self.retry_ns = t_ns + int((period if v.rule == "battery" else 600.0) * NS_PER_S)
             if it.note.startswith("op"):
                 self.queue.insert(0, it)
             return

@@ -69,6 +69,21 @@ def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanSt
     return s, sigma
 
 
+def _wrap_if_angle(j: int, x: float) -> float:
+    return (x + math.pi) % TWO_PI - math.pi if j in (4, 5) else x
+
+
+def _diff(c: MeanState, t: MeanState) -> tuple:
+    """Chaser minus target elements (a, ex, ey, i, raan, u), angles wrapped."""
+    return (c.a_m - t.a_m, c.ex - t.ex, c.ey - t.ey, c.i_rad - t.i_rad,
+            _wrap_if_angle(4, c.raan_rad - t.raan_rad), _wrap_if_angle(5, c.u_rad - t.u_rad))
+
+
+def _add(t: MeanState, d: tuple) -> MeanState:
+    return MeanState(t.t_ns, t.a_m + d[0], t.ex + d[1], t.ey + d[2], t.i_rad + d[3],
+                     (t.raan_rad + d[4]) % TWO_PI, (t.u_rad + d[5]) % TWO_PI)
+
+
 class OnboardState:
     """Onboard navigation knowledge (mean elements + own orbit position)."""
 
@@ -77,6 +92,8 @@ class OnboardState:
         self.gnss_rate_s = gnss_rate_s
         self.n_chaser_skipped = 0
         self.last_update_skipped = False
+        self.clean_since_burn = 0
+        self.k_min = 0.25
         self.scenario_epoch_ns = scenario_epoch_ns
         self.target: MeanState | None = None
         self.chaser: MeanState | None = None
@@ -88,23 +105,50 @@ class OnboardState:
 
     # ------------------------------------------------------------------ inputs
     def set_uplink(self, payload: dict) -> None:
-        """Accept an uplinked pair of element sets (raises ValueError on a bad payload)."""
+        """Accept an uplinked pair of element sets (raises ValueError on a bad payload).
+
+        The chaser is kept *relative to the target*: mean elements of both spacecraft share
+        large common-mode variations the mean theory leaves (tesseral, luni-solar: the
+        target's mean i moves by hundredths of a degree in a day) which cancel only in the
+        difference at one epoch. So the onboard relative state is updated:
+
+        - the target is replaced by the new estimate;
+        - the relative elements are blended, ``rel = pred + K (meas - pred)`` with
+          ``K = max(1 / (m + 1), k_min)`` and ``m`` the clean updates since the last firing
+          (a running mean between firings, full trust right after one);
+        - if a firing happened inside the arc the ground fitted (its fit mixes the orbits
+          before and after), the measurement is not used: ``rel = pred``.
+        """
         t, st = mean_state_from_payload(payload["target"], self.scenario_epoch_ns)
         c, sc = mean_state_from_payload(payload["chaser"], self.scenario_epoch_ns)
-        self.target, self.sigma_target = t, st
-        self.n_uplinks += 1
-        # The ground fits one mean-element set to the fixes of the whole arc since the last
-        # contact: if a firing happened inside that arc, the fit mixes the orbits before and
-        # after it. Keep the onboard chaser estimate (propagated through its firings) then.
         n_fixes = payload["chaser"].get("n_fixes")
         arc_s = (n_fixes * self.gnss_rate_s if n_fixes else self.stale_limit_s) + 2 * self.gnss_rate_s
         arc0 = c.t_ns - int(arc_s * 1e9)
-        if self.chaser is not None and any(b.start_ns < c.t_ns and b.stop_ns > arc0 for b in self.burns):
+        tc = propagate(t, c.t_ns)
+        self.n_uplinks += 1
+        if self.chaser is None or self.target is None:
+            self.target, self.sigma_target = t, st
+            self.chaser, self.sigma_chaser = c, sc
+            self.clean_since_burn = 1
+            return
+        pred = _diff(self.chaser_at(c.t_ns), self.target_at(c.t_ns))
+        contaminated = any(b.start_ns < c.t_ns and b.stop_ns > arc0 for b in self.burns)
+        burned = any(b.stop_ns > self.chaser.t_ns and b.start_ns < c.t_ns for b in self.burns)
+        if contaminated:
+            rel = pred
             self.n_chaser_skipped += 1
             self.last_update_skipped = True
-            return
-        self.last_update_skipped = False
-        self.chaser, self.sigma_chaser = c, sc
+            self.clean_since_burn = 0
+        else:
+            meas = _diff(c, tc)
+            m = 0 if burned else self.clean_since_burn
+            k = max(1.0 / (m + 1), self.k_min)
+            rel = tuple(p + k * _wrap_if_angle(j, q - p) for j, (p, q) in enumerate(zip(pred, meas)))
+            self.clean_since_burn = m + 1
+            self.last_update_skipped = False
+            self.sigma_chaser = sc
+        self.target, self.sigma_target = t, st
+        self.chaser = _add(tc, rel)
         self.burns = [b for b in self.burns if b.stop_ns > c.t_ns - int(self.stale_limit_s * 1e9)]
 
     def add_burn(self, start_ns: int, stop_ns: int, axis: str, accel_m_s2: float) -> None:

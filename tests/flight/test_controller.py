@@ -1,0 +1,129 @@
+"""Flight controller as a component: telecommand answers, stale data, phase entry, firing rules."""
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from flight.controller import FlightController
+from flight.telecommand import UplinkVerifier
+from interfaces.astro.elements import keplerian_to_cartesian
+from interfaces.messages import (EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg, PhaseChangeMsg,
+                                 TelecommandResponseMsg, ThrustCommandMsg, UplinkFrameMsg)
+from interfaces.scenario import default_path, load
+from interfaces.uplink_frame import PAYLOAD_SCHEMA, encode_payload, pack_frame
+
+S = 1_000_000_000
+DAY = 86400 * S
+KEY = bytes(range(32))
+SIG = {"a_m": 1.0, "ex": 1e-6, "ey": 1e-6, "i_rad": 1e-6, "raan_rad": 1e-6, "u_rad": 1e-6}
+A = 6922.5e3
+I = math.radians(35.008)
+
+
+@pytest.fixture
+def setup():
+    sc = load(default_path())
+    data = copy.deepcopy(sc.data)
+    ver = UplinkVerifier(KEY, 64, 3600 * S, key_id="k1")
+    fc = FlightController(data, np.random.default_rng(0), verifier=ver)
+    fc.reset(sc.epoch_ns)
+    fc.on_message(IlluminationMsg(sc.epoch_ns, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))   # battery stays full
+    return fc, sc.epoch_ns
+
+
+def elements(epoch, t_ns, da=0.0, du=0.0, draan=0.0):
+    return {"epoch_t_s": (t_ns - epoch) / S, "a_m": A + da, "ex": 8e-4, "ey": 0.0, "i_rad": I,
+            "raan_rad": 0.05 + draan, "u_rad": 1.0 + du, "sigma": SIG, "n_fixes": 170}
+
+
+def frame(epoch, t_ns, seq, **chaser):
+    pl = {"schema": PAYLOAD_SCHEMA, "target": elements(epoch, t_ns), "chaser": elements(epoch, t_ns, **chaser)}
+    return UplinkFrameMsg(t_ns, seq, pack_frame(KEY, "k1", seq, t_ns, encode_payload(pl)).hex())
+
+
+def fix(t_ns, u=0.0):
+    r, v = keplerian_to_cartesian(A, 0.0, I, 0.05, 0.0, u)
+    return GnssFixMsg(t_ns, "chaser", tuple(np.asarray(r)), tuple(np.asarray(v)), 5.0, 0.05)
+
+
+def of(outs, cls):
+    return [m for m in outs if isinstance(m, cls)]
+
+
+def test_every_frame_gets_exactly_one_response_and_rejections_an_event(setup):
+    fc, ep = setup
+    t = ep + 3600 * S
+    good = frame(ep, t, 1)
+    tampered = UplinkFrameMsg(t, 2, good.frame_hex[:-4] + "0000")
+    replay = frame(ep, t, 1)
+    garbage = UplinkFrameMsg(t, 3, "zz")
+    for m in (good, tampered, replay, garbage):
+        fc.on_message(m)
+    outs = fc.update(t)
+    resp = of(outs, TelecommandResponseMsg)
+    assert [r.accepted for r in resp] == [True, False, False, False]
+    assert resp[1].reason == "bad_mac" and resp[2].reason == "replay"
+    rejected_events = [e for e in of(outs, EventMsg) if e.event_id.startswith("tc_rejected")]
+    assert len(rejected_events) == 3
+    tm = of(outs, FlightTelemetryMsg)[-1]
+    assert tm.n_tc_rejected == 3 and tm.have_uplink
+
+
+def test_no_firing_and_an_event_when_uplinked_data_is_stale(setup):
+    fc, ep = setup
+    t0 = ep + 30 * DAY - 3600 * S            # last uplink one hour before commissioning ends
+    fc.on_message(frame(ep, t0, 1, da=2650.0, du=-1.6, draan=0.0043))
+    fc.update(t0)
+    t = t0 + int((fc.stale_limit_s + 60) * S)  # RAAN phase would start, but the data is too old
+    for k in range(5):
+        fc.on_message(fix(t - (5 - k) * 60 * S))
+    outs = fc.update(t)
+    assert not of(outs, ThrustCommandMsg)
+    assert any(e.event_id == "firing_inhibited_stale_data" for e in of(outs, EventMsg))
+    # commissioning cannot even end without fresh data
+    assert not of(outs, PhaseChangeMsg)
+    tm = fc._telemetry(t)
+    assert tm.firing_inhibited
+
+
+def test_raan_phase_starts_after_commissioning_and_lowers_a_higher_chaser(setup):
+    fc, ep = setup
+    t = ep + 30 * DAY
+    fc.on_message(IlluminationMsg(t - 60 * S, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
+    fc.on_message(fix(t - 60 * S))
+    fc.on_message(frame(ep, t - 600 * S, 1, da=2650.0, du=-1.64, draan=0.0043))
+    outs = fc.update(t)
+    ph = of(outs, PhaseChangeMsg)
+    assert ph and ph[0].to_phase == "raan" and ph[0].reason
+    cmd = of(outs, ThrustCommandMsg)
+    assert len(cmd) == 1
+    c = cmd[0]
+    assert c.axis == "S" and c.sign == -1 and c.block == "raan_cor"
+    assert 0 < (c.stop_ns - c.start_ns) <= 900 * S and c.start_ns >= t
+    assert (c.stop_ns - c.start_ns) % S == 0
+
+
+def test_second_firing_waits_one_full_orbit_after_the_first(setup):
+    fc, ep = setup
+    t = ep + 30 * DAY
+    fc.on_message(IlluminationMsg(t - 60 * S, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
+    fc.on_message(fix(t - 60 * S))
+    fc.on_message(frame(ep, t - 600 * S, 1, da=2650.0, du=-1.64, draan=0.0043))
+    first = of(fc.update(t), ThrustCommandMsg)[0]
+    from interfaces.messages import ThrusterEventMsg
+
+    fc.on_message(ThrusterEventMsg(first.start_ns, first.burn_id, "started", "", 0.0, 0.27, 4.0))
+    dur = (first.stop_ns - first.start_ns) / S
+    fc.on_message(ThrusterEventMsg(first.stop_ns, first.burn_id, "stopped", "", 0.0015 * dur, 0.27, 3.999))
+    second = []
+    t = first.stop_ns + 60 * S
+    for _ in range(20):
+        fc.on_message(fix(t - 60 * S, u=0.0))
+        second += of(fc.update(t), ThrustCommandMsg)
+        if second:
+            break
+        t = fc.next_wakeup_ns()
+    assert second
+    period_s = 2 * math.pi * math.sqrt(A ** 3 / 3.986004415e14)
+    assert (second[0].start_ns - first.stop_ns) / S >= period_s
