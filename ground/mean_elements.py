@@ -282,8 +282,7 @@ def _circ_from_rv(rx, ry, rz, vx, vy, vz, mu):
     return a, ex, ey, inc, raan, argp + m
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def _osc_to_mean_kernel(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
+def _osc_to_mean_loop(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
     n = r.shape[0]
     for k in numba.prange(n):
         oa, oex, oey, oi, oraan, oal = _circ_from_rv(r[k, 0], r[k, 1], r[k, 2], v[k, 0], v[k, 1], v[k, 2], mu)
@@ -318,6 +317,18 @@ def _osc_to_mean_kernel(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, 
         out[k, 4] = mraan - TWO_PI * math.floor(mraan / TWO_PI)
         out[k, 5] = mal - TWO_PI * math.floor(mal / TWO_PI)
         iters[k] = it
+
+
+# Threads pay off only on big batches: one contact's ~180 fixes took 5 ms through the
+# thread pool (and oversubscribe the 2 cores the SIL processes share) vs ~50 us serially.
+_osc_to_mean_serial = numba.njit(cache=True, error_model="numpy")(_osc_to_mean_loop)
+_osc_to_mean_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_osc_to_mean_loop)
+PARALLEL_MIN_STATES = 20_000
+
+
+def _osc_to_mean_kernel(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
+    kernel = _osc_to_mean_parallel if r.shape[0] >= PARALLEL_MIN_STATES else _osc_to_mean_serial
+    kernel(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters)
 
 
 # ------------------------------------------------------------------ public API

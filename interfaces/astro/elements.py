@@ -18,6 +18,8 @@ latitude) or ``alpha = omega + M`` (mean argument of latitude).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from interfaces.astro.constants import MU_EARTH_M3_S2
@@ -206,8 +208,24 @@ def cartesian_to_keplerian(r_m, v_m_s, mu=MU_EARTH_M3_S2):
     }
 
 
+def _argument_of_latitude_one(r, v) -> float:
+    """Scalar path of :func:`argument_of_latitude` (called per GNSS fix on board: numpy's
+    small-array overhead was ~140 us a call)."""
+    hx, hy, hz = r[1] * v[2] - r[2] * v[1], r[2] * v[0] - r[0] * v[2], r[0] * v[1] - r[1] * v[0]
+    hn = math.sqrt(hx * hx + hy * hy + hz * hz)
+    nx, ny = -hy, hx
+    nn = math.hypot(nx, ny)
+    nx, ny = (nx / nn, ny / nn) if nn > 0 else (1.0, 0.0)
+    hx, hy, hz = hx / hn, hy / hn, hz / hn
+    qx, qy, qz = -hz * ny, hz * nx, hx * ny - hy * nx  # h x n with n_z = 0
+    u = math.atan2(r[0] * qx + r[1] * qy + r[2] * qz, r[0] * nx + r[1] * ny)
+    return u % (2.0 * math.pi)
+
+
 def argument_of_latitude(r_m, v_m_s):
     """True argument of latitude u (rad) of a state: angle from the ascending node to r."""
+    if np.shape(r_m) == (3,) and np.shape(v_m_s) == (3,):
+        return _argument_of_latitude_one([float(x) for x in r_m], [float(x) for x in v_m_s])
     r = np.asarray(r_m, dtype=float)
     h = np.cross(r, np.asarray(v_m_s, dtype=float))
     n = np.stack([-h[..., 1], h[..., 0], np.zeros_like(h[..., 0])], axis=-1)

@@ -116,3 +116,14 @@ def test_j_zonals_match_egm96_file():
     for n, c in cbar.items():
         assert J_ZONALS_EGM96[n] == pytest.approx(-math.sqrt(2 * n + 1) * c, rel=1e-10)
     assert J2_EGM96 == pytest.approx(J_ZONALS_EGM96[2], rel=1e-12)
+
+
+def test_scalar_argument_of_latitude_equals_the_vectorised_one():
+    from interfaces.astro import elements as el
+
+    rng = np.random.default_rng(3)
+    r = rng.normal(size=(200, 3)) * 7e6
+    v = rng.normal(size=(200, 3)) * 7e3
+    vec = el.argument_of_latitude(r, v)
+    one = np.array([el.argument_of_latitude(r[k], v[k]) for k in range(200)])
+    assert np.max(np.abs(el.wrap_pi(vec - one))) < 1e-12
