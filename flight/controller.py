@@ -308,9 +308,16 @@ class FlightController:
                     mean_motion(rel.a_m))
                 self.transfer = u_cor.AlongTrackTransfer("raan_cor", y_goal, dur, self.g["max_hold_offset_km"] * 1e3,
                                                          start_ns=t_ns)
-                self._go(Phase.RAAN, t_ns, why + f"; hold Delta a {hold / 1e3:+.3f} km for "
-                         f"{dur / 86400:.1f} d to bring the along-track offset {rel.along_track_m / 1e3:+.0f} km to "
-                         f"{y_goal / 1e3:+.0f} km and Delta Omega {math.degrees(rel.draan_rad):+.4f} deg to ~0", out)
+                if (abs(rel.along_track_m) < self.approach_distance_m
+                        and abs(math.sin(rel.i_rad) * rel.draan_rad) < math.radians(self.g["i_tol_deg"])):
+                    self.transfer.state = "done"     # nothing to correct: straight to the approach
+                    plan = (f"; along-track {rel.along_track_m / 1e3:+.1f} km and Delta Omega "
+                            f"{math.degrees(rel.draan_rad):+.4f} deg need no RAAN correction")
+                else:
+                    plan = (f"; hold Delta a {hold / 1e3:+.3f} km for {dur / 86400:.1f} d to bring the along-track "
+                            f"offset {rel.along_track_m / 1e3:+.0f} km to {y_goal / 1e3:+.0f} km and Delta Omega "
+                            f"{math.degrees(rel.draan_rad):+.4f} deg to ~0")
+                self._go(Phase.RAAN, t_ns, why + plan, out)
         elif ph is Phase.APPROACH and fresh and not self.commanded and (self.transfer is None or self.transfer.done):
             rel = self._rel(t_ns)
             why = phases.approach_done(rel.along_track_m, rel.da_m - self._da_star(rel), self.approach_distance_m,
