@@ -85,6 +85,7 @@ class FlightController:
         self.approach_distance_m = f["approach_distance_km"] * 1e3
         self.charging_orbits = f["charging_orbits"]
         self.stale_limit_s = f["stale_data_limit_min"] * 60.0
+        self.gnss_stale_s = 2 * 5736.0
         th = ch["thruster"]
         self.thrust_n = th["thrust_n"]
         self.max_firing_s = th["max_firing_s"]
@@ -122,6 +123,7 @@ class FlightController:
         self.n_tc_rejected = 0
         self.n_burns = 0
         self.stale_reported = False
+        self.fix_reported = False
         self.next_tm_ns = t_ns
         self.sub = ""               # sub-step inside the phase
         self.transfer: u_cor.AlongTrackTransfer | None = None
@@ -151,7 +153,7 @@ class FlightController:
         self._check_overdue(t_ns, out)
         self._check_stale(t_ns, out)
         self._phase_logic(t_ns, out)
-        if self.machine.may_fire and not self.nav.stale(t_ns) and self.nav.fix is not None:
+        if self.machine.may_fire and not self.nav.stale(t_ns) and self._fix_fresh(t_ns):
             self._maybe_fire(t_ns, out)
         if self.tm_now or t_ns >= self.next_tm_ns or any(isinstance(m, (PhaseChangeMsg, ThrustCommandMsg)) for m in out):
             self.tm_now = False
@@ -233,6 +235,9 @@ class FlightController:
         self.dv_by_phase[ph] = self.dv_by_phase.get(ph, 0.0) + (dv_m_s if dv_m_s > 0 else accel * dur)
         self.n_burns += 1
         self.tm_now = True
+        self.outbox.append(EventMsg(stop_ns, "flight", "info", "burn_executed",
+                                    f"{req.block} {'+' if req.sign > 0 else '-'}{req.axis} {dur:.0f} s, "
+                                    f"dv {dv_m_s:.4f} m/s (total {self.dv_used_m_s:.3f} m/s)"))
         for bid, r in list(self.commanded.items()):
             if r is req:
                 del self.commanded[bid]
@@ -245,7 +250,19 @@ class FlightController:
                                     f"burn {bid}: no 'stopped' event; assuming it flew as commanded"))
                 self._burn_executed(req, req.start_ns, req.stop_ns, self.thrust_n / self.mass_kg * req.duration_s)
 
+    def _fix_fresh(self, t_ns: int) -> bool:
+        """A GNSS fix recent enough to time a firing in the orbit (two orbits)."""
+        return self.nav.fix is not None and (t_ns - self.nav.fix.t_ns) * 1e-9 <= self.gnss_stale_s
+
     def _check_stale(self, t_ns: int, out: list) -> None:
+        fresh_fix = self._fix_fresh(t_ns)
+        if self.machine.may_fire and not fresh_fix and not self.fix_reported:
+            out.append(EventMsg(t_ns, "flight", "warning", "firing_inhibited_no_gnss",
+                                f"no GNSS fix for more than {self.gnss_stale_s / 60:.0f} min: firing stopped"))
+            self.fix_reported = True
+        elif fresh_fix and self.fix_reported:
+            out.append(EventMsg(t_ns, "flight", "info", "gnss_resumed", "GNSS fixes again: firing allowed"))
+            self.fix_reported = False
         stale = self.nav.stale(t_ns)
         due = self.nav.have_elements or (t_ns - self.separation_ns) * 1e-9 >= self.commissioning_s
         if stale and due and not self.stale_reported and self.machine.phase is not Phase.CIRCUMNAVIGATION:
@@ -458,8 +475,14 @@ class FlightController:
             y = rel.along_track_m
         else:
             vals, age, y = (0.0,) * 7, 0.0, 0.0
+        errs = {}
+        if have:
+            nx, ny = i_cor.i_vector_error(rel, self.desired, self.g["fix_raan_in_i_cor"])
+            ex, ey = self._e_need(rel, t_ns, self.e_ref_ns if self.machine.phase is Phase.ELLIPSE_SETUP else t_ns)
+            errs = {"da_err_m": rel.da_m - self._da_star(rel), "i_vec_err_rad": math.hypot(nx, ny),
+                    "e_vec_err_m": rel.a_m * math.hypot(ex, ey)}
         return FlightTelemetryMsg(t_ns, self.machine.phase.value, self.battery.soc, self.dv_used_m_s,
-                                  self.propellant_kg, *vals, have, age,
+                                  self.propellant_kg, *vals, have, age, **errs,
                                   along_track_m=y, n_tc_rejected=self.n_tc_rejected, n_burns=self.n_burns,
                                   n_burns_refused=self.sched.refusals,
                                   firing_inhibited=bool(have and self.nav.stale(t_ns)) or not have)

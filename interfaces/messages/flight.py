@@ -38,6 +38,9 @@ class FlightTelemetryMsg:
     n_burns: int = field("firings executed so far", default=0)
     n_burns_refused: int = field("firing requests refused by the scheduler so far", default=0)
     firing_inhibited: bool = field("firing stopped: uplinked elements missing or stale", default=False)
+    da_err_m: float = field("Delta a minus its goal (desired + drift-free offset) (m)", default=0.0)
+    i_vec_err_rad: float = field("|desired - current relative i-vector (Delta i, sin i dRAAN)| (rad)", default=0.0)
+    e_vec_err_m: float = field("a |desired - current relative e-vector| (aimed at the setup end): radial amplitude error (m)", default=0.0)
 
 
 @message("epg/flight/phase", version=1)
