@@ -30,8 +30,7 @@ from ground import mean_elements as me
 from ground.contacts import GroundStation, station_contacts
 from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
-from interfaces.astro.constants import MU_EARTH_M3_S2
-from interfaces.astro.elements import keplerian_to_cartesian
+from interfaces.deployment import deployment_states
 from interfaces.keys import load_uplink_key
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
@@ -75,15 +74,10 @@ class PassPredictor:
 
 
 def initial_mean_elements(data: dict) -> dict[str, me.MeanElements]:
-    """What the ground knows at separation: the deployment states (target elements and the separation)."""
-    el = data["target"]["initial_elements"]
-    sep = data["chaser"]["separation"]
+    """What the ground knows at separation: the deployment state vectors, as mean elements."""
     out = {}
-    for sc, da_km, de in (("target", 0.0, 0.0), ("chaser", sep["delta_a_km"], sep["delta_e"])):
-        r, v = keplerian_to_cartesian((el["a_km"] + da_km) * 1e3, el["e"] + de, np.radians(el["i_deg"]),
-                                      np.radians(el["raan_deg"]), np.radians(el["argp_deg"]),
-                                      np.radians(el["nu_deg"]), MU_EARTH_M3_S2)
-        m = me.osculating_to_mean(np.asarray(r)[None, :], np.asarray(v)[None, :])
+    for sc, (r, v) in deployment_states(data).items():
+        m = me.osculating_to_mean(r[None, :], v[None, :])
         out[sc] = me.MeanElements(*(float(np.atleast_1d(x)[0]) for x in m.as_tuple()))
     return out
 

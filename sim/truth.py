@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from interfaces.astro.constants import G0_M_S2, MU_EARTH_M3_S2, NS_PER_S
-from interfaces.astro.elements import keplerian_to_cartesian
+from interfaces.astro.constants import G0_M_S2, NS_PER_S
 from interfaces.astro.frames import rsw_matrix
+from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
                                  ThrusterEventMsg, TruthStateMsg)
 from interfaces.timeutil import NS_PER_DAY
@@ -37,16 +37,8 @@ class _Burn:
 
 
 def initial_states(data: dict) -> dict[str, np.ndarray]:
-    """Osculating GCRF states at the epoch: the target's elements, the chaser's after separation."""
-    el = data["target"]["initial_elements"]
-    sep = data["chaser"]["separation"]
-    out = {}
-    for name, da_km, de in (("target", 0.0, 0.0), ("chaser", sep["delta_a_km"], sep["delta_e"])):
-        r, v = keplerian_to_cartesian((el["a_km"] + da_km) * 1e3, el["e"] + de, math.radians(el["i_deg"]),
-                                      math.radians(el["raan_deg"]), math.radians(el["argp_deg"]),
-                                      math.radians(el["nu_deg"]), MU_EARTH_M3_S2)
-        out[name] = np.concatenate([np.asarray(r, float), np.asarray(v, float), [data[name]["mass_kg"]]])
-    return out
+    """Truth state vectors ``[r, v, mass]`` at the epoch (``interfaces.deployment``)."""
+    return {name: np.concatenate([r, v, [data[name]["mass_kg"]]]) for name, (r, v) in deployment_states(data).items()}
 
 
 def physical(data: dict, name: str) -> SpacecraftPhysical:

@@ -139,3 +139,12 @@ def summary_counts(path: str) -> dict[str, int]:
     for topic, _, _, _ in iter_raw(path):
         counts[topic] = counts.get(topic, 0) + 1
     return counts
+
+
+def log_summary(path: str):
+    """The MCAP summary section (statistics, channels, schemas), or None for a file without footer."""
+    with open(path, "rb") as fh:
+        try:
+            return make_reader(fh).get_summary()
+        except Exception:  # noqa: BLE001 - a truncated file has no summary
+            return None

@@ -34,3 +34,20 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def checked_log(arg: str):
+    """A log path from the command line that exists and opens as MCAP; InputError (exit 2) otherwise."""
+    import pathlib
+
+    from tools.cli import InputError
+    from tools.mcap_io import read_metadata
+
+    path = pathlib.Path(arg)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    try:
+        read_metadata(str(path))
+    except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
+        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+    return path

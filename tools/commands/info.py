@@ -13,20 +13,13 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from mcap.reader import make_reader
-
     from interfaces.timeutil import ns_to_iso
     from tools.cli import InputError
-    from tools.mcap_io import read_metadata
+    from tools.mcap_io import log_summary, read_metadata
+    from tools.runargs import checked_log
 
-    path = pathlib.Path(args.log)
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    try:
-        with open(path, "rb") as fh:
-            summary = make_reader(fh).get_summary()
-    except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
-        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+    path = checked_log(args.log)
+    summary = log_summary(str(path))
     if summary is None or summary.statistics is None:
         raise InputError(f"{path}: MCAP file has no summary (writer killed?); epg replay can still read its chunks")
     st = summary.statistics

@@ -38,16 +38,9 @@ def register(sub) -> None:
 
 
 def _check_log(path: pathlib.Path) -> None:
-    from tools.cli import InputError
+    from tools.runargs import checked_log
 
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    try:
-        from tools.mcap_io import read_metadata
-
-        read_metadata(str(path))
-    except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
-        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+    checked_log(str(path))
 
 
 def _run(args) -> int:

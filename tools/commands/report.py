@@ -19,15 +19,9 @@ def register(sub) -> None:
 
 def _run(args) -> int:
     from tools.cli import InputError
-    from tools.mcap_io import read_metadata
+    from tools.runargs import checked_log
 
-    path = pathlib.Path(args.log)
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    try:
-        read_metadata(str(path))
-    except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
-        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+    path = checked_log(args.log)
     from tools import report
 
     status = 0
