@@ -130,7 +130,6 @@ class FlightController:
         self.queue: list[BurnIntent] = []
         self.wake_hint_ns: int | None = None
         self.retry_ns: int | None = None
-        self.last_plan_fail_ns: int | None = None
         self.paper_op = 1
         self.e_ref_ns = t_ns
         self.tm_now = False
