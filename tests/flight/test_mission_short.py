@@ -1,4 +1,5 @@
-"""Short closed-loop mission with the real truth simulator and ground (in-process runner).
+"""Short closed-loop mission with the real truth simulator and ground: in-process, and over
+zenoh with the real processes and faked (simulated) time (`epg run SCENARIO`).
 
 The chaser separates with no Delta a and no Delta e, so after a short commissioning it is
 already "at the end of the approach": the controller must fly the ellipse setup (i_cor,
@@ -7,27 +8,40 @@ ellipse 2a de x 4a de x 2a di = 13.9 x 27.7 x 4.8 km peak-to-peak for de = 0.001
 """
 import copy
 import math
+import subprocess
+import sys
 
 import pytest
+import yaml
 
 from interfaces.scenario import Scenario, default_path, load
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    pytest.importorskip("tools.inprocess")
-    from tools.inprocess import run_in_process
-    from tools.summary import compute_summary
-
-    base = load(default_path())
-    d = copy.deepcopy(base.data)
+def _short_data() -> dict:
+    d = copy.deepcopy(load(default_path()).data)
     d["scenario"]["duration_days"] = 3.0
     d["chaser"]["separation"] = {"delta_a_km": 0.0, "delta_e": 0.0}
     d["flight"]["commissioning_days"] = 0.3
     d["force_model"]["gravity"]["degree"] = d["force_model"]["gravity"]["order"] = 8
-    sc = Scenario(base.path, base.text, d, "mission")
+    return d
+
+
+@pytest.fixture(scope="module", params=["in-process", "zenoh"])
+def run(request, tmp_path_factory):
+    from tools.summary import compute_summary
+
     out = tmp_path_factory.mktemp("short")
-    run_in_process(sc, out)
+    if request.param == "in-process":
+        from tools.inprocess import run_in_process
+
+        base = load(default_path())
+        run_in_process(Scenario(base.path, base.text, _short_data(), "mission"), out)
+    else:
+        path = out / "short.yaml"
+        path.write_text(yaml.safe_dump(_short_data(), sort_keys=False))
+        p = subprocess.run([sys.executable, "-m", "tools.cli", "run", str(path), "--out", str(out), "--no-report",
+                            "--quiet"], capture_output=True, text=True, cwd=out, timeout=600)
+        assert p.returncode == 0, p.stderr
     return compute_summary(str(out / "log.mcap"))
 
 
