@@ -55,6 +55,7 @@ GUIDANCE_DEFAULTS = {
     "setup_lead_days": 1.5,        # expected time from RAAN end to circumnavigation (e-vector aim)
     "setup_days": 1.0,             # expected ellipse-setup duration: the e-vector aim is for its end
     "e_cor_mode": "pair",          # pair | paper
+    "double_duty": True,           # place along-track firings to build the e-vector (False: earliest time, as the paper)
     "fix_raan_in_i_cor": True,     # i_cor also nulls the residual Delta Omega (i-vector aim)
     "min_burn_s": 2,               # shorter corrections are not worth a firing
     "da_tol_m": 6.0,               # Delta a tolerance at the end of approach / setup
@@ -318,10 +319,15 @@ class FlightController:
                 y_goal = math.copysign(self.g["approach_reserve_km"] * 1e3, rel.along_track_m)
                 dur_max = self.g["raan_phase_days"] * 86400.0
                 lead_s = self.g["setup_lead_days"] * 86400.0
-                hold, dur = raan_cor.plan_hold(
-                    rel, y_goal, dur_max, self._slope(rel), self.g["max_hold_offset_km"] * 1e3, self._da_star(rel),
-                    lambda coast_s: self._e_need(rel, t_ns, t_ns + int((coast_s + lead_s) * NS_PER_S)),
-                    mean_motion(rel.a_m))
+                if self.g["double_duty"]:
+                    hold, dur = raan_cor.plan_hold(
+                        rel, y_goal, dur_max, self._slope(rel), self.g["max_hold_offset_km"] * 1e3, self._da_star(rel),
+                        lambda coast_s: self._e_need(rel, t_ns, t_ns + int((coast_s + lead_s) * NS_PER_S)),
+                        mean_motion(rel.a_m))
+                else:
+                    hold = raan_cor.hold_level_m(rel, y_goal, dur_max, self._slope(rel),
+                                                 self.g["max_hold_offset_km"] * 1e3)
+                    dur = dur_max
                 self.transfer = u_cor.AlongTrackTransfer("raan_cor", y_goal, dur, self.g["max_hold_offset_km"] * 1e3,
                                                          start_ns=t_ns)
                 if (abs(rel.along_track_m) < self.approach_distance_m
@@ -437,7 +443,10 @@ class FlightController:
             return
         n = self.nav.u_rate_rad_s()
         not_before = max(earliest, t_ns + 60 * NS_PER_S, it.not_before_ns or 0)
-        start = self.nav.time_at_u((it.u_center_rad - 0.5 * n * it.duration_s) % TWO_PI, not_before)
+        if it.axis == "S" and it.block in ("raan_cor", "u_cor") and not self.g["double_duty"]:
+            start = -(-not_before // NS_PER_S) * NS_PER_S     # paper: the series fires when allowed
+        else:
+            start = self.nav.time_at_u((it.u_center_rad - 0.5 * n * it.duration_s) % TWO_PI, not_before)
         if start is None:
             return
         req = BurnRequest(it.block, it.axis, it.sign, start, int(it.duration_s), it.note)

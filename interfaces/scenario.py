@@ -124,7 +124,7 @@ MISSION_SCHEMA = {
         "guidance?": {
             "raan_phase_days": POS, "max_hold_offset_km": POS, "approach_reserve_km": POS,
             "approach_days": POS, "centring_days": POS, "setup_lead_days": NONNEG, "setup_days": POS,
-            "e_cor_mode": enum("pair", "paper"), "fix_raan_in_i_cor": BOOL, "min_burn_s": integer(1, 900),
+            "e_cor_mode": enum("pair", "paper"), "double_duty": BOOL, "fix_raan_in_i_cor": BOOL, "min_burn_s": integer(1, 900),
             "da_tol_m": POS, "i_tol_deg": POS, "e_tol": POS, "centre_tol_km": POS,
             "planning_lead_s": num(0.0, 3600.0), "telemetry_interval_s": num(60.0, 86400.0),
         },

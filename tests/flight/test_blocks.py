@@ -176,3 +176,19 @@ def test_j2_raan_rate_sensitivity_to_a_is_minus_seven_halves():
     r0 = secular_rates(A, 0, 0, I)[0]
     r1 = secular_rates(A + 100.0, 0, 0, I)[0]
     assert (r1 - r0) / 100.0 == pytest.approx(-3.5 * r0 / A, rel=1e-3)
+
+
+def test_raan_hold_goes_deeper_only_when_its_firings_must_also_build_the_e_vector():
+    rel = rel_for(da=2650.0)
+    rel = type(rel)(**{**{k: getattr(rel, k) for k in rel.__slots__}, "along_track_m": -11_000e3})
+    k = -1.5 * N
+    T = 30 * 86400.0
+    shallow = raan_cor.hold_level_m(rel, -25e3, T, k, 20e3)
+    h, t = raan_cor.plan_hold(rel, -25e3, T, k, 20e3, 0.0, lambda coast: (1e-5, 0.0), N)
+    assert h == pytest.approx(shallow) and t == pytest.approx(T, rel=1e-6)
+    need = 1.3e-3
+    h, t = raan_cor.plan_hold(rel, -25e3, T, k, 20e3, 0.0, lambda coast: (need, 0.0), N)
+    dv = 0.5 * N * (abs(h - rel.da_m) + abs(h))            # series down and back up (da = 2 dv / n)
+    assert h < shallow and t < T
+    assert 2 * dv / V * 0.96 >= need                      # its firings can build the e-vector change
+    assert 2 * (dv - 0.5 * N * 25.0 * 2) / V * 0.96 < need  # and it is the shallowest (25 m steps) that can
