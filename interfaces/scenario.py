@@ -119,14 +119,22 @@ MISSION_SCHEMA = {
         "commissioning_days": NONNEG, "circumnavigation_days": NONNEG,
         "desired": {"delta_a_km": num(), "delta_e": num(0.0, 0.1), "delta_i_deg": num(-10.0, 10.0),
                     "delta_raan_deg": num(), "delta_u_deg": num(), "e_direction_deg": num(-360.0, 360.0),
-                    "cancel_j2_drift": BOOL},
+                    "cancel_j2_drift": Leaf("bool", optional=True)},
         "approach_distance_km": POS, "charging_orbits": num(0.0), "stale_data_limit_min": POS,
-        "guidance?": {
-            "raan_phase_days": POS, "max_hold_offset_km": POS, "approach_reserve_km": POS,
-            "approach_days": POS, "centring_days": POS, "setup_lead_days": NONNEG, "setup_days": POS,
-            "e_cor_mode": enum("pair", "paper"), "double_duty": BOOL, "fix_raan_in_i_cor": BOOL, "min_burn_s": integer(1, 900),
-            "da_tol_m": POS, "i_tol_deg": POS, "e_tol": POS, "centre_tol_km": POS,
-            "planning_lead_s": num(0.0, 3600.0), "telemetry_interval_s": num(60.0, 86400.0),
+        "guidance?": {   # flight/controller.py GUIDANCE_DEFAULTS: every key may be left out
+            "raan_phase_days": num(0.0, lo_open=True, optional=True),
+            "max_hold_offset_km": num(0.0, lo_open=True, optional=True),
+            "approach_reserve_km": num(0.0, lo_open=True, optional=True),
+            "approach_days": num(0.0, lo_open=True, optional=True),
+            "centring_days": num(0.0, lo_open=True, optional=True),
+            "setup_lead_days": num(0.0, optional=True), "setup_days": num(0.0, lo_open=True, optional=True),
+            "e_cor_mode": Leaf("enum", choices=("pair", "paper"), optional=True),
+            "double_duty": Leaf("bool", optional=True), "fix_raan_in_i_cor": Leaf("bool", optional=True),
+            "min_burn_s": Leaf("int", integer(1, 900).check, optional=True),
+            "da_tol_m": num(0.0, lo_open=True, optional=True), "i_tol_deg": num(0.0, lo_open=True, optional=True),
+            "e_tol": num(0.0, lo_open=True, optional=True), "centre_tol_km": num(0.0, lo_open=True, optional=True),
+            "planning_lead_s": num(0.0, 3600.0, optional=True),
+            "telemetry_interval_s": num(60.0, 86400.0, optional=True),
         },
     },
 }
@@ -144,7 +152,7 @@ CASE_SCHEMA = {
 OPTIONAL = {
     "force_model.gravity.degree", "force_model.gravity.order", "force_model.gravity.mu_m3_s2",
     "force_model.gravity.j2", "force_model.gravity.re_m", "force_model.gravity.axis",
-    "ground.uplink.window", "gnss.outages", "flight.desired.cancel_j2_drift", "ground.contacts.stations", "ground.contacts.jitter_min",
+    "ground.uplink.window", "gnss.outages", "ground.contacts.stations", "ground.contacts.jitter_min",
 }
 
 
