@@ -99,7 +99,7 @@ flight:
     cancel_j2_drift: true       # add the drift-free Delta a (about -7 m for 0.02 deg of Delta i)
   approach_distance_km: 50.0
   charging_orbits: 1.0          # at least one full orbit of charging between firings
-  stale_data_limit_min: 700.0   # several missed uplinks -> stop firing
+  stale_data_limit_min: 1000.0  # one station: passes stop for ~13 h a day, longer than 700 min
   guidance:                     # flight/controller.py GUIDANCE_DEFAULTS documents each key
     raan_phase_days: 30.0       # coast at the RAAN hold level (longer: less dV, longer RPO)
     max_hold_offset_km: 20.0
