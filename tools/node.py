@@ -54,6 +54,9 @@ class _Inbox:
 
     def __init__(self) -> None:
         self.lock = threading.Condition()
+        #: Set while a node waits for counted inputs: only then does every arrival wake it
+        #: (waking the main thread on each of ~1,000 fixes per grant cost GIL time).
+        self.watching = False
         self.pending: dict[str, dict[int, object]] = {}
         self.received: dict[str, int] = {}
         self.delivered: dict[str, int] = {}
@@ -66,7 +69,8 @@ class _Inbox:
                 raise ProtocolError(f"duplicate message {topic} seq {seq}")
             box[seq] = msg
             self.received[topic] = self.received.get(topic, 0) + 1
-            self.lock.notify_all()
+            if self.watching:
+                self.lock.notify_all()
 
     def complete(self, counts: dict[str, int], topics_: set[str]) -> bool:
         return all(self.received.get(t, 0) >= counts.get(t, 0) for t in topics_)

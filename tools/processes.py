@@ -31,7 +31,9 @@ def _say(name: str, text: str) -> None:
     print(f"epg {name}: {text}", file=sys.stderr, flush=True)
 
 
-def _make_waiter(cv: threading.Condition, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float):
+def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float):
+    cv = inbox.lock
+
     def check() -> None:
         gone = [n for n in watch if n not in bus.alive()]
         if gone:
@@ -40,13 +42,17 @@ def _make_waiter(cv: threading.Condition, bus: ZenohBus, watch: tuple[str, ...],
     def wait(predicate, what: str) -> None:
         deadline = time.monotonic() + timeout_s
         with cv:
-            while not predicate():
-                cv.wait(0.25)
-                if predicate():
-                    break
-                check()
-                if time.monotonic() > deadline:
-                    raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {what()}")
+            if predicate():
+                return
+            inbox.watching = True
+            try:
+                while not predicate():
+                    if not cv.wait(0.25):  # timed out: is everybody still there?
+                        check()
+                        if time.monotonic() > deadline:
+                            raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {what()}")
+            finally:
+                inbox.watching = False
     return wait, check
 
 
@@ -59,7 +65,7 @@ def run_sim(scenario: Scenario, port: int) -> int:
             return 1
         node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS)
-        node.wait, check = _make_waiter(node.inbox.lock, bus, REQUIRED, STEP_TIMEOUT_S)
+        node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
         bus.announce()
         try:
             while node.grant() is not None:
@@ -80,7 +86,7 @@ def run_participant(name: str, scenario: Scenario, port: int) -> int:
     with ZenohBus(name, "client", port) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
-        node.wait, check = _make_waiter(node.inbox.lock, bus, ("sim",), STEP_TIMEOUT_S)
+        node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
@@ -90,8 +96,7 @@ def run_participant(name: str, scenario: Scenario, port: int) -> int:
             while True:
                 with cv:
                     while not node.grants and node.run_end is None:
-                        cv.wait(0.25)
-                        if not node.grants and node.run_end is None:
+                        if not cv.wait(0.25):  # grants and the run end notify; a timeout checks the sim
                             check()
                     grant = node.grants.popleft() if node.grants else None
                 if grant is not None:
