@@ -65,18 +65,13 @@ def _run(args) -> int:
 
 
 def post_run(out: pathlib.Path, facts: dict) -> None:
-    """Summary and report from the log (each piece only if its module is installed)."""
-    import importlib.util
+    """OUT/summary.json and the report (plots need the optional matplotlib; tables always)."""
+    from tools.report import write_report
+    from tools.summary import compute_summary
 
-    if importlib.util.find_spec("tools.summary"):
-        from tools.summary import compute_summary
-
-        summary = compute_summary(str(out / "log.mcap"))
-        summary["wall_s"] = round(facts["wall_s"], 3)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
-    if importlib.util.find_spec("tools.report"):
-        from tools.report import write_report
-
-        page = write_report(str(out / "log.mcap"), out)
-        print(f"epg run: report: {page}", file=sys.stderr)
+    summary = compute_summary(str(out / "log.mcap"))
+    summary["wall_s"] = round(facts["wall_s"], 3)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
+    page = write_report(str(out / "log.mcap"), out)
+    print(f"epg run: report: {page}", file=sys.stderr)
