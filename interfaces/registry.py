@@ -35,7 +35,9 @@ def register(cls: type) -> None:
 
 
 def all_types() -> dict[str, type]:
-    import interfaces.messages  # noqa: F401  (registers everything)
+    import importlib
+
+    importlib.import_module("interfaces.messages")  # registers every message type
 
     return dict(sorted(_BY_NAME.items()))
 

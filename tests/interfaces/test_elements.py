@@ -10,7 +10,6 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from interfaces.astro import elements as el
-from interfaces.astro.constants import MU_EARTH_M3_S2
 
 brahe = pytest.importorskip("brahe")
 

@@ -109,7 +109,6 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
     next_contact = epoch + int(rng.uniform(155, 195) * 60 * S)
     pending_uplinks: list[tuple[int, dict]] = []
     seq = 0
-    sun0 = np.array([1.0, 0.0, 0.0])
     n_updates = 0
     wall0 = time.perf_counter()
     t = epoch
@@ -120,8 +119,6 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
         t_next = t + step
         # --- truth over (t, t_next]: burns in 10-s pieces
         active = [c for c in cmds if c.start_ns < t_next and c.stop_ns > t]
-        a_s = None
-        tt = t
         edges = sorted({t, t_next, *(x for c in active for x in (c.start_ns, c.stop_ns) if t < x < t_next)})
         for lo, hi in zip(edges[:-1], edges[1:]):
             burn = next((c for c in active if c.start_ns <= lo and c.stop_ns >= hi), None)
@@ -141,7 +138,6 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
                     mass -= burn.thrust_n * dur / (th["isp_s"] * G0_M_S2)
                     prop -= burn.thrust_n * dur / (th["isp_s"] * G0_M_S2)
                     sub = h
-            tt = hi
         tgt = propagate(tgt, t_next)
         # drag decay
         dt = step / S
