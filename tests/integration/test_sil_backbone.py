@@ -75,20 +75,25 @@ def test_log_has_a_schema_channel_per_topic_and_matching_counts(runs):
     assert "numpy" in json.loads(man["package_versions"]) and "--days" in json.loads(man["command_line"])
 
 
-def test_killing_the_recorder_stops_the_run_naming_it(tmp_path):
+@pytest.mark.parametrize("victim", ["recorder", "flight"])
+def test_killing_a_process_stops_the_run_naming_it(tmp_path, victim):
+    from tools.runargs import free_port
+
+    port = free_port()
     p = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "--days", "60", "--out", str(tmp_path / "k"),
-                          "--no-report", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         cwd=tmp_path)
+                          "--no-report", "--quiet", "--port", str(port)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     try:
         pid = None
         deadline = time.monotonic() + 120
         while pid is None and time.monotonic() < deadline:
             if p.poll() is not None:
-                pytest.fail(f"epg run ended before the recorder could be killed: {p.communicate()[1]}")
-            out = subprocess.run(["pgrep", "-f", f"tools.cli record .*{tmp_path}"], capture_output=True, text=True)
+                pytest.fail(f"epg run ended before the {victim} could be killed: {p.communicate()[1]}")
+            cmd = "record" if victim == "recorder" else victim
+            out = subprocess.run(["pgrep", "-f", f"tools.cli {cmd} .*--port {port}"], capture_output=True, text=True)
             pid = int(out.stdout.split()[0]) if out.stdout.strip() else None
             time.sleep(0.2)
-        assert pid, "recorder process never started"
+        assert pid, f"{victim} process never started"
         time.sleep(2.0)
         os.kill(pid, signal.SIGKILL)
         _, err = p.communicate(timeout=60)
@@ -96,4 +101,4 @@ def test_killing_the_recorder_stops_the_run_naming_it(tmp_path):
         if p.poll() is None:
             p.kill()
     assert p.returncode == 1
-    assert "recorder process failed" in err and "SIGKILL" in err
+    assert f"{victim} process failed" in err and "SIGKILL" in err
