@@ -33,12 +33,29 @@ def build_sim(scenario: Scenario):
 
 def build_participant(name: str, scenario: Scenario):
     d = scenario.data
+    cls = participant_class(name)
+    if name == "ground":
+        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
+    return cls(d, rng_for(scenario.seed, "flight"))
+
+
+def participant_class(name: str) -> type:
+    """The component class of a participant (class attributes only: nothing is built)."""
     if name == "ground":
         from ground.component import GroundSegment
 
-        return GroundSegment(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
+        return GroundSegment
     if name == "flight":
         from flight.controller import FlightController
 
-        return FlightController(d, rng_for(scenario.seed, "flight"))
+        return FlightController
     raise ValueError(f"unknown participant {name!r}")
+
+
+def consumed_topics() -> set[str]:
+    """Every topic a component of the run takes as input (what a delta cycle is for)."""
+    from interfaces.registry import topics_of
+    from sim.truth import TruthSimulator
+
+    classes = [TruthSimulator, *(participant_class(n) for n in PARTICIPANTS)]
+    return {t for cls in classes for m in cls.inputs for t in topics_of(m)}

@@ -32,7 +32,8 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
         bus.subscribe(topics.ROOT, recorder.on_payload)
     parts = [ParticipantNode(composition.build_participant(n, scenario), bus) for n in composition.PARTICIPANTS]
     simnode = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
-                      scenario.end_ns, composition.HEARTBEAT_NS)
+                      scenario.end_ns, composition.HEARTBEAT_NS,
+                       consumed_topics=composition.consumed_topics())
     while True:
         grant = simnode.grant()
         if grant is None:

@@ -165,8 +165,9 @@ class TimeMaster:
 
     Next grant = the earliest of every participant's requested time, the simulator's own
     next event and the end of the run; the same time again (a delta cycle) when a
-    participant published something in the step just finished, so the others see it
-    at once. Requests in the past are a participant bug and stop the run.
+    participant published, in the step just finished, something another component
+    consumes, so that component sees it at once (telemetry only the log reads needs no
+    cycle). Requests in the past are a participant bug and stop the run.
     """
 
     MAX_DELTA_CYCLES = 200
@@ -177,12 +178,13 @@ class TimeMaster:
         self.now_ns: int | None = None
         self.deltas = 0
 
-    def next_time(self, requests: list[TimeRequestMsg], own_next_ns: int | None) -> int:
+    def next_time(self, requests: list[TimeRequestMsg], own_next_ns: int | None, delta: bool = False) -> int:
+        """The next grant; ``delta``: a participant published something another component consumes."""
         if self.now_ns is None:
             self.now_ns = self.epoch_ns
             return self.now_ns
         now = self.now_ns
-        if any(r.sent > 0 for r in requests):
+        if delta:
             self.deltas += 1
             if self.deltas > self.MAX_DELTA_CYCLES:
                 raise ProtocolError(f"more than {self.MAX_DELTA_CYCLES} delta cycles at t={now}: participants keep replying to each other")
@@ -209,8 +211,11 @@ class SimNode:
     """The simulator on a bus: master of simulated time, publisher of the truth."""
 
     def __init__(self, simulator, bus, participants: list[str], epoch_ns: int, end_ns: int,
-                 heartbeat_ns: int, waiter: Waiter = immediate_waiter) -> None:
+                 heartbeat_ns: int, waiter: Waiter = immediate_waiter, consumed_topics: set[str] | None = None) -> None:
+        """``consumed_topics``: every topic some component takes as input (None: every topic).
+        Only new messages on these topics call for a delta cycle."""
         self.sim = simulator
+        self.consumed_topics = consumed_topics
         self.bus = bus
         self.participants = list(participants)
         self.wait = waiter
@@ -228,6 +233,7 @@ class SimNode:
         for t in sorted(self.request_topics):
             bus.subscribe(t, self._on_request)
         self._pending_requests: dict[str, TimeRequestMsg] = {}
+        self.delta = False
         self.finished = False
         self.sim.reset(epoch_ns)
 
@@ -259,7 +265,11 @@ class SimNode:
                   lambda: f"time requests for grant {step} from {', '.join(self.participants)}")
         with self.inbox.lock:
             self.requests = {p: self._pending_requests[p] for p in self.participants}
+        self.delta = False
         for p, r in self.requests.items():
+            before = self.totals[p]
+            self.delta |= any(n > before.get(t, 0) for t, n in r.sent_total.items()
+                              if (self.consumed_topics is None or t in self.consumed_topics))
             self.totals[p] = dict(r.sent_total)
         counts = self._published()
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
@@ -271,10 +281,10 @@ class SimNode:
         """Advance the truth to the next grant and publish it; None once the run has ended."""
         if self.step_no > 0:
             self.collect()
-            if self.master.now_ns >= self.end_ns and not any(r.sent for r in self.requests.values()):
+            if self.master.now_ns >= self.end_ns and not self.delta:
                 self.finish("completed", "reached the scenario end")
                 return None
-        t = self.master.next_time(list(self.requests.values()), self._own_next())
+        t = self.master.next_time(list(self.requests.values()), self._own_next(), self.delta)
         for msg in self.sim.advance_to(t):
             self.out.publish(msg, t)
         clock_topic = topics.CLOCK

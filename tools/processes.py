@@ -64,7 +64,8 @@ def run_sim(scenario: Scenario, port: int) -> int:
             _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
             return 1
         node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
-                       scenario.end_ns, composition.HEARTBEAT_NS)
+                       scenario.end_ns, composition.HEARTBEAT_NS,
+                       consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
         bus.announce()
         try:

@@ -21,10 +21,11 @@ def test_first_grant_is_the_epoch_then_the_earliest_request():
     assert m.next_time([req("flight", -1), req("ground", -1)], None) == E + 100  # nobody needs a grant: the end
 
 
-def test_a_participant_that_sent_something_gets_a_delta_cycle_at_the_same_time():
+def test_a_participant_that_sent_something_another_consumes_gets_a_delta_cycle_at_the_same_time():
     m = TimeMaster(E, E + 100)
     m.next_time([], None)
-    assert m.next_time([req("flight", E + 30, sent=1), req("ground", E + 50)], None) == E
+    assert m.next_time([req("flight", E + 30, sent=1), req("ground", E + 50)], None, delta=True) == E
+    assert m.next_time([req("flight", E + 30, sent=1), req("ground", E + 50)], None, delta=False) == E + 30
 
 
 def test_endless_delta_cycles_and_requests_in_the_past_stop_the_run():
@@ -37,7 +38,7 @@ def test_endless_delta_cycles_and_requests_in_the_past_stop_the_run():
     m2.next_time([], None)
     with pytest.raises(ProtocolError, match="delta cycles"):
         for _ in range(TimeMaster.MAX_DELTA_CYCLES + 2):
-            m2.next_time([req("flight", E + 40, sent=1)], None)
+            m2.next_time([req("flight", E + 40, sent=1)], None, delta=True)
 
 
 class Echo:
@@ -123,3 +124,13 @@ def test_a_delta_cycle_without_new_input_does_not_run_the_component_again():
     assert comp.updates == 1
     node.handle_grant(ClockGrantMsg(E + 5, 2, E, E + 10, {}))
     assert comp.updates == 2
+
+
+def test_only_messages_another_component_consumes_call_for_a_delta_cycle():
+    from interfaces.messages import FlightTelemetryMsg, UplinkFrameMsg
+    from tools import composition
+
+    consumed = composition.consumed_topics()
+    assert registry.topics_of(UplinkFrameMsg)[0] in consumed  # the flight reacts to uplinks at once
+    assert registry.topics_of(FlightTelemetryMsg)[0] not in consumed  # only the log reads telemetry
+    assert "epg/flight/thrust" in consumed and "epg/sim/gnss/chaser" in consumed
