@@ -6,6 +6,14 @@ every message stamped in (previous grant, t_ns], in time order. Integration stop
 at every commanded thrust switch (no step quantisation); samples (GNSS fixes, truth log,
 illumination) come from the propagator at their exact times.
 
+Integration segments are fixed by the truth alone: hour boundaries from the epoch and the
+thrust switches, never the grant times, so the trajectory does not depend on when the
+participants wake up. That lets the simulator integrate ahead (``precompute``, called by
+the node right after it publishes a grant, so over zenoh it overlaps the participants'
+work) and hold the messages until they are granted. A thrust command for a time already
+integrated rolls the truth back to the start of the segment that holds its start and
+integrates again (messages already released are not sent twice).
+
 Frames and units: states in GCRF, SI; ``y = [r (m), v (m/s), mass (kg)]``; time as
 integer UTC ns since 1970, converted to seconds since the scenario epoch only for the
 propagator.
@@ -34,6 +42,20 @@ class _Burn:
     cmd: ThrustCommandMsg
     started: bool = False
     dv_m_s: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class _Snapshot:
+    """Truth at the start of an integrated segment (a rollback point)."""
+
+    t_ns: int
+    y: dict
+    burns: tuple
+    rng_states: dict  # GNSS noise generators: a re-integration draws the same noise for the same fix
+
+
+#: Integration segments end at least every hour (and at every thrust switch).
+SEGMENT_NS = 3600 * NS_PER_S
 
 
 def initial_states(data: dict) -> dict[str, np.ndarray]:
@@ -75,11 +97,14 @@ class TruthSimulator:
 
     # ------------------------------------------------------------------ protocol
     def reset(self, t_ns: int) -> None:
-        self.now_ns = t_ns
+        self.now_ns = t_ns            # last granted time: messages up to it are released
+        self.t_end = t_ns             # integrated up to here; self.y is the state there
         self.y = initial_states(self.data)
         self.burns = []
         self._started = False
         self._events: list = []
+        self._pending: list = []      # integrated, stamped after now_ns, not yet granted
+        self._snapshots: list[_Snapshot] = []
 
     def on_message(self, msg) -> None:
         if isinstance(msg, ThrustCommandMsg):
@@ -94,11 +119,20 @@ class TruthSimulator:
         if not self._started:
             out += self._samples(self.now_ns, self.now_ns, inclusive_start=True)
             self._started = True
-        if t_ns > self.now_ns:
-            out += self._propagate(self.now_ns, t_ns)
-            self.now_ns = t_ns
+        while self.t_end < t_ns:
+            self._integrate_segment()
+        out += [m for m in self._pending if m.t_ns <= t_ns]
+        self._pending = [m for m in self._pending if m.t_ns > t_ns]
+        self.now_ns = max(self.now_ns, t_ns)
+        self._snapshots = [sn for k, sn in enumerate(self._snapshots)
+                           if k + 1 == len(self._snapshots) or self._snapshots[k + 1].t_ns > self.now_ns]
         out.sort(key=lambda m: m.t_ns)  # stable: same-time messages keep their construction order
         return out
+
+    def precompute(self, limit_ns: int) -> None:
+        """Integrate ahead (at most to ``limit_ns``) so that a full segment lies beyond now."""
+        while self.t_end < min(limit_ns, self.now_ns + SEGMENT_NS):
+            self._integrate_segment()
 
     # ------------------------------------------------------------------ thrust
     def _propellant_kg(self) -> float:
@@ -129,6 +163,8 @@ class TruthSimulator:
                         for b in self.burns)
         if need_kg + committed > self._propellant_kg():
             return self._refuse(cmd, f"not enough propellant ({self._propellant_kg():.4f} kg left)")
+        if cmd.start_ns < self.t_end:
+            self._roll_back(cmd.start_ns)
         self.burns.append(_Burn(cmd))
         self.burns.sort(key=lambda b: b.cmd.start_ns)
         self._events.append(ThrusterEventMsg(max(cmd.t_ns, self.now_ns), cmd.burn_id, "accepted", "", 0.0,
@@ -143,19 +179,36 @@ class TruthSimulator:
     def _in_outage(self, t: int, name: str) -> bool:
         return any(a <= t < b and who in (name, "both") for a, b, who in self.outages)
 
-    def _propagate(self, t0: int, t1: int) -> list:
-        """Propagate both spacecraft over (t0, t1]: segments split at thrust switches."""
-        cuts = {t1}
+    def _next_break(self, t0: int) -> int:
+        """End of the segment starting at t0: the next hour boundary or thrust switch."""
+        nxt = self.epoch_ns + ((t0 - self.epoch_ns) // SEGMENT_NS + 1) * SEGMENT_NS
         for b in self.burns:
-            for s in (b.cmd.start_ns, b.cmd.stop_ns):
-                if t0 < s < t1:
-                    cuts.add(s)
-        out = []
-        seg0 = t0
-        for seg1 in sorted(cuts):
-            out += self._segment(seg0, seg1)
-            seg0 = seg1
-        return out
+            for sw in (b.cmd.start_ns, b.cmd.stop_ns):
+                if t0 < sw < nxt:
+                    nxt = sw
+        return nxt
+
+    def _integrate_segment(self) -> None:
+        t0 = self.t_end
+        self._snapshots.append(_Snapshot(t0, {n: self.y[n].copy() for n in SPACECRAFT},
+                                         tuple(dataclasses.replace(b) for b in self.burns),
+                                         {n: self.rng[n].bit_generator.state for n in SPACECRAFT}))
+        t1 = self._next_break(t0)
+        msgs = self._segment(t0, t1)
+        self.t_end = t1
+        self._pending += [m for m in msgs if m.t_ns > self.now_ns]  # a re-integration never repeats one
+
+    def _roll_back(self, t_ns: int) -> None:
+        """Forget what was integrated after the segment start at or before ``t_ns``."""
+        k = max(i for i, sn in enumerate(self._snapshots) if sn.t_ns <= t_ns)
+        sn = self._snapshots[k]
+        del self._snapshots[k:]
+        self.t_end = sn.t_ns
+        self.y = {n: v.copy() for n, v in sn.y.items()}
+        self.burns = [dataclasses.replace(b) for b in sn.burns]
+        for n in SPACECRAFT:
+            self.rng[n].bit_generator.state = sn.rng_states[n]
+        self._pending = [m for m in self._pending if m.t_ns <= sn.t_ns]
 
     def _active_burn(self, t0: int, t1: int) -> _Burn | None:
         for b in self.burns:

@@ -293,6 +293,9 @@ class SimNode:
         g = ClockGrantMsg(t_ns=t, step=self.step_no, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published)
         self.out.publish(g, t)
         self.step_no += 1
+        # Integrate ahead while the participants work on this grant (the same in every
+        # transport, so the truth is too).
+        self.sim.precompute(self.end_ns)
         return g
 
     def finish(self, status: str, reason: str) -> RunEndMsg:
