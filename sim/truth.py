@@ -117,7 +117,7 @@ class TruthSimulator:
         out = self._events
         self._events = []
         if not self._started:
-            out += self._samples(self.now_ns, self.now_ns, inclusive_start=True)
+            out += self._batch_messages([self.now_ns], {n: self.y[n][None, :] for n in SPACECRAFT})  # at the epoch
             self._started = True
         while self.t_end < t_ns:
             self._integrate_segment()
@@ -171,8 +171,9 @@ class TruthSimulator:
                                              self._propellant_kg(), float(self.y["chaser"][6])))
 
     # ------------------------------------------------------------------ propagation
-    def _grid(self, t0: int, t1: int, step: int, inclusive_start: bool) -> list[int]:
-        k0 = (t0 - self.epoch_ns) // step + (0 if inclusive_start and (t0 - self.epoch_ns) % step == 0 else 1)
+    def _grid(self, t0: int, t1: int, step: int) -> list[int]:
+        """Sample times of a grid of ``step`` from the epoch in (t0, t1]."""
+        k0 = (t0 - self.epoch_ns) // step + 1
         k1 = (t1 - self.epoch_ns) // step
         return [self.epoch_ns + k * step for k in range(k0, k1 + 1)]
 
@@ -219,7 +220,7 @@ class TruthSimulator:
     def _segment(self, t0: int, t1: int) -> list:
         e = self.epoch_ns
         s0, s1 = (t0 - e) / NS_PER_S, (t1 - e) / NS_PER_S
-        times = sorted(set(self._grid(t0, t1, self.gnss_step_ns, False)) | set(self._grid(t0, t1, self.truth_step_ns, False)))
+        times = sorted(set(self._grid(t0, t1, self.gnss_step_ns)) | set(self._grid(t0, t1, self.truth_step_ns)))
         ts = np.array([(t - e) / NS_PER_S for t in times])
         out = []
         burn = self._active_burn(t0, t1)
@@ -245,11 +246,6 @@ class TruthSimulator:
             self.burns.remove(burn)
         # a burn that starts exactly at t1 starts in the next segment; one that started at t0 is marked there
         return out
-
-    def _samples(self, t0: int, t1: int, inclusive_start: bool) -> list:
-        if not inclusive_start:
-            return []
-        return self._batch_messages([t0], {n: self.y[n][None, :] for n in SPACECRAFT})
 
     def _batch_messages(self, times: list[int], ys: dict) -> list:
         """GNSS fixes, illumination, truth and relative states at sample times (vectorised per batch).
