@@ -51,3 +51,45 @@ def test_a_command_for_a_time_already_integrated_rolls_back_to_the_same_truth(sc
     assert strip == [m for m in late if type(m).__name__ != "ThrusterEventMsg"]
     kinds = [m.kind for m in late if type(m).__name__ == "ThrusterEventMsg"]
     assert kinds == ["accepted", "started", "stopped"]
+
+
+@pytest.mark.parametrize("change,reason", [
+    ({"thrust_n": 0.0061}, "outside (0, 0.006] N"),
+    ({"axis": "X"}, "invalid axis"),
+    ({"start_ns": -1}, "in the past"),
+    ({"stop_ns": 1000 * 10**9}, "exceeds the thruster limit"),
+])
+def test_the_thruster_refuses_commands_outside_its_limits_with_an_event(sc, change, reason):
+    import dataclasses
+
+    e = sc.epoch_ns
+    sim = composition.build_sim(sc)
+    sim.advance_to(e)
+    sim.advance_to(e + HOUR)
+    cmd = _burn(sc, e + HOUR, e + 2 * HOUR)
+    fields = {k: (e + HOUR - 10**9 if k == "start_ns" else cmd.start_ns + v if k == "stop_ns" else v)
+              for k, v in change.items()}
+    sim.on_message(dataclasses.replace(cmd, **fields))
+    out = sim.advance_to(e + 3 * HOUR)
+    refused = [m for m in out if type(m).__name__ == "ThrusterEventMsg"]
+    events = [m for m in out if type(m).__name__ == "EventMsg"]
+    assert [m.kind for m in refused] == ["refused"] and reason in refused[0].reason
+    assert events and events[0].event_id == "thrust_refused" and events[0].severity == "warning"
+
+
+def test_the_thruster_refuses_what_the_tank_cannot_give_and_overlapping_firings(sc):
+    e = sc.epoch_ns
+    sim = composition.build_sim(sc)
+    sim.advance_to(e)
+    th = sc.data["chaser"]["thruster"]
+    # 270 N s at 6 mN is 45,000 s of firing: 50 full 900-s firings empty the tank, the 51st is refused
+    n_ok = int(th["total_impulse_n_s"] / th["thrust_n"] // th["max_firing_s"])
+    for k in range(n_ok + 1):
+        start = e + HOUR + k * 1000 * 10**9
+        sim.on_message(ThrustCommandMsg(e, k + 1, start, start + 900 * 10**9, "S", 1, 0.006, "u_cor"))
+    sim.on_message(ThrustCommandMsg(e, 999, e + HOUR + 10 * 10**9, e + HOUR + 20 * 10**9, "W", 1, 0.006, "i_cor"))
+    out = sim.advance_to(e + 1)
+    kinds = {m.burn_id: (m.kind, m.reason) for m in out if type(m).__name__ == "ThrusterEventMsg"}
+    assert all(kinds[k + 1][0] == "accepted" for k in range(n_ok))
+    assert kinds[n_ok + 1][0] == "refused" and "propellant" in kinds[n_ok + 1][1]
+    assert kinds[999][0] == "refused" and "overlaps" in kinds[999][1]
