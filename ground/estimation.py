@@ -186,10 +186,14 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
     normal = np.eye(nparam)
     for outer in range(3):
         w = np.linalg.inv(s_cov)
+        # The model is close to linear in x (secular drift over a few hours), so the
+        # Jacobian of the first iteration serves the following ones (a chord method: the
+        # same solution, a quarter of the model evaluations); the covariance below uses a
+        # fresh one at the solution.
+        jac = _jacobian(x, dt, field)
         for _ in range(max_iter):
             iterations += 1
             res = _residuals(y, x, dt, field)
-            jac = _jacobian(x, dt, field)
             normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
             rhs = np.einsum("kip,ij,kj->p", jac, w, res, optimize=True)
             dx = _solve_scaled(normal, rhs)
