@@ -57,8 +57,9 @@ def _run(args) -> int:
             print(f"epg run: {exc}", file=sys.stderr)
             return 1
     log = out / "log.mcap"
+    loop = f", first to last grant {facts['loop_wall_s']:.1f} s" if facts.get("loop_wall_s") else ""
     print(f"epg run: done in {facts['wall_s']:.1f} s wall ({days * 86400 / max(facts['wall_s'], 1e-9):,.0f}x real "
-          f"time, {facts['steps']} grants); log: {log}", file=sys.stderr)
+          f"time, {facts['steps']} grants{loop}); log: {log}", file=sys.stderr)
     if not args.no_report:
         post_run(out, facts)
     return 0
