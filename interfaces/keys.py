@@ -19,6 +19,7 @@ import hashlib
 import hmac
 import os
 import stat
+import tempfile
 from pathlib import Path
 
 DEFAULT_ENV_VAR = "EPG_UPLINK_KEY"
@@ -51,10 +52,23 @@ def parse_key_hex(text: str, source: str) -> bytes:
 
 
 def _create_key_file(path: Path) -> None:
+    """Create the key file atomically: processes starting together all end up with one key.
+
+    The key is written to a private temporary file, then hard-linked into place, which
+    fails if another process got there first (its key wins); a reader never sees a file
+    that is half written.
+    """
     path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(os.urandom(32).hex() + "\n")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".uplink-key-")  # mode 0600
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(os.urandom(32).hex() + "\n")
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            pass
+    finally:
+        os.unlink(tmp)
 
 
 def load_uplink_key(env_var: str = DEFAULT_ENV_VAR, key_file: str | os.PathLike | None = None) -> bytes:

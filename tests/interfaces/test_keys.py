@@ -48,3 +48,28 @@ def test_fingerprint():
     assert keys.check_key_fingerprint(k, fp) and not keys.check_key_fingerprint(bytes(32), fp)
     import hashlib, hmac
     assert fp == hmac.new(k, b"epg-key-fingerprint", hashlib.sha256).hexdigest()[:32]
+
+
+def test_processes_creating_the_default_key_together_all_get_one_key(tmp_path, monkeypatch):
+    """epg run starts four processes at once on a fresh machine: no torn or differing keys."""
+    import multiprocessing as mp
+
+    import interfaces.keys as keys
+
+    target = tmp_path / "cfg" / "uplink.key"
+    monkeypatch.setattr(keys, "DEFAULT_KEY_FILE", target)
+    monkeypatch.delenv("EPG_UPLINK_KEY", raising=False)
+    ctx = mp.get_context("spawn")  # fork of a threaded process is deprecated
+    with ctx.Pool(6) as pool:
+        got = pool.map(_load_default, [str(target)] * 24)
+    assert len(set(got)) == 1 and len(bytes.fromhex(got[0])) == 32
+    assert oct(target.stat().st_mode & 0o777) == "0o600"
+
+
+def _load_default(path):
+    import pathlib
+
+    import interfaces.keys as keys
+
+    keys.DEFAULT_KEY_FILE = pathlib.Path(path)
+    return keys.load_uplink_key().hex()
