@@ -323,8 +323,13 @@ def parse(text: str, path: str = "<string>", kind: str | None = None) -> Scenari
         raise ScenarioError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: must be a YAML mapping")
+    found = "case" if "case" in data else "mission"
     if kind is None:
-        kind = "case" if "case" in data else "mission"
+        kind = found
+    elif kind != found and ("case" in data or "scenario" in data):
+        what = {"case": "a single-spacecraft propagation case (run it with epg propagate)",
+                "mission": "a mission scenario (run it with epg run)"}
+        raise ScenarioError(f"{path}: this is {what[found]}, not {what[kind].split(' (')[0]}")
     schema = CASE_SCHEMA if kind == "case" else MISSION_SCHEMA
     errors: list[str] = []
     _check(schema, data, "", errors)

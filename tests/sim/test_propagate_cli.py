@@ -36,4 +36,5 @@ def test_missing_key_exit_2(tmp_path, capsys):
     text = (ROOT / "scenarios" / "validation_j2.yaml").read_text()
     bad.write_text(text.replace("  r_gcrf_m:", "  r_gcrf_typo:"))
     rc = main(["propagate", str(bad), "--days", "1", "--out", str(tmp_path / "x.csv")])
-    assert rc == 2 and "spacecraft.r_gcrf_m" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert rc == 2 and "spacecraft.r_gcrf_typo: unknown key" in err and "r_gcrf_m" in err

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from pathlib import Path
 
 
 def register(sub) -> None:
@@ -24,60 +23,27 @@ def register(sub) -> None:
 
 
 def load_case(path: str):
-    """Parse and check a case file -> (epoch_ns, y0, physical, force_model, integrator, step_s)."""
-    import numpy as np
-    import yaml
+    """Parse and check a case file -> (epoch_ns, y0, physical, force_model, integrator, step_s).
 
-    from interfaces.astro.timescales import parse_utc_iso
+    Validation is the scenario loader's (``interfaces.scenario``, case schema): one line
+    naming the file and the key, exit code 2.
+    """
+    import numpy as np
+
+    from interfaces import scenario
     from sim.dynamics.propagator import SpacecraftPhysical
     from tools.cli import InputError
 
-    fp = Path(path)
     try:
-        doc = yaml.safe_load(fp.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(doc, dict):
-        raise InputError(f"{path}: top level must be a mapping")
-
-    def get(*keys):
-        node = doc
-        for i, k in enumerate(keys):
-            if not isinstance(node, dict) or k not in node:
-                raise InputError(f"{path}: {'.'.join(keys[: i + 1])}: missing")
-            node = node[k]
-        return node
-
-    def number(*keys, positive=False):
-        v = get(*keys)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise InputError(f"{path}: {'.'.join(keys)}: must be a finite number, got {v!r}")
-        if positive and v <= 0:
-            raise InputError(f"{path}: {'.'.join(keys)}: must be > 0, got {v!r}")
-        return float(v)
-
-    def vec3(*keys):
-        v = get(*keys)
-        if (not isinstance(v, list) or len(v) != 3
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            raise InputError(f"{path}: {'.'.join(keys)}: must be a list of 3 numbers")
-        return [float(x) for x in v]
-
-    epoch_txt = get("case", "epoch_utc")
-    try:
-        epoch_ns = parse_utc_iso(str(epoch_txt))
-    except (ValueError, TypeError):
-        raise InputError(f"{path}: case.epoch_utc: not an ISO UTC time: {epoch_txt!r}") from None
-    r = vec3("spacecraft", "r_gcrf_m")
-    v = vec3("spacecraft", "v_gcrf_m_s")
-    phys = SpacecraftPhysical(number("spacecraft", "mass_kg", positive=True),
-                              number("spacecraft", "drag_area_m2"), number("spacecraft", "cd"),
-                              number("spacecraft", "srp_area_m2"), number("spacecraft", "cr"))
-    y0 = np.array(r + v + [phys.mass_kg])
-    step = number("output", "step_s", positive=True)
-    return epoch_ns, y0, phys, get("force_model"), get("integrator"), step
+        case = scenario.load(path, kind="case")
+    except scenario.ScenarioError as exc:
+        raise InputError(str(exc)) from None
+    d = case.data
+    sc = d["spacecraft"]
+    phys = SpacecraftPhysical(float(sc["mass_kg"]), float(sc["drag_area_m2"]), float(sc["cd"]),
+                              float(sc["srp_area_m2"]), float(sc["cr"]))
+    y0 = np.array([*map(float, sc["r_gcrf_m"]), *map(float, sc["v_gcrf_m_s"]), phys.mass_kg])
+    return case.epoch_ns, y0, phys, d["force_model"], d["integrator"], float(d["output"]["step_s"])
 
 
 def _run(args) -> int:
