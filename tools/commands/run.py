@@ -65,6 +65,21 @@ def _run(args) -> int:
     return 0
 
 
+def headline(summary: dict) -> list[str]:
+    """The mission result in three lines, beside the paper's (AAS 23-296)."""
+    if not summary.get("ellipse_established"):
+        phases = ", ".join(f"{p} until day {d:.1f}" for p, d in (summary.get("phase_end_days") or {}).items())
+        return [f"safety ellipse not established (yet): {phases or 'no phase change'}; "
+                f"dV {summary.get('total_dv_mps', 0.0):.2f} m/s"]
+    e = summary.get("ellipse_km") or {}
+    return [
+        f"safety ellipse established after a {summary['rpo_days']:.1f}-day RPO (paper: 41 d)",
+        f"dV {summary['total_dv_mps']:.2f} m/s (paper: 29.4 m/s of 67.5)",
+        "ellipse R x A x C " + " x ".join(f"{e.get(k, float('nan')):.1f}" for k in ("radial", "along_track", "cross_track"))
+        + " km (paper: 14 x 27 x 8; ideal 13.9 x 27.7 x 4.8)",
+    ]
+
+
 def post_run(out: pathlib.Path, facts: dict) -> None:
     """OUT/summary.json and the report (plots need the optional matplotlib; tables always)."""
     from tools.report import write_report
@@ -74,5 +89,7 @@ def post_run(out: pathlib.Path, facts: dict) -> None:
     summary["wall_s"] = round(facts["wall_s"], 3)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
+    for line in headline(summary):
+        print(f"  {line}", file=sys.stderr)
     page = write_report(str(out / "log.mcap"), out)
     print(f"epg run: report: {page}", file=sys.stderr)
