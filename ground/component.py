@@ -10,9 +10,9 @@ and after the processing latency uplinks one authenticated frame with both to th
 
 Contacts (scenario ``ground.contacts.mode``):
 
-* ``cadence``: the gap to the next contact is the mean ± uniform jitter, from the
-  component's own seeded generator (the paper's ~175-minute average update); both
-  spacecraft downlink at each contact.
+* ``cadence``: contacts on a regular grid of the mean interval (the paper's ~175-minute
+  average update), each shifted by a uniform jitter from the component's own seeded
+  generator (``ground.contacts.cadence_contacts``); both spacecraft downlink at each.
 * ``stations``: a contact is a pass of one spacecraft over a station (above its elevation
   mask). The ground predicts passes as a real one does, from what it knows: the launch
   provider's separation state at first, then its own latest mean-element estimate,
@@ -27,31 +27,19 @@ from __future__ import annotations
 import numpy as np
 
 from ground import mean_elements as me
-from ground.contacts import GroundStation, station_contacts
+from ground.contacts import GroundStation, cadence_contacts, station_contacts
 from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
 from interfaces.deployment import deployment_states
 from interfaces.keys import load_uplink_key
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
-from interfaces.timeutil import NS_PER_S
+from interfaces.timeutil import NS_PER_DAY, NS_PER_S
 
 SPACECRAFT = ("target", "chaser")
 MIN_FIXES = 10
 THEORY_ID = "eckstein-hechler-j2j6"
-
-
-class CadenceContacts:
-    """Contact start times: mean interval ± uniform jitter, from a seeded generator."""
-
-    def __init__(self, mean_ns: int, jitter_ns: int, rng: np.random.Generator) -> None:
-        if jitter_ns >= mean_ns:
-            raise ValueError("ground.contacts.jitter_min must be smaller than mean_interval_min")
-        self.mean_ns, self.jitter_ns, self.rng = mean_ns, jitter_ns, rng
-
-    def next_after(self, t_ns: int) -> int:
-        jitter = self.rng.uniform(-self.jitter_ns, self.jitter_ns) if self.jitter_ns else 0.0
-        return t_ns + self.mean_ns + int(round(jitter))
+NO_CONTACT_NS = 2**62  # after the last scheduled contact
 
 
 class PassPredictor:
@@ -94,9 +82,12 @@ class GroundSegment:
         self.epoch_ns = epoch_ns
         self.data = data
         self.predictor = PassPredictor([GroundStation.from_config(st) for st in c.get("stations", [])], epoch_ns)
-        self.contacts = CadenceContacts(round(c["mean_interval_min"] * 60 * NS_PER_S),
-                                        round(c.get("jitter_min", 0.0) * 60 * NS_PER_S), rng)
-        self.duration_ns = round(c["duration_min"] * 60 * NS_PER_S)
+        # cadence mode: the whole schedule, drawn once (a jittered regular grid keeps the
+        # long-run mean interval exact, see ground.contacts)
+        end_ns = epoch_ns + round(data["scenario"]["duration_days"] * NS_PER_DAY)
+        self.cadence = [] if self.mode != "cadence" else cadence_contacts(
+            epoch_ns, end_ns, 60.0 * c["mean_interval_min"], 60.0 * c.get("jitter_min", 0.0),
+            60.0 * c["duration_min"], rng)
         self.latency_ns = round(g["processing_latency_s"] * NS_PER_S)
         up = g["uplink"]
         if key is None:
@@ -114,9 +105,14 @@ class GroundSegment:
         self.last_pass_end: dict[str, int] = {}
         self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass
         if self.mode == "cadence":
-            self.next_contact_ns = self.contacts.next_after(t_ns)
+            self._cadence_k = 0
+            self._set_next_cadence()
         else:
             self._replan(t_ns)
+
+    def _set_next_cadence(self) -> None:
+        k = self._cadence_k
+        self.next_contact_ns = self.cadence[k].start_ns if k < len(self.cadence) else NO_CONTACT_NS
 
     def on_message(self, msg) -> None:
         self.store[msg.spacecraft].append(msg)
@@ -198,8 +194,9 @@ class GroundSegment:
             out.sort(key=lambda m: m.t_ns)
             return out
         if t_ns >= self.next_contact_ns:
-            t_c = self.next_contact_ns
-            out.append(ContactMsg(t_c, t_c + self.duration_ns, "cadence", "both"))
+            contact = self.cadence[self._cadence_k]
+            t_c = contact.start_ns
+            out.append(ContactMsg(t_c, contact.end_ns, contact.station, "both"))
             got = {}
             for sc in SPACECRAFT:
                 fixes = [f for f in self.store[sc] if f.t_ns <= t_c]
@@ -215,7 +212,8 @@ class GroundSegment:
                 out.append(EventMsg(t_c, "ground", "warning", "uplink_skipped",
                                     "no uplink this contact: " + ", ".join(s for s, ok in got.items() if not ok)
                                     + " has no estimate"))
-            self.next_contact_ns = self.contacts.next_after(t_c)
+            self._cadence_k += 1
+            self._set_next_cadence()
         self._send_uplink(t_ns, out)
         out.sort(key=lambda m: m.t_ns)
         return out
@@ -228,8 +226,7 @@ class GroundSegment:
             self.pending_uplink = None
 
     def next_wakeup_ns(self) -> int | None:
-        times = [self.next_contact_ns]
-        if self.pending_uplink is not None:
-            times.append(self.pending_uplink[0])
-        return min(times)
+        times = [t for t in (self.next_contact_ns, self.pending_uplink and self.pending_uplink[0])
+                 if t is not None and t != NO_CONTACT_NS]
+        return min(times) if times else None
 

@@ -6,7 +6,6 @@ never in any component's logic.
 """
 from __future__ import annotations
 
-import json
 import sys
 import threading
 import time
@@ -151,6 +150,3 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         return 1
     return 0
 
-
-def manifest_json(manifest: dict[str, str]) -> str:
-    return json.dumps(manifest)

@@ -25,9 +25,7 @@ class Recorder:
         self.writer = McapLogWriter(path, manifest)
         self.threaded = threaded
         self.run_end = None
-        self.done = threading.Event()
         self.error: BaseException | None = None
-        self.last_clock_ns: int | None = None
         if threaded:
             self._q: queue.SimpleQueue = queue.SimpleQueue()
             self._thread = threading.Thread(target=self._drain, name="mcap-writer", daemon=True)
@@ -44,8 +42,6 @@ class Recorder:
         self.writer.write(topic, payload)
         if topic == topics.RUN_END:
             self.run_end = codec.decode(topic, payload)[0]
-        elif topic == topics.CLOCK:
-            self.last_clock_ns = self.writer.last_log_ns
 
     def _drain(self) -> None:
         try:

@@ -191,19 +191,14 @@ def input_topics(component) -> list[str]:
 
 
 def scenario_from_manifest(manifest: dict):
-    """The run's scenario: manifest text, with the run's seed and duration (the command-line
-    overrides are only a comment in the text)."""
+    """The run's scenario: the manifest's scenario text (command-line --days/--seed are
+    written into it, so it is exactly the scenario that ran)."""
     from interfaces import scenario as scenario_mod
 
     if "scenario_text" not in manifest:
         raise LogError("the log has no manifest with scenario_text: cannot rebuild the component")
     try:
-        sc = scenario_mod.parse(manifest["scenario_text"], manifest.get("scenario_path", "<manifest>"))
-        days = None
-        if "end_ns" in manifest and "epoch_ns" in manifest:
-            days = (int(manifest["end_ns"]) - int(manifest["epoch_ns"])) / (86_400 * NS_PER_S)
-        seed = int(manifest["seed"]) if "seed" in manifest else None
-        return sc.with_overrides(days=days, seed=seed)
+        return scenario_mod.parse(manifest["scenario_text"], manifest.get("scenario_path", "<manifest>"))
     except scenario_mod.ScenarioError as exc:
         raise LogError(f"manifest scenario: {exc}") from None
 

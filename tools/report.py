@@ -608,13 +608,6 @@ def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: in
             separators=(",", ":")).encode()
 
 
-def _foxglove_writer(path: str, manifest: dict | None):
-    """The log writer (it can add foreign, non-registry JSON channels too)."""
-    from tools.mcap_io import McapLogWriter
-
-    return McapLogWriter(path, manifest)
-
-
 def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> dict:
     """Copy of the log (every channel, manifest) plus the Foxglove channels; returns counts.
 
@@ -628,7 +621,9 @@ def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> di
     meta = read_metadata(log_path)
     if pathlib.Path(out_path).resolve() == pathlib.Path(log_path).resolve():
         raise ValueError("the Foxglove copy must not overwrite the log")
-    w = _foxglove_writer(str(out_path), meta.get("manifest"))
+    from tools.mcap_io import McapLogWriter
+
+    w = McapLogWriter(str(out_path), meta.get("manifest"))
     for name, data in meta.items():
         if name != "manifest":
             w.add_metadata(name, data)
