@@ -2,7 +2,7 @@
 
 A bus moves encoded payloads (bytes) between nodes; it knows nothing of message types
 or time. Key expressions follow zenoh: ``*`` matches one chunk, ``**`` any number.
-Transports (zenoh) implement the same protocol in ``tools/zenoh_bus.py``.
+Transports (zenoh) implement the same protocol in ``tools/runtime/zenoh_bus.py``.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The shape every flight, ground and sim component has (Basilisk module / F Prime component).
 
 A component is a plain Python object. It never imports a transport, reads the wall clock
-or draws from a global random generator. The node runner (``tools/node.py``) delivers its
+or draws from a global random generator. The node runner (``tools/runtime/node.py``) delivers its
 inputs in a deterministic order and calls it at the simulated times it asked for:
 
 1. ``reset(t_ns)`` once, at the scenario epoch;

@@ -13,8 +13,8 @@ import re
 import typing
 from functools import lru_cache
 
-_BY_NAME: dict[str, type] = {}
-_TEMPLATES: list[tuple[re.Pattern, type]] = []
+from interfaces.messages import ALL_TYPES
+
 _PLACEHOLDER = re.compile(r"\{(\w+)\}")
 
 #: Values a topic placeholder may take (checked at publish time).
@@ -25,21 +25,26 @@ PLACEHOLDER_VALUES = {
 }
 
 
-def register(cls: type) -> None:
-    name = cls.__name__
-    if name in _BY_NAME and _BY_NAME[name] is not cls:
-        raise TypeError(f"message type {name} declared twice")
-    _BY_NAME[name] = cls
-    pattern = "^" + _PLACEHOLDER.sub(r"(?P<\1>[A-Za-z0-9_]+)", re.escape(cls.TOPIC).replace(r"\{", "{").replace(r"\}", "}")) + "$"
-    _TEMPLATES.append((re.compile(pattern), cls))
+def _topic_pattern(cls: type) -> re.Pattern:
+    escaped = re.escape(cls.TOPIC).replace(r"\{", "{").replace(r"\}", "}")
+    return re.compile("^" + _PLACEHOLDER.sub(r"(?P<\1>[A-Za-z0-9_]+)", escaped) + "$")
+
+
+def _by_name(types: tuple[type, ...]) -> dict[str, type]:
+    names = [cls.__name__ for cls in types]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise TypeError(f"message types declared twice: {', '.join(twice)}")
+    return dict(sorted(zip(names, types)))
+
+
+_BY_NAME: dict[str, type] = _by_name(ALL_TYPES)
+_TEMPLATES: list[tuple[re.Pattern, type]] = [(_topic_pattern(cls), cls) for cls in ALL_TYPES]
 
 
 def all_types() -> dict[str, type]:
-    import importlib
-
-    importlib.import_module("interfaces.messages")  # registers every message type
-
-    return dict(sorted(_BY_NAME.items()))
+    """Every message type by class name (from ``interfaces.messages.ALL_TYPES``)."""
+    return dict(_BY_NAME)
 
 
 def topic_of(msg) -> str:
@@ -66,7 +71,6 @@ def all_topics() -> list[str]:
 
 @lru_cache(maxsize=None)
 def type_for_topic(topic: str) -> type:
-    all_types()
     for pattern, cls in _TEMPLATES:
         if pattern.match(topic):
             return cls

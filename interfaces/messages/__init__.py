@@ -1,4 +1,4 @@
-"""All message types. Importing this package registers every one of them."""
+"""All message types; ``ALL_TYPES`` is the one list the registry is built from."""
 from interfaces.messages.clock import ClockGrantMsg, RunEndMsg, TimeRequestMsg
 from interfaces.messages.command import ThrustCommandMsg
 from interfaces.messages.event import EventMsg
@@ -10,5 +10,12 @@ __all__ = [
     "BurnPlanMsg", "ClockGrantMsg", "ContactMsg", "DownlinkMsg", "EventMsg", "FlightTelemetryMsg",
     "GnssFixMsg", "IlluminationMsg", "MeanElementsEstimateMsg", "PhaseChangeMsg", "RelativeStateMsg",
     "RunEndMsg", "TelecommandResponseMsg", "ThrustCommandMsg", "ThrusterEventMsg", "TimeRequestMsg",
-    "TruthStateMsg", "UplinkFrameMsg",
+    "TruthStateMsg", "UplinkFrameMsg", "ALL_TYPES",
 ]
+
+#: Every message type of the system, in one explicit tuple (the registry's source).
+ALL_TYPES = (
+    ClockGrantMsg, RunEndMsg, TimeRequestMsg, ThrustCommandMsg, EventMsg, BurnPlanMsg, FlightTelemetryMsg,
+    PhaseChangeMsg, TelecommandResponseMsg, ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg,
+    GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrusterEventMsg, TruthStateMsg,
+)

@@ -1,7 +1,8 @@
 """Base machinery for message types: frozen, slotted dataclasses with a schema version.
 
-Every message type is declared once with :func:`message`, which registers it in
-:mod:`interfaces.registry` together with its topic template and schema version. Field
+Every message type is declared once with :func:`message`, which gives it its topic
+template and schema version; :mod:`interfaces.registry` is built from the explicit tuple
+``interfaces.messages.ALL_TYPES`` (no registration as a side effect of import). Field
 names carry their unit (``_m``, ``_m_s``, ``_ns``, ``_rad``, ...) and vectors their frame
 (``r_gcrf_m``). Every message's first field is ``t_ns``: its simulated time as UTC
 nanoseconds since 1970-01-01 (POSIX time of a real mission epoch, never epoch 0).
@@ -22,7 +23,7 @@ def field(doc: str, **kwargs: Any) -> Any:
 
 
 def message(topic: str, version: int, doc: str | None = None) -> Callable[[type[T]], type[T]]:
-    """Declare a message type: frozen slotted dataclass, registered under ``topic``.
+    """Declare a message type: frozen slotted dataclass on ``topic`` (list it in ALL_TYPES).
 
     ``topic`` is a zenoh key expression; ``{name}`` placeholders are filled from the
     message field of that name (e.g. ``epg/sim/gnss/{spacecraft}``).
@@ -38,9 +39,6 @@ def message(topic: str, version: int, doc: str | None = None) -> Callable[[type[
         dc.TOPIC = topic  # type: ignore[attr-defined]
         dc.SCHEMA_VERSION = version  # type: ignore[attr-defined]
         dc.DOC = doc or (cls.__doc__ or "").strip().splitlines()[0]  # type: ignore[attr-defined]
-        from interfaces import registry
-
-        registry.register(dc)
         return dc
 
     return wrap

@@ -39,3 +39,53 @@ def test_component_modules_import_no_transport_clock_or_sibling(path):
     calls = {n.func.attr for n in ast.walk(ast.parse(path.read_text()))
              if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)}
     assert not calls & WALL_CLOCK_CALLS, f"{path.relative_to(ROOT)} reads the wall clock: {calls & WALL_CLOCK_CALLS}"
+
+
+def _module_name(path: pathlib.Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _project_imports(path: pathlib.Path, known: set[str]) -> set[str]:
+    """Project modules imported anywhere in ``path`` (function-level imports included)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            candidates = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            candidates = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        found |= {c for c in candidates if c in known}
+    return found
+
+
+def test_no_import_cycle():
+    """No module of the project can reach itself through imports (not even lazy ones)."""
+    paths = [p for pkg in ("interfaces", "sim", "flight", "ground", "tools") for p in sorted((ROOT / pkg).rglob("*.py"))]
+    known = {_module_name(p) for p in paths}
+    graph = {_module_name(p): _project_imports(p, known) - {_module_name(p)} for p in paths}
+    # A package's __init__ importing its own submodules is not a cycle of behaviour: drop
+    # edges from a submodule to its own parent package.
+    for mod, deps in graph.items():
+        graph[mod] = {d for d in deps if not mod.startswith(d + ".")}
+    state: dict[str, int] = {}
+    cycles: list[list[str]] = []
+
+    def visit(mod: str, stack: list[str]) -> None:
+        state[mod] = 1
+        stack.append(mod)
+        for dep in sorted(graph.get(mod, ())):
+            if state.get(dep) == 1:
+                cycles.append(stack[stack.index(dep):] + [dep])
+            elif dep not in state:
+                visit(dep, stack)
+        stack.pop()
+        state[mod] = 2
+
+    for mod in sorted(graph):
+        if mod not in state:
+            visit(mod, [])
+    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles[:5])

@@ -20,12 +20,12 @@ SHORT = pathlib.Path(__file__).resolve().parents[2] / "scenarios" / "short_setup
 
 @pytest.fixture(scope="module", params=["in-process", "zenoh"])
 def run(request, tmp_path_factory):
-    from tools.mcap_io import read_messages
-    from tools.summary import compute_summary
+    from tools.runtime.mcap_io import read_messages
+    from tools.analysis.summary import compute_summary
 
     out = tmp_path_factory.mktemp("short")
     if request.param == "in-process":
-        from tools.inprocess import run_in_process
+        from tools.runtime.inprocess import run_in_process
 
         run_in_process(load(SHORT), out)
     else:

@@ -7,8 +7,8 @@ from ground.contacts import GroundStation, elevation_rad
 from interfaces import scenario
 from interfaces.astro import frames
 from interfaces.keys import load_uplink_key
-from tools.inprocess import run_in_process
-from tools.mcap_io import read_messages
+from tools.runtime.inprocess import run_in_process
+from tools.runtime.mcap_io import read_messages
 
 ROOT = scenario.default_path().parent
 

@@ -9,8 +9,8 @@ import math
 import pytest
 
 from interfaces import scenario
-from tools.inprocess import run_in_process
-from tools.summary import compute_summary
+from tools.runtime.inprocess import run_in_process
+from tools.analysis.summary import compute_summary
 
 
 @pytest.fixture(scope="module")

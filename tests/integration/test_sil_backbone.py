@@ -15,7 +15,7 @@ import pytest
 from mcap.reader import make_reader
 
 from interfaces import registry, scenario
-from tools.mcap_io import iter_raw, read_metadata
+from tools.runtime.mcap_io import iter_raw, read_metadata
 
 DAYS = "1.5"
 EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
@@ -77,7 +77,7 @@ def test_log_has_a_schema_channel_per_topic_and_matching_counts(runs):
 
 @pytest.mark.parametrize("victim", ["recorder", "flight"])
 def test_killing_a_process_stops_the_run_naming_it(tmp_path, victim):
-    from tools.runargs import free_port
+    from tools.cli.runargs import free_port
 
     port = free_port()
     p = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "--days", "60", "--out", str(tmp_path / "k"),

@@ -20,7 +20,7 @@ EPOCH = (2024, 6, 1, 0, 0, 0)
 def oracle():
     if "sk" in _STATE:
         return _STATE["sk"]
-    from tools.satkit_setup import offline_satkit
+    from tools.bench.satkit_setup import offline_satkit
 
     sk = offline_satkit((_DATA / "sw_const_f150_ap15.csv").read_bytes())
     if sk is None:

@@ -3,7 +3,7 @@ import pytest
 
 from interfaces import scenario
 from interfaces.messages import ThrustCommandMsg
-from tools import composition
+from tools.runtime import composition
 
 SHORT = scenario.default_path().parent / "short_setup.yaml"
 HOUR = 3600 * 10**9

@@ -4,7 +4,7 @@ import pytest
 from interfaces import codec, registry
 from interfaces.bus import InMemoryBus
 from interfaces.messages import ClockGrantMsg, GnssFixMsg, TimeRequestMsg
-from tools.node import ParticipantNode, ProtocolError, TimeMaster
+from tools.runtime.node import ParticipantNode, ProtocolError, TimeMaster
 
 E = 1717200000000000000
 
@@ -128,7 +128,7 @@ def test_a_delta_cycle_without_new_input_does_not_run_the_component_again():
 
 def test_only_messages_another_component_consumes_call_for_a_delta_cycle():
     from interfaces.messages import FlightTelemetryMsg, UplinkFrameMsg
-    from tools import composition
+    from tools.runtime import composition
 
     consumed = composition.consumed_topics()
     assert registry.topics_of(UplinkFrameMsg)[0] in consumed  # the flight reacts to uplinks at once

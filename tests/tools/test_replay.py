@@ -1,4 +1,4 @@
-"""tools.replay and `epg replay`: lockstep re-verification of flight and ground, and republishing on zenoh."""
+"""tools.runtime.replay and `epg replay`: lockstep re-verification of flight and ground, and republishing on zenoh."""
 import json
 import pathlib
 import subprocess
@@ -10,10 +10,10 @@ import pytest
 from interfaces import topics
 from interfaces.scenario import default_path, load
 from interfaces.timeutil import NS_PER_DAY
-from tools import replay
+from tools.runtime import replay
 from tools.cli import main
-from tools.mcap_io import McapLogWriter, iter_raw, read_metadata
-from tools.runargs import free_port
+from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_metadata
+from tools.cli.runargs import free_port
 
 KEY_HEX = "5e" * 32  # test key: the runs below are signed with it, it never lands in the log
 
@@ -27,7 +27,7 @@ def key_env():
 
 @pytest.fixture(scope="module")
 def log(tmp_path_factory, key_env) -> str:
-    from tools.inprocess import run_in_process
+    from tools.runtime.inprocess import run_in_process
 
     sc = load(default_path()).with_overrides(days=1.0)
     out = tmp_path_factory.mktemp("replay")
@@ -146,7 +146,7 @@ def test_pacing_follows_the_rate_with_an_injected_clock():
 
 
 def test_fast_replay_drives_a_live_zenoh_subscriber_with_every_message_in_order(log):
-    from tools.zenoh_bus import ZenohBus
+    from tools.runtime.zenoh_bus import ZenohBus
 
     port = free_port()
     expected = [(t, p) for t, p, _, _ in iter_raw(log)]

@@ -1,4 +1,4 @@
-"""tools.report and `epg report`: plots, HTML page, missing data, Foxglove copy."""
+"""tools.analysis.report and `epg report`: plots, HTML page, missing data, Foxglove copy."""
 import json
 import re
 
@@ -6,16 +6,16 @@ import pytest
 
 from interfaces import topics
 from interfaces.scenario import default_path, load
-from tools import report
+from tools.analysis import report
 from tools.cli import main
-from tools.mcap_io import McapLogWriter, iter_raw, read_metadata, summary_counts
+from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_metadata, summary_counts
 
 PNGS = {"trajectory_3d", "trajectory_planes", "range", "delta_oe", "thrust", "delta_v", "soc"}
 
 
 @pytest.fixture(scope="module")
 def log(tmp_path_factory) -> str:
-    from tools.inprocess import run_in_process
+    from tools.runtime.inprocess import run_in_process
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("EPG_UPLINK_KEY", "7c" * 32)

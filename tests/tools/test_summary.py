@@ -1,11 +1,11 @@
-"""tools.summary from hand-made logs: values follow from the messages by construction."""
+"""tools.analysis.summary from hand-made logs: values follow from the messages by construction."""
 import math
 
 import pytest
 
 from interfaces.messages import (ClockGrantMsg, FlightTelemetryMsg, PhaseChangeMsg, RelativeStateMsg,
                                  ThrusterEventMsg)
-from tools.summary import summarize_messages
+from tools.analysis.summary import summarize_messages
 
 S = 1_000_000_000
 DAY = 86400 * S

@@ -34,13 +34,13 @@ def _space_weather_csv() -> bytes:
 
 
 def _satkit():
-    from tools.satkit_setup import offline_satkit
+    from tools.bench.satkit_setup import offline_satkit
 
     return offline_satkit(_space_weather_csv())
 
 
 def run(args) -> dict:
-    from tools.commands.propagate import load_case
+    from tools.cli.commands.propagate import load_case
     from sim.dynamics.propagator import Propagator
 
     epoch_ns, y0, phys, fm, integ, _ = load_case(str(_CASE))

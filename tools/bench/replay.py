@@ -13,11 +13,11 @@ DAYS = 2.0
 
 def run(args) -> dict:
     from interfaces import codec, scenario
-    from tools.inprocess import run_in_process
-    from tools.mcap_io import iter_raw
-    from tools.replay import republish, selected
-    from tools.runargs import free_port
-    from tools.zenoh_bus import ZenohBus
+    from tools.runtime.inprocess import run_in_process
+    from tools.runtime.mcap_io import iter_raw
+    from tools.runtime.replay import republish, selected
+    from tools.cli.runargs import free_port
+    from tools.runtime.zenoh_bus import ZenohBus
 
     sc = scenario.load(scenario.default_path()).with_overrides(days=DAYS)
     with tempfile.TemporaryDirectory() as tmp:

@@ -11,9 +11,9 @@ DAYS = 3.0
 
 def run(args) -> dict:
     from interfaces import scenario
-    from tools.inprocess import run_in_process
-    from tools.orchestrator import run_processes
-    from tools.runargs import free_port
+    from tools.runtime.inprocess import run_in_process
+    from tools.runtime.orchestrator import run_processes
+    from tools.cli.runargs import free_port
 
     sc = scenario.load(scenario.default_path()).with_overrides(days=DAYS)
     with tempfile.TemporaryDirectory() as tmp:

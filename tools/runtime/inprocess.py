@@ -13,9 +13,9 @@ from interfaces import manifest as manifest_mod
 from interfaces import topics
 from interfaces.bus import InMemoryBus
 from interfaces.scenario import Scenario
-from tools import composition
-from tools.node import ParticipantNode, SimNode
-from tools.recorder import Recorder
+from tools.runtime import composition
+from tools.runtime.node import ParticipantNode, SimNode
+from tools.runtime.recorder import Recorder
 
 
 def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,

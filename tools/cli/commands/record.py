@@ -2,7 +2,7 @@
 import json
 import pathlib
 
-from tools.runargs import add_scenario_args, load_scenario
+from tools.cli.runargs import add_scenario_args, load_scenario
 
 
 def register(sub) -> None:
@@ -21,7 +21,7 @@ def argparse_hidden():
 
 def _run(args) -> int:
     from interfaces import manifest
-    from tools.processes import run_recorder
+    from tools.runtime.processes import run_recorder
 
     sc = load_scenario(args)
     cmd = json.loads(args.cmdline) if args.cmdline else None

@@ -11,7 +11,7 @@ once (only the topics it plots), then draws, in km and days with the paper's pha
   the scenario's ``flight.desired``; thrust commands (``epg/flight/thrust``); cumulative
   ΔV (``epg/sim/thruster`` "stopped" events); battery state of charge;
 * a summary table beside the paper's figures (41 d RPO, 29.4 m/s, 14 × 27 × 8 km), from
-  ``tools.summary.compute_summary`` when that module exists, and a minimal table computed
+  ``tools.analysis.summary.compute_summary`` when that module exists, and a minimal table computed
   here in any case.
 
 A plot whose topic is missing (a short run, no phase change yet) says "no data" instead
@@ -97,7 +97,7 @@ class Series:
 def load(log_path: str) -> Series:
     """Read the plotted topics of a log (one pass)."""
     from interfaces import codec, scenario as scenario_mod
-    from tools.mcap_io import iter_raw, read_metadata
+    from tools.runtime.mcap_io import iter_raw, read_metadata
 
     man = read_metadata(log_path).get("manifest", {})
     desired, name = {}, man.get("scenario_name", "")
@@ -177,7 +177,7 @@ def minimal_summary(s: Series) -> dict:
 
 
 def _paper_rows(mine: dict, ext_summary: dict | None = None) -> list[tuple[str, str, str]]:
-    """Rows beside the paper; tools.summary's figures win over the report's own when present."""
+    """Rows beside the paper; tools.analysis.summary's figures win over the report's own when present."""
     def f(v, fmt):
         return "not reached" if v is None else fmt.format(v)
 
@@ -202,12 +202,12 @@ def _paper_rows(mine: dict, ext_summary: dict | None = None) -> list[tuple[str, 
 
 
 def external_summary(log_path: str) -> tuple[dict | None, str | None]:
-    """``tools.summary.compute_summary`` if that module exists: (summary, error text).
+    """``tools.analysis.summary.compute_summary`` if that module exists: (summary, error text).
 
     A ``summary.json`` beside the log, newer than it (``epg run`` writes one just before
     the report), is used instead of computing the summary again.
     """
-    if importlib.util.find_spec("tools.summary") is None:
+    if importlib.util.find_spec("tools.analysis.summary") is None:
         return None, None
     cached = pathlib.Path(log_path).with_name("summary.json")
     try:
@@ -216,11 +216,11 @@ def external_summary(log_path: str) -> tuple[dict | None, str | None]:
     except (OSError, ValueError):
         pass
     try:
-        from tools.summary import compute_summary
+        from tools.analysis.summary import compute_summary
 
         return dict(compute_summary(log_path)), None
     except Exception as exc:  # noqa: BLE001 - a broken summary must not lose the plots
-        return None, f"tools.summary.compute_summary failed: {type(exc).__name__}: {exc}"
+        return None, f"tools.analysis.summary.compute_summary failed: {type(exc).__name__}: {exc}"
 
 
 # ------------------------------------------------------------------------------ plots
@@ -537,7 +537,7 @@ def write_report(log_path: str, out_dir) -> pathlib.Path:
     parts.append(_table(_paper_rows(mine, ext), ("figure", "this run", "paper")))
     parts.append("<h2>Summary</h2>")
     table = ext if ext is not None else mine
-    src = "tools.summary.compute_summary" if ext is not None else "computed by the report from the log"
+    src = "tools.analysis.summary.compute_summary" if ext is not None else "computed by the report from the log"
     parts.append(f"<p>({src})</p>")
     parts.append(_table([(k, _fmt(v)) for k, v in table.items()], ("quantity", "value")))
     if s.phase_changes:
@@ -588,7 +588,7 @@ def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: in
     from collections import deque
 
     from interfaces import codec
-    from tools.mcap_io import iter_raw
+    from tools.runtime.mcap_io import iter_raw
 
     trail: deque = deque()
     last_path = None
@@ -611,17 +611,17 @@ def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: in
 def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> dict:
     """Copy of the log (every channel, manifest) plus the Foxglove channels; returns counts.
 
-    MCAP writing goes through :class:`tools.mcap_io.McapLogWriter` (the one MCAP module);
+    MCAP writing goes through :class:`tools.runtime.mcap_io.McapLogWriter` (the one MCAP module);
     the Foxglove channels are JSON with the ``foxglove.*`` JSON Schemas.
     """
     import heapq
 
-    from tools.mcap_io import iter_raw, read_metadata
+    from tools.runtime.mcap_io import iter_raw, read_metadata
 
     meta = read_metadata(log_path)
     if pathlib.Path(out_path).resolve() == pathlib.Path(log_path).resolve():
         raise ValueError("the Foxglove copy must not overwrite the log")
-    from tools.mcap_io import McapLogWriter
+    from tools.runtime.mcap_io import McapLogWriter
 
     w = McapLogWriter(str(out_path), meta.get("manifest"))
     for name, data in meta.items():

@@ -12,7 +12,7 @@ simulator and the ground:
   1-sigma, 10 min latency; frames are passed through a stand-in verifier.
 
 Not a validation of physics (it shares the Gauss kernel with flight); the full truth run
-(``epg run --in-process``) is. Usage: ``python -m tools.dev.harness [--days N] [--seed S]``.
+(``epg run --in-process``) is. Usage: ``python tests/support/harness.py [--days N] [--seed S]``.
 """
 from __future__ import annotations
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import importlib.util
 import pathlib
 import sys
+from tools.errors import InputError
 
 
 def register(sub) -> None:
@@ -18,11 +19,10 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from tools.cli import InputError
-    from tools.runargs import checked_log
+    from tools.cli.runargs import checked_log
 
     path = checked_log(args.log)
-    from tools import report
+    from tools.analysis import report
 
     status = 0
     if args.foxglove:

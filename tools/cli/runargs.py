@@ -4,6 +4,7 @@ from __future__ import annotations
 import socket
 
 from interfaces import scenario as scenario_mod
+from tools.errors import InputError
 
 DEFAULT_PORT = 7447
 
@@ -20,7 +21,6 @@ def add_scenario_args(p, port: bool = True) -> None:
 
 def load_scenario(args):
     """Scenario from the arguments, with --days/--seed applied; InputError (exit 2) on problems."""
-    from tools.cli import InputError
 
     try:
         path = scenario_mod.resolve(args.scenario)
@@ -40,8 +40,7 @@ def checked_log(arg: str):
     """A log path from the command line that exists and opens as MCAP; InputError (exit 2) otherwise."""
     import pathlib
 
-    from tools.cli import InputError
-    from tools.mcap_io import read_metadata
+    from tools.runtime.mcap_io import read_metadata
 
     path = pathlib.Path(arg)
     if not path.is_file():

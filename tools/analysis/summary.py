@@ -22,14 +22,14 @@ DAY_NS = 86_400 * 1_000_000_000
 
 
 def _read(mcap_path: str):
-    from tools.mcap_io import read_messages
+    from tools.runtime.mcap_io import read_messages
 
     return read_messages(mcap_path)
 
 
 def _wall_s(mcap_path: str):
     try:
-        from tools.mcap_io import read_metadata
+        from tools.runtime.mcap_io import read_metadata
 
         for rec in read_metadata(mcap_path).values():
             if "wall_s" in rec:

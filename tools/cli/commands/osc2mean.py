@@ -6,6 +6,7 @@ import csv
 import math
 
 import numpy as np
+from tools.errors import InputError
 
 IN_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps")
 OUT_COLUMNS = ("t_s", "a_m", "e", "i_deg", "raan_deg", "argp_deg", "M_deg", "u_deg", "ex", "ey")
@@ -30,7 +31,6 @@ def register(sub) -> None:
 
 def read_states(path: str):
     """(t_s, r_m, v_m_s) from a states CSV; raises tools.cli.InputError on bad input."""
-    from tools.cli import InputError
     try:
         with open(path, newline="") as fh:
             reader = csv.reader(fh)
@@ -63,7 +63,6 @@ def read_states(path: str):
 
 def _run(args) -> int:
     from ground import mean_elements as me
-    from tools.cli import InputError
     t, r, v = read_states(args.input)
     try:
         mean = me.osculating_to_mean(r, v)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from tools.errors import InputError
 
 
 def register(sub) -> None:
@@ -32,7 +33,6 @@ def load_case(path: str):
 
     from interfaces import scenario
     from sim.dynamics.propagator import SpacecraftPhysical
-    from tools.cli import InputError
 
     try:
         case = scenario.load(path, kind="case")
@@ -50,7 +50,6 @@ def _run(args) -> int:
     import numpy as np
 
     from sim.dynamics.propagator import Propagator
-    from tools.cli import InputError
 
     if not (args.days > 0 and math.isfinite(args.days)):
         raise InputError(f"--days: must be > 0, got {args.days}")

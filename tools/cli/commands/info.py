@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from tools.errors import InputError
 
 
 def register(sub) -> None:
@@ -13,9 +14,8 @@ def register(sub) -> None:
 
 def _run(args) -> int:
     from interfaces.timeutil import ns_to_iso
-    from tools.cli import InputError
-    from tools.mcap_io import log_summary, read_metadata
-    from tools.runargs import checked_log
+    from tools.runtime.mcap_io import log_summary, read_metadata
+    from tools.cli.runargs import checked_log
 
     path = checked_log(args.log)
     summary = log_summary(str(path))

@@ -1,5 +1,5 @@
 """`epg ground`: the ground-segment process."""
-from tools.runargs import add_scenario_args, load_scenario
+from tools.cli.runargs import add_scenario_args, load_scenario
 
 
 def register(sub) -> None:
@@ -9,6 +9,6 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from tools.processes import run_participant
+    from tools.runtime.processes import run_participant
 
     return run_participant("ground", load_scenario(args), args.port)

@@ -5,7 +5,8 @@ import pathlib
 import sys
 import threading
 
-from tools.runargs import DEFAULT_PORT
+from tools.cli.runargs import DEFAULT_PORT
+from tools.errors import InputError
 
 
 def register(sub) -> None:
@@ -38,7 +39,7 @@ def register(sub) -> None:
 
 
 def _check_log(path: pathlib.Path) -> None:
-    from tools.runargs import checked_log
+    from tools.cli.runargs import checked_log
 
     checked_log(str(path))
 
@@ -52,8 +53,7 @@ def _run(args) -> int:
 
 
 def _verify(args, path: pathlib.Path) -> int:
-    from tools.cli import InputError
-    from tools.replay import ComponentCrashed, KeyUnavailable, LogError, verify
+    from tools.runtime.replay import ComponentCrashed, KeyUnavailable, LogError, verify
 
     status = 0
     for name in args.component or ["flight", "ground"]:
@@ -82,11 +82,10 @@ def _verify(args, path: pathlib.Path) -> int:
 
 
 def _replay(args, path: pathlib.Path) -> int:
-    from tools.cli import InputError
-    from tools.mcap_io import read_metadata, summary_counts
-    from tools.progress import ProgressBar
-    from tools.replay import log_epoch_ns, parse_time, republish, selected
-    from tools.zenoh_bus import ZenohBus
+    from tools.runtime.mcap_io import read_metadata, summary_counts
+    from tools.cli.progress import ProgressBar
+    from tools.runtime.replay import log_epoch_ns, parse_time, republish, selected
+    from tools.runtime.zenoh_bus import ZenohBus
 
     if args.rate is not None and not args.rate > 0:
         raise InputError(f"--rate: must be > 0, got {args.rate}")

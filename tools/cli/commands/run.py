@@ -6,7 +6,7 @@ import json
 import pathlib
 import sys
 
-from tools.runargs import add_scenario_args, free_port, load_scenario
+from tools.cli.runargs import add_scenario_args, free_port, load_scenario
 
 
 def register(sub) -> None:
@@ -34,9 +34,9 @@ def _run(args) -> int:
     print(f"epg run: {sc.name} ({days:.2f} simulated days, seed {sc.seed}, "
           f"{'in-process' if args.in_process else 'zenoh, 4 processes'}) -> {out}/", file=sys.stderr)
     if args.in_process:
-        from tools.inprocess import run_in_process
-        from tools.progress import ProgressBar
-        from tools.recorder import describe_mismatch
+        from tools.runtime.inprocess import run_in_process
+        from tools.cli.progress import ProgressBar
+        from tools.runtime.recorder import describe_mismatch
 
         bar = None if args.quiet else ProgressBar(days, "epg run")
         cb = None if bar is None else (lambda done, total, steps: bar.update(done / 86400e9, steps + 1))
@@ -47,7 +47,7 @@ def _run(args) -> int:
             print(f"epg run: MESSAGES LOST: {describe_mismatch(facts['count_check'])}", file=sys.stderr)
             return 1
     else:
-        from tools.orchestrator import run_processes
+        from tools.runtime.orchestrator import run_processes
 
         port = args.port or free_port()
         try:
@@ -82,8 +82,8 @@ def headline(summary: dict) -> list[str]:
 
 def post_run(out: pathlib.Path, facts: dict) -> None:
     """OUT/summary.json and the report (plots need the optional matplotlib; tables always)."""
-    from tools.report import write_report
-    from tools.summary import compute_summary
+    from tools.analysis.report import write_report
+    from tools.analysis.summary import compute_summary
 
     summary = compute_summary(str(out / "log.mcap"))
     summary["wall_s"] = round(facts["wall_s"], 3)

@@ -1,14 +1,14 @@
 """Replay of MCAP logs: republish on a bus at a chosen pace, or re-fly one component and compare.
 
-Two uses, one reader (:func:`tools.mcap_io.iter_raw`, log-time order, ties in recorded order):
+Two uses, one reader (:func:`tools.runtime.mcap_io.iter_raw`, log-time order, ties in recorded order):
 
 * :func:`republish` sends the recorded payloads, byte for byte, to a bus (zenoh in
   ``epg replay``) in simulated-time order, grants on ``epg/sim/clock`` included, so a live
   ``epg flight`` / ``epg ground`` or any subscriber can follow. Pacing: ``rate`` (multiple
   of real time, the only wall-clock reading here: a pacer in ``tools/``) or as fast as the
   bus takes it (zenoh publications are RELIABLE / BLOCK, so nothing is dropped).
-* :func:`verify` builds a fresh component with :func:`tools.composition.build_participant`
-  from the manifest's scenario, wraps it in a :class:`tools.node.ParticipantNode` over an
+* :func:`verify` builds a fresh component with :func:`tools.runtime.composition.build_participant`
+  from the manifest's scenario, wraps it in a :class:`tools.runtime.node.ParticipantNode` over an
   in-memory bus and feeds it the recorded grants and the recorded payloads of its input
   topics. Before each grant every input message that grant counts is put on the bus; the
   node's count-bounded delivery then gives the component exactly what it saw in the run,
@@ -97,7 +97,7 @@ def selected(path: str, key_exprs: list[str] | None = None, start_ns: int | None
              end_ns: int | None = None) -> Iterator[tuple[str, bytes, int]]:
     """(topic, payload, log_time_ns) of the log in simulated-time order (ties: recorded order),
     restricted to topics matching any of ``key_exprs`` and to ``start_ns <= t <= end_ns``."""
-    from tools.mcap_io import iter_raw
+    from tools.runtime.mcap_io import iter_raw
 
     # Time bounds are applied here, not passed to iter_raw (mcap 1.6 deprecates its
     # start_time/end_time arguments, and warnings are errors); the order makes "stop" cheap.
@@ -293,11 +293,11 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
     name : str
         ``flight`` or ``ground``.
     build : callable, optional
-        ``build(name, scenario) -> component``; default :func:`tools.composition.build_participant`.
+        ``build(name, scenario) -> component``; default :func:`tools.runtime.composition.build_participant`.
     """
-    from tools import composition
-    from tools.mcap_io import iter_raw, read_metadata, summary_counts
-    from tools.node import ParticipantNode, ProtocolError
+    from tools.runtime import composition
+    from tools.runtime.mcap_io import iter_raw, read_metadata, summary_counts
+    from tools.runtime.node import ParticipantNode, ProtocolError
 
     manifest = read_metadata(log_path).get("manifest", {})
     sc = scenario_from_manifest(manifest)

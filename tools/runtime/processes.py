@@ -12,10 +12,10 @@ import time
 
 from interfaces import topics
 from interfaces.scenario import Scenario
-from tools import composition
-from tools.node import ParticipantNode, ProtocolError, SimNode
-from tools.recorder import Recorder, describe_mismatch
-from tools.zenoh_bus import ZenohBus
+from tools.runtime import composition
+from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
+from tools.runtime.recorder import Recorder, describe_mismatch
+from tools.runtime.zenoh_bus import ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0

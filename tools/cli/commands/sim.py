@@ -1,5 +1,5 @@
 """`epg sim`: the truth simulator process (zenoh router, master of simulated time)."""
-from tools.runargs import add_scenario_args, load_scenario
+from tools.cli.runargs import add_scenario_args, load_scenario
 
 
 def register(sub) -> None:
@@ -9,6 +9,6 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from tools.processes import run_sim
+    from tools.runtime.processes import run_sim
 
     return run_sim(load_scenario(args), args.port)

@@ -16,7 +16,7 @@ import threading
 import time
 
 from interfaces import codec, topics
-from tools.progress import ProgressBar
+from tools.cli.progress import ProgressBar
 
 ORDER = ("recorder", "flight", "ground", "sim")
 
@@ -56,7 +56,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     bar = ProgressBar(total_days, "epg run") if show_progress else None
     state = {"t_ns": scenario.epoch_ns, "steps": 0}
 
-    from tools.zenoh_bus import ZenohBus
+    from tools.runtime.zenoh_bus import ZenohBus
 
     procs: dict[str, subprocess.Popen] = {}
     wall0 = time.monotonic()

@@ -13,7 +13,7 @@ import queue
 import threading
 
 from interfaces import codec, topics
-from tools.mcap_io import McapLogWriter
+from tools.runtime.mcap_io import McapLogWriter
 
 
 class CountMismatch(RuntimeError):

@@ -1,6 +1,6 @@
 """The `epg` command line.
 
-Each sub-command lives in its own module under `tools/commands/` and exposes
+Each sub-command lives in its own module under `tools/cli/commands/` and exposes
 ``register(subparsers)``; this file only discovers them, so adding a command never
 touches another one. Exit codes: 0 success, 1 a check failed, 2 bad input.
 """
@@ -11,10 +11,10 @@ import importlib
 import pkgutil
 import sys
 
-import tools.commands as _commands
+import tools.cli.commands as _commands
 
 
-from tools.errors import InputError  # noqa: F401  (re-exported: commands raise tools.cli.InputError)
+from tools.errors import InputError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="epg", description="EP-Gemini flight-software prototype: simulate, fly, record, replay, report.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(_commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"tools.commands.{info.name}")
+        module = importlib.import_module(f"tools.cli.commands.{info.name}")
         module.register(sub)
     return parser
 
@@ -48,5 +48,3 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,6 +6,7 @@ import json
 import pkgutil
 
 import tools.bench as _bench
+from tools.errors import InputError
 
 
 def available() -> dict:
@@ -25,7 +26,6 @@ def register(sub) -> None:
 
 
 def _run(args) -> int:
-    from tools.cli import InputError
     mods = available()
     if args.list:
         for name, mod in mods.items():

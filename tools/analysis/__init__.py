@@ -1,0 +1,1 @@
+"""Analysis of a run: the mission summary and the report."""

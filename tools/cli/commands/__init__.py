@@ -1,0 +1,1 @@
+"""The epg sub-commands, one module each (discovered by tools.cli)."""

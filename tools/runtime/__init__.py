@@ -1,0 +1,1 @@
+"""Runtime: composition roots, nodes and the time protocol, the zenoh bus, the MCAP recorder and reader, processes."""
