@@ -148,3 +148,57 @@ def log_summary(path: str):
             return make_reader(fh).get_summary()
         except Exception:  # noqa: BLE001 - a truncated file has no summary
             return None
+
+
+def read_topic_payloads(path: str, topics: list[str]) -> dict[str, list[bytes]]:
+    """Payloads of the given topics only, per topic in recorded order, via the chunk and message
+    indexes: only the chunks holding a wanted channel are decompressed and only the wanted
+    messages are sliced out (the reader's own ``iter_messages`` parses every record of every
+    chunk: ~7x slower for the few topics the analysis needs). A file without a summary or
+    message indexes (writer killed) is read record by record instead.
+    """
+    import struct
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, MessageIndex
+
+    out: dict[str, list[bytes]] = {t: [] for t in topics}
+    with open(path, "rb") as fh:
+        try:
+            s = make_reader(fh).get_summary()
+        except Exception:  # noqa: BLE001 - no footer: fall back to the streaming reader
+            s = None
+        if s is None or not s.chunk_indexes or any(not ci.message_index_offsets for ci in s.chunk_indexes):
+            for topic, data, _, _ in iter_raw(path, topics):
+                out[topic].append(data)
+            return out
+        want = {cid: ch.topic for cid, ch in s.channels.items() if ch.topic in out}
+        dz = None
+        for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            cids = [c for c in ci.message_index_offsets if c in want]
+            if not cids:
+                continue
+            fh.seek(ci.chunk_start_offset + 9)  # opcode (1) + record length (8)
+            chunk = Chunk.read(ReadDataStream(fh))
+            if chunk.compression == "zstd":
+                import zstandard
+
+                dz = dz or zstandard.ZstdDecompressor()
+                data = dz.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+            elif chunk.compression == "":
+                data = chunk.data
+            else:  # lz4 & co.: let the reader handle it
+                out = {t: [] for t in topics}
+                for topic, payload, _, _ in iter_raw(path, topics):
+                    out[topic].append(payload)
+                return out
+            entries = []
+            for c in cids:
+                fh.seek(ci.message_index_offsets[c] + 9)
+                entries += [(off, want[c]) for _, off in MessageIndex.read(ReadDataStream(fh)).records]
+            entries.sort()  # recorded order within the chunk
+            for off, topic in entries:
+                (length,) = struct.unpack_from("<Q", data, off + 1)
+                # message record: opcode, length, channel u16, sequence u32, log_time u64, publish_time u64, data
+                out[topic].append(data[off + 31:off + 9 + length])
+    return out
