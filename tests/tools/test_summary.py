@@ -1,67 +1,86 @@
-"""tools.analysis.summary from hand-made logs: values follow from the messages by construction."""
+"""tools.analysis.summary from hand-made log data: values follow from the inputs by construction.
+
+The truth is two Keplerian orbits with a relative e-vector of 0.001 parallel to a 0.02 deg
+inclination difference (the ideal ellipse 2a de x 4a de x 2a di = 13.85 x 27.7 x 4.83 km, and a
+radial–cross-track separation that never drops below a di = 2.42 km).
+"""
 import math
 
+import numpy as np
 import pytest
 
-from interfaces.messages import (ClockGrantMsg, FlightTelemetryMsg, PhaseChangeMsg, RelativeStateMsg,
-                                 ThrusterEventMsg)
-from tools.analysis.summary import summarize_messages
+from interfaces.astro.constants import MU_EARTH_M3_S2
+from interfaces.astro.elements import keplerian_to_cartesian, mean_to_true
+from tools.analysis import dense
+from tools.analysis.logdata import Burn, LogData, Truth
+from tools.analysis.summary import summarize
 
 S = 1_000_000_000
 DAY = 86400 * S
 EP = 1_717_200_000 * S
+A_M = 6_925_000.0
 
 
-def tm(t, soc):
-    return FlightTelemetryMsg(t, "raan", soc, 0.0, 0.27, 0, 0, 0, 0, 0, 0, 0, True, 0.0)
+def truth(t_ns, ex, ey, inc):
+    t_s = (t_ns - EP) / S
+    e, w = math.hypot(ex, ey), math.atan2(ey, ex)
+    n = math.sqrt(MU_EARTH_M3_S2 / A_M**3)
+    r, v = keplerian_to_cartesian(A_M, e, inc, 0.3, w, mean_to_true(n * t_s - w, e))
+    return Truth(t_ns, r, v, np.full(len(t_ns), 4.0))
 
 
-def burn(bid, t0, dur_s, dv):
-    return [("epg/sim/thruster", ThrusterEventMsg(t0, bid, "started", "", 0.0, 0.27, 4.0), t0),
-            ("epg/sim/thruster", ThrusterEventMsg(t0 + dur_s * S, bid, "stopped", "", dv, 0.27, 4.0), t0 + dur_s * S)]
+def data(phases=True):
+    t = EP + 32 * DAY + np.arange(0, 8 * 86400 + 1, 600, dtype=np.int64) * S
+    i = math.radians(97.5)
+    tr = {"target": truth(t, 5e-4, 0.0, i), "chaser": truth(t, 1.5e-3, 0.0, i + math.radians(0.02))}
+    ch = [(EP + d * DAY, a, b, "x") for d, a, b in ((30, "commissioning", "raan"), (31, "raan", "approach"),
+                                                      (32, "approach", "ellipse_setup"),
+                                                      (33, "ellipse_setup", "circumnavigation"),
+                                                      (35, "circumnavigation", "keeping"))] if phases else []
 
+    def burn(bid, t0, dur_s, dv):
+        return Burn(bid, t0, t0 + dur_s * S, dv, 4.0, 4.0, "S", 1, 0.0)
 
-def log():
-    msgs = [("epg/sim/clock", ClockGrantMsg(EP, 0, EP, EP + 40 * DAY, {}), EP)]
-    for t, a, b in ((30, "commissioning", "raan"), (31, "raan", "approach"), (32, "approach", "ellipse_setup"),
-                    (33, "ellipse_setup", "circumnavigation")):
-        msgs.append(("epg/flight/phase", PhaseChangeMsg(EP + t * DAY, a, b, "x"), EP + t * DAY))
-    msgs += burn(1, EP + 30 * DAY + 100 * S, 900, 1.35)
-    msgs += burn(2, EP + 30 * DAY + 7000 * S, 300, 0.45)
-    msgs += burn(3, EP + 32 * DAY + 100 * S, 600, 0.9)
-    msgs += [("epg/flight/telemetry", tm(EP + 30 * DAY, 0.9), EP + 30 * DAY),
-             ("epg/flight/telemetry", tm(EP + 31 * DAY, 0.62), EP + 31 * DAY)]
-    n = 2 * math.pi / 5736.0
-    for k in range(0, 6 * 86400, 600):       # ellipse 7 x 14 x 2.4 km amplitude from day 32.5
-        t = EP + 32 * DAY + DAY // 2 + k * S
-        x, y, z = -7e3 * math.cos(n * k), 14e3 * math.sin(n * k), 2.4e3 * math.sin(n * k + 0.3)
-        msgs.append(("epg/sim/relative", RelativeStateMsg(t, (x, y, z), (0.0, 0.0, 0.0), math.hypot(x, y, z)), t))
-    msgs.sort(key=lambda m: m[2])
-    return msgs
+    burns = [burn(1, EP + 30 * DAY + 100 * S, 900, 1.35), burn(2, EP + 30 * DAY + 7000 * S, 300, 0.45),
+             burn(3, EP + 32 * DAY + 100 * S, 600, 0.9), burn(4, EP + 36 * DAY, 60, 0.1)]
+    tm = {"t_ns": np.array([EP + 30 * DAY, EP + 31 * DAY]), "soc": np.array([0.9, 0.62])}
+    return LogData({}, {}, EP, EP + 40 * DAY, tr, ch, [], [], burns, tm, 1, 0, 1234, 12.5)
 
 
 def test_summary_keys_and_values():
-    s = summarize_messages(log(), wall_s=12.5)
+    d = data()
+    # the firings' CW response must not enter a two-body case that has none: zero thrust
+    s = summarize(d, dense.dense_relative(d, EP + 32 * DAY, None, accel=dense.point_mass_accel))
     assert s["ellipse_established"]
     assert s["rpo_days"] == pytest.approx(3.0)
-    assert s["phase_end_days"] == pytest.approx({"commissioning": 30, "raan": 31, "approach": 32, "ellipse_setup": 33})
-    assert s["total_dv_mps"] == pytest.approx(2.7)
-    assert s["dv_by_phase_mps"] == pytest.approx({"raan": 1.8, "ellipse_setup": 0.9})
+    assert s["phase_end_days"] == pytest.approx({"commissioning": 30, "raan": 31, "approach": 32,
+                                                 "ellipse_setup": 33, "circumnavigation": 35})
+    assert s["total_dv_mps"] == pytest.approx(2.8)
+    assert s["dv_by_phase_mps"] == pytest.approx({"raan": 1.8, "ellipse_setup": 0.9, "keeping": 0.1})
     assert s["max_burn_s"] == 900
     assert s["min_gap_between_burns_s"] == pytest.approx(7000 - 1000)
     assert s["min_soc"] == 0.62
-    assert s["wall_s"] == 12.5 and s["messages"] == len(log())
+    assert s["wall_s"] == 12.5 and s["messages"] == 1234 and s["tc_rejected"] == 1
     e = s["ellipse_km"]
-    assert e["radial"] == pytest.approx(14.0, rel=0.01)
-    assert e["along_track"] == pytest.approx(28.0, rel=0.01)
-    assert e["cross_track"] == pytest.approx(4.8, rel=0.01)
-    # radial/cross-track distance: sqrt((7 cos)^2 + (2.4 sin(.+0.3))^2) never below ~0.7 km here
-    assert 0.0 < s["min_rw_separation_km"] < 2.4
+    a_de, a_di = A_M * 1e-3 / 1e3, A_M * math.radians(0.02) / 1e3
+    assert e["radial"] == pytest.approx(2 * a_de, rel=0.01)
+    assert e["along_track"] == pytest.approx(4 * a_de, rel=0.01)
+    assert e["cross_track"] == pytest.approx(2 * a_di, rel=0.01)
+    assert s["safety_windows"] == pytest.approx({"after_approach": [32, 40], "circumnavigation": [33, 40],
+                                                 "first3d": [33, 36]})
+    # parallel e/i vectors: sqrt(R^2 + W^2) bottoms out at a di (W's amplitude, where R = 0)
+    for key in ("min_rw_separation_km", "min_rw_separation_circumnavigation_km", "min_rw_separation_first3d_km"):
+        assert s[key] == pytest.approx(a_di, rel=0.01), key
+    assert 33 <= s["min_rw_separation_first3d_t_days"] <= 36
+    # range never below the radial amplitude a de (R, S in quadrature: |rho| >= a de)
+    assert s["min_range_km"] == pytest.approx(a_de, rel=0.02)
+    assert s["min_rw_separation_sampled_km"] >= s["min_rw_separation_km"] - 1e-9
 
 
-def test_empty_log_has_every_key():
-    s = summarize_messages([])
+def test_no_phase_change_gives_every_key():
+    s = summarize(data(phases=False))
     for k in ("ellipse_established", "rpo_days", "phase_end_days", "total_dv_mps", "dv_by_phase_mps", "ellipse_km",
-              "max_burn_s", "min_gap_between_burns_s", "min_soc", "min_rw_separation_km", "wall_s", "messages"):
+              "max_burn_s", "min_gap_between_burns_s", "min_soc", "min_rw_separation_km", "min_range_km",
+              "min_rw_separation_t_days", "wall_s", "messages"):
         assert k in s
-    assert not s["ellipse_established"]
+    assert not s["ellipse_established"] and s["min_rw_separation_km"] is None

@@ -1,130 +1,151 @@
 """Mission summary computed from a run's log only (OUT/log.mcap -> OUT/summary.json).
 
-Keys (issue 5): ``ellipse_established``, ``rpo_days`` (start of the RAAN phase to the end of
-the ellipse setup), ``phase_end_days`` (from separation = the scenario epoch), ``total_dv_mps``,
-``dv_by_phase_mps`` (delta-v the thruster reported per firing, by the phase at its start),
-``ellipse_km`` (peak-to-peak of the truth relative position in the target RSW frame over the
-first 3 days of circumnavigation), ``max_burn_s``, ``min_gap_between_burns_s`` (end of one
-firing to the start of the next, from the thruster's started/stopped events), ``min_soc``
-(flight telemetry), ``min_rw_separation_km`` (smallest radial/cross-track distance after the
-approach phase), ``wall_s`` (from the recording's metadata when present), ``messages``.
-Extra keys: ``n_burns``, ``ellipse_centre_km``, ``min_rw_separation_first3d_km``,
+One pass over the log (:mod:`tools.analysis.logdata`); the report reads this summary instead of
+computing its own figures. Times in ``*_days`` / ``*_t_days`` are days since the scenario epoch
+(separation).
+
+Keys (issue 5): ``ellipse_established``, ``rpo_days`` (start of the RAAN phase to the end of the
+ellipse setup), ``phase_end_days``, ``total_dv_mps``, ``dv_by_phase_mps`` (delta-v the thruster
+reported per firing, by the phase at its start, for whatever phases the run has: ``keeping``
+appears when the flight software keeps the ellipse), ``max_burn_s``, ``min_gap_between_burns_s``
+(end of one firing to the start of the next), ``min_soc``, ``wall_s``, ``messages``, ``n_burns``,
 ``tc_rejected``, ``burns_refused``.
+
+Safety figures (issue 10), all from the truth evaluated densely every 10 s
+(:func:`tools.analysis.dense.dense_relative`: interpolation of the logged truth that agrees with
+a re-propagation by the truth model to ~0.1 m), never from the 600 s samples alone:
+
+* ``ellipse_km`` / ``ellipse_centre_km``: peak-to-peak and mean of the relative position in the
+  target RSW frame over window ``first3d`` (the first 3 days of circumnavigation);
+* ``min_rw_separation_km`` (radial–cross-track distance sqrt(R² + W²)) and ``min_range_km``,
+  each with ``_t_days``, over window ``after_approach`` (end of the approach to the end of the
+  run); the same with ``_circumnavigation`` (start of circumnavigation to the end of the run,
+  keeping included) and ``_first3d`` inserted before ``_km`` / ``_t_days``;
+* ``safety_windows``: each window's [from, to] in days; ``safety_method``: how and how accurately;
+* ``min_rw_separation_sampled_km``: the 600 s samples' figure over ``after_approach``, beside it;
+* ``thrust_loss`` (when ``epg run`` or ``epg safety`` computed it): the worst case of
+  :mod:`tools.analysis.thrust_loss`.
 """
 from __future__ import annotations
 
-import math
+import numpy as np
 
-from interfaces.messages import (ClockGrantMsg, EventMsg, FlightTelemetryMsg, PhaseChangeMsg, RelativeStateMsg,
-                                 TelecommandResponseMsg, ThrusterEventMsg)
+from interfaces.timeutil import NS_PER_DAY
 
-DAY_NS = 86_400 * 1_000_000_000
-
-
-def _read(mcap_path: str):
-    from tools.runtime.mcap_io import read_messages
-
-    return read_messages(mcap_path)
-
-
-def _wall_s(mcap_path: str):
-    try:
-        from tools.runtime.mcap_io import read_metadata
-
-        for rec in read_metadata(mcap_path).values():
-            if "wall_s" in rec:
-                return float(rec["wall_s"])
-    except Exception:  # noqa: BLE001 - a log without metadata still gets a summary
-        return None
-    return None
+DAY_NS = NS_PER_DAY
+FIRST_DAYS = 3.0
+#: Phases that count as "in the ellipse" (circumnavigation and what follows it).
+ELLIPSE_PHASES = ("circumnavigation", "keeping")
+METHOD = ("truth every 10 s: degree-7 Hermite of the logged truth (600 s) in the target RSW frame, "
+          "firings' Clohessy-Wiltshire response subtracted; max 0.10 m from a re-propagation with the "
+          "truth model measured on the default run")
 
 
-def summarize_messages(messages, wall_s: float | None = None, window_days: float = 3.0) -> dict:
-    """Summary from an iterable of (topic, msg, log_time_ns) in log-time order."""
-    epoch = None
-    n = 0
-    phases: list[PhaseChangeMsg] = []
-    started: dict[int, int] = {}
-    burns: list[tuple[int, int, float]] = []
-    soc = []
-    rel: list[tuple[int, tuple]] = []
-    tc_rejected = 0
-    refused = 0
-    first_t = None
-    for topic, msg, t in messages:
-        n += 1
-        first_t = t if first_t is None else min(first_t, t)
-        if isinstance(msg, ClockGrantMsg) and epoch is None:
-            epoch = msg.epoch_ns
-        elif isinstance(msg, PhaseChangeMsg):
-            phases.append(msg)
-        elif isinstance(msg, ThrusterEventMsg):
-            if msg.kind == "started":
-                started[msg.burn_id] = msg.t_ns
-            elif msg.kind == "stopped" and msg.burn_id in started:
-                burns.append((started.pop(msg.burn_id), msg.t_ns, msg.dv_m_s))
-        elif isinstance(msg, FlightTelemetryMsg):
-            soc.append(msg.soc)
-        elif isinstance(msg, RelativeStateMsg):
-            rel.append((msg.t_ns, msg.r_chaser_target_rsw_m))
-        elif isinstance(msg, TelecommandResponseMsg):
-            tc_rejected += 0 if msg.accepted else 1
-        elif isinstance(msg, EventMsg) and msg.event_id.startswith("burn_refused"):
-            refused += 1
-    if epoch is None:
-        epoch = first_t or 0
-    phases.sort(key=lambda p: p.t_ns)
-    burns.sort()
-    starts = {p.to_phase: p.t_ns for p in phases}
-    ends = {p.from_phase: p.t_ns for p in phases}
+def _days(data, t_ns):
+    return None if t_ns is None else (int(t_ns) - data.epoch_ns) / DAY_NS
 
-    def phase_at(t_ns: int) -> str:
-        cur = "commissioning"
-        for p in phases:
-            if p.t_ns <= t_ns:
-                cur = p.to_phase
-        return cur
 
-    dv_by: dict[str, float] = {}
-    for b in burns:
-        ph = phase_at(b[0])
-        dv_by[ph] = dv_by.get(ph, 0.0) + b[2]
-    out: dict = {
-        "ellipse_established": "circumnavigation" in starts,
-        "rpo_days": ((ends["ellipse_setup"] - starts["raan"]) / DAY_NS
-                     if "raan" in starts and "ellipse_setup" in ends else None),
-        "phase_end_days": {k: (v - epoch) / DAY_NS for k, v in ends.items()},
-        "total_dv_mps": sum(b[2] for b in burns),
-        "dv_by_phase_mps": dv_by,
-        "ellipse_km": None,
-        "max_burn_s": max(((b[1] - b[0]) / 1e9 for b in burns), default=0.0),
-        "min_gap_between_burns_s": min(((b2[0] - b1[1]) / 1e9 for b1, b2 in zip(burns, burns[1:])), default=None),
-        "min_soc": min(soc) if soc else None,
-        "min_rw_separation_km": None,
-        "wall_s": wall_s,
-        "messages": n,
-        "n_burns": len(burns),
-        "tc_rejected": tc_rejected,
-        "burns_refused": refused,
-    }
-    if "circumnavigation" in starts:
-        t0 = starts["circumnavigation"]
-        w = [r for t, r in rel if t0 <= t <= t0 + window_days * DAY_NS]
-        if w:
-            axes = list(zip(*w))
-            out["ellipse_km"] = {name: (max(ax) - min(ax)) / 1e3
-                                 for name, ax in zip(("radial", "along_track", "cross_track"), axes)}
-            out["ellipse_centre_km"] = {name: sum(ax) / len(ax) / 1e3
-                                        for name, ax in zip(("radial", "along_track", "cross_track"), axes)}
-            out["min_rw_separation_first3d_km"] = min(math.hypot(r[0], r[2]) for r in w) / 1e3
+def _minimum(dr, values: np.ndarray, data) -> tuple[float | None, float | None]:
+    if not len(values):
+        return None, None
+    k = int(np.argmin(values))
+    return float(values[k]) / 1e3, _days(data, dr.t_ns[k])
+
+
+def windows_of(data) -> dict:
+    """The safety windows {name: (t0_ns, t1_ns)} of a run (module docstring); empty before the approach ends."""
+    starts = {to: t for t, _, to, _ in reversed(data.phase_changes)}
+    ends = {fr: t for t, fr, _, _ in reversed(data.phase_changes)}
+    t_end = int(data.truth["target"].t_ns[-1]) if len(data.truth["target"].t_ns) else None
+    if t_end is None:
+        return {}
+    circ = min((starts[p] for p in ELLIPSE_PHASES if p in starts), default=None)
+    out = {}
     if "approach" in ends:
-        t0 = ends["approach"]
-        w = [r for t, r in rel if t >= t0]
-        if w:
-            out["min_rw_separation_km"] = min(math.hypot(r[0], r[2]) for r in w) / 1e3
+        out["after_approach"] = (ends["approach"], t_end)
+    if circ is not None:
+        out["circumnavigation"] = (circ, t_end)
+        out["first3d"] = (circ, min(circ + round(FIRST_DAYS * DAY_NS), t_end))
     return out
 
 
-def compute_summary(mcap_path: str) -> dict:
+def dense_for(data):
+    """The dense relative trajectory over every safety window (None if there is none)."""
+    from tools.analysis.dense import dense_relative
+
+    w = windows_of(data)
+    if not w:
+        return None
+    return dense_relative(data, min(a for a, _ in w.values()), max(b for _, b in w.values()))
+
+
+def summarize(data, dense=None) -> dict:
+    """Summary dict of a :class:`tools.analysis.logdata.LogData` (module docstring).
+
+    ``dense``: a :class:`tools.analysis.dense.DenseRelative` covering the run after the approach
+    (computed here when not given).
+    """
+    from tools.analysis.dense import dense_relative
+
+    phases = data.phase_changes
+    starts = {to: t for t, _, to, _ in reversed(phases)}
+    ends = {fr: t for t, fr, _, _ in reversed(phases)}
+    burns = data.burns
+    dv_by: dict[str, float] = {}
+    for b, ph in zip(burns, data.phase_at([b.start_ns for b in burns]) if burns else []):
+        dv_by[ph] = dv_by.get(ph, 0.0) + b.dv_m_s
+    soc = data.tm.get("soc", [])
+    circ = min((starts[p] for p in ELLIPSE_PHASES if p in starts), default=None)
+    out: dict = {
+        "ellipse_established": circ is not None,
+        "rpo_days": ((ends["ellipse_setup"] - starts["raan"]) / DAY_NS
+                     if "raan" in starts and "ellipse_setup" in ends else None),
+        "phase_end_days": {k: (v - data.epoch_ns) / DAY_NS for k, v in sorted(ends.items(), key=lambda kv: kv[1])},
+        "total_dv_mps": float(sum(b.dv_m_s for b in burns)),
+        "dv_by_phase_mps": dv_by,
+        "ellipse_km": None,
+        "max_burn_s": max(((b.stop_ns - b.start_ns) / 1e9 for b in burns), default=0.0),
+        "min_gap_between_burns_s": min(((b2.start_ns - b1.stop_ns) / 1e9 for b1, b2 in zip(burns, burns[1:])),
+                                       default=None),
+        "min_soc": float(np.min(soc)) if len(soc) else None,
+        "min_rw_separation_km": None,
+        "min_rw_separation_t_days": None,
+        "min_range_km": None,
+        "min_range_t_days": None,
+        "wall_s": data.wall_s,
+        "messages": data.messages,
+        "n_burns": len(burns),
+        "tc_rejected": data.tc_rejected,
+        "burns_refused": data.burns_refused,
+    }
+    windows = windows_of(data)
+    if windows:
+        t0 = min(w[0] for w in windows.values())
+        t_end = max(w[1] for w in windows.values())
+        dr_all = dense if dense is not None else dense_relative(data, t0, t_end)
+        out["safety_windows"] = {k: [_days(data, a), _days(data, b)] for k, (a, b) in windows.items()}
+        out["safety_method"] = METHOD
+        for key, (a, b) in windows.items():
+            dr = dr_all.window(a, b)
+            suffix = "" if key == "after_approach" else f"_{key}"
+            for name, values in (("min_rw_separation", dr.rw_m), ("min_range", dr.range_m)):
+                km, t_days = _minimum(dr, values, data)
+                out[f"{name}{suffix}_km"] = km
+                out[f"{name}{suffix}_t_days"] = t_days
+            if key == "first3d" and len(dr.t_ns):
+                axes = ("radial", "along_track", "cross_track")
+                out["ellipse_km"] = dict(zip(axes, (np.ptp(dr.r_m, axis=0) / 1e3).tolist()))
+                out["ellipse_centre_km"] = dict(zip(axes, (dr.r_m.mean(axis=0) / 1e3).tolist()))
+        rel = data.rel
+        a, b = windows.get("after_approach", (t0, t_end))
+        m = (rel.t_ns >= a) & (rel.t_ns <= b)
+        if m.any():
+            out["min_rw_separation_sampled_km"] = float(np.hypot(rel.r_m[m, 0], rel.r_m[m, 2]).min()) / 1e3
+    return out
+
+
+def compute_summary(mcap_path: str, data=None) -> dict:
     """Summary dict of a run log (see the module docstring for the keys)."""
-    return summarize_messages(_read(str(mcap_path)), _wall_s(str(mcap_path)))
+    from tools.analysis import logdata
+
+    return summarize(data if data is not None else logdata.load(str(mcap_path)))
