@@ -10,7 +10,7 @@ from tools.analysis import report
 from tools.cli import main
 from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_metadata, summary_counts
 
-PNGS = {"trajectory_3d", "trajectory_planes", "range", "delta_oe", "thrust", "delta_v", "soc"}
+PNGS = {"trajectory_3d", "trajectory_planes", "range", "separation", "delta_oe", "thrust", "delta_v", "soc"}
 
 
 @pytest.fixture(scope="module")
@@ -39,14 +39,15 @@ def test_report_writes_every_png_and_one_self_contained_page(log, tmp_path):
         assert figure in text
 
 
-def test_minimal_summary_from_the_log(log):
+def test_the_report_reads_the_log_once_and_tables_the_summary(log, tmp_path):
     s = report.load(log)
-    m = report.minimal_summary(s)
-    assert m["simulated_days"] == 1.0
-    assert m["phases_reached"][0] == "commissioning"
-    assert m["rpo_days"] is None and m["ellipse_rsw_km"] is None  # a one-day run reaches neither
-    assert m["final_range_km"] > 0
-    assert len(s.rel_t) == summary_counts(log)[topics.RELATIVE]
+    assert len(s.rel_t) == summary_counts(log)[topics.RELATIVE]  # one relative state per truth sample
+    assert s.initial_phase() == "commissioning"
+    rows = report._paper_rows({"rpo_days": None, "total_dv_mps": 0.0, "ellipse_km": None})
+    assert rows[0][1] == "not reached" and rows[2][1] == "not reached"  # a one-day run reaches neither
+    marker = {"rpo_days": 12.25, "total_dv_mps": 1.5, "ellipse_km": None, "min_rw_separation_km": 0.123456}
+    page = report.write_report(log, tmp_path, summary=marker).read_text()
+    assert "12.2 d" in page and "0.123456" in page  # the given summary's figures, not recomputed ones
 
 
 def test_a_log_without_the_plotted_topics_says_no_data(log, tmp_path):

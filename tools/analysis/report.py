@@ -1,18 +1,19 @@
 """Mission report from an MCAP log: PNG plots and one self-contained HTML page.
 
-:func:`write_report` (what ``epg run`` calls at the end, and ``epg report``) reads the log
-once (only the topics it plots), then draws, in km and days with the paper's phase colours
-(RAAN red, approach green, ellipse setup blue, circumnavigation cyan; commissioning grey):
+:func:`write_report` (what ``epg run`` calls at the end, and ``epg report``) uses the log data
+``epg run`` already read (:mod:`tools.analysis.logdata`, one pass) and the run's summary
+(``summary.json``: every figure in the tables comes from it, none is recomputed here), then
+draws, in km and days with the paper's phase colours (RAAN red, approach green, ellipse setup
+blue, circumnavigation cyan; commissioning grey):
 
-* the chaser's trajectory in the target's RSW frame (``epg/sim/relative``): 3D and the
+* the chaser's trajectory in the target's RSW frame (from the logged truth): 3D and the
   R-S, R-W and S-W planes, over the proximity phases (ellipse setup, circumnavigation)
   when the run reached them, and over the whole run;
-* relative distance over time; ΔOE (a, e, i, Ω, u) from ``epg/flight/telemetry`` against
+* relative distance over time; the radial–cross-track separation after the approach from the
+  dense truth (:mod:`tools.analysis.dense`); ΔOE (a, e, i, Ω, u) from ``epg/flight/telemetry`` against
   the scenario's ``flight.desired``; thrust commands (``epg/flight/thrust``); cumulative
   ΔV (``epg/sim/thruster`` "stopped" events); battery state of charge;
-* a summary table beside the paper's figures (41 d RPO, 29.4 m/s, 14 × 27 × 8 km), from
-  ``tools.analysis.summary.compute_summary`` when that module exists, and a minimal table computed
-  here in any case.
+* the summary beside the paper's figures (:mod:`tools.analysis.paper`).
 
 A plot whose topic is missing (a short run, no phase change yet) says "no data" instead
 of failing. matplotlib is an optional dependency (``pip install -e '.[report]'``): without
@@ -37,6 +38,7 @@ import numpy as np
 
 from interfaces import topics
 from interfaces.timeutil import NS_PER_DAY, ns_to_iso
+from tools.analysis import paper
 
 #: The paper's phase colours (AAS 23-296 figures); commissioning is not in the paper's plots.
 PHASE_COLOURS = {
@@ -49,9 +51,6 @@ PHASE_COLOURS = {
 PHASE_LABELS = {"commissioning": "commissioning", "raan": "RAAN", "approach": "approach",
                 "ellipse_setup": "ellipse setup", "circumnavigation": "circumnavigation"}
 PROXIMITY = ("ellipse_setup", "circumnavigation")
-#: The paper's results (AAS 23-296): RPO duration, total delta-v, safety ellipse R x S x W.
-PAPER = {"rpo_days": 41.0, "dv_m_s": 29.4, "ellipse_km": (14.0, 27.0, 8.0)}
-_TOPICS = [topics.RELATIVE, topics.PHASE, topics.TELEMETRY, topics.THRUST, topics.THRUSTER]
 
 
 class ReportUnavailable(RuntimeError):
@@ -75,6 +74,7 @@ class Series:
     stopped_dv: np.ndarray     # and delta-v of that burn (m/s)
     desired: dict              # flight.desired of the scenario (km, deg as in the YAML)
     scenario_name: str
+    dense: object = None       # tools.analysis.dense.DenseRelative after the approach, if computed
 
     def days(self, t_ns) -> np.ndarray:
         return (np.asarray(t_ns, dtype=np.int64) - self.epoch_ns) / NS_PER_DAY
@@ -94,133 +94,65 @@ class Series:
         return np.array(names, dtype=object)[idx]
 
 
-def load(log_path: str) -> Series:
-    """Read the plotted topics of a log (one pass)."""
-    from interfaces import codec, scenario as scenario_mod
-    from tools.runtime.mcap_io import iter_raw, read_metadata
+def series(data, dense=None) -> Series:
+    """The plotted series of a :class:`tools.analysis.logdata.LogData` (no second read of the log)."""
+    from interfaces import scenario as scenario_mod
 
-    man = read_metadata(log_path).get("manifest", {})
-    desired, name = {}, man.get("scenario_name", "")
-    if "scenario_text" in man:
-        try:
-            desired = dict(scenario_mod.parse(man["scenario_text"]).data.get("flight", {}).get("desired", {}))
-        except scenario_mod.ScenarioError:
-            desired = {}
-    rel_t, rel_r, rel_d, phases, thrust, st_t, st_dv = [], [], [], [], [], [], []
-    tm: dict[str, list] = {}
-    first = None
-    for topic, payload, log_ns, _ in iter_raw(log_path, _TOPICS):
-        first = log_ns if first is None else first
-        msg, _, _ = codec.decode(topic, payload)
-        if topic == topics.RELATIVE:
-            rel_t.append(msg.t_ns)
-            rel_r.append(msg.r_chaser_target_rsw_m)
-            rel_d.append(msg.range_m)
-        elif topic == topics.PHASE:
-            phases.append((msg.t_ns, msg.from_phase, msg.to_phase, msg.reason))
-        elif topic == topics.TELEMETRY:
-            for f in dataclasses.fields(msg):
-                tm.setdefault(f.name, []).append(getattr(msg, f.name))
-        elif topic == topics.THRUST:
-            thrust.append(msg)
-        elif topic == topics.THRUSTER and msg.kind == "stopped":
-            st_t.append(msg.t_ns)
-            st_dv.append(msg.dv_m_s)
-    epoch = int(man["epoch_ns"]) if "epoch_ns" in man else int(first or 0)
-    end = int(man["end_ns"]) if "end_ns" in man else None
-    phases.sort(key=lambda c: c[0])
-    return Series(epoch, end, np.array(rel_t, dtype=np.int64), np.array(rel_r, dtype=float).reshape(-1, 3),
-                  np.array(rel_d, dtype=float), phases,
-                  {k: np.array(v) for k, v in tm.items()}, thrust,
-                  np.array(st_t, dtype=np.int64), np.array(st_dv, dtype=float), desired, name)
+    desired = {}
+    try:
+        sc = data.scenario()
+        desired = dict(sc.data.get("flight", {}).get("desired", {})) if sc is not None else {}
+    except scenario_mod.ScenarioError:
+        desired = {}
+    rel = data.rel
+    stopped = [e for e in data.thruster if e.kind == "stopped"]
+    s = Series(data.epoch_ns, data.end_ns, rel.t_ns, rel.r_m, rel.range_m, list(data.phase_changes), data.tm,
+               list(data.thrust), np.array([e.t_ns for e in stopped], dtype=np.int64),
+               np.array([e.dv_m_s for e in stopped], dtype=float), desired, data.scenario_name)
+    s.dense = dense
+    return s
+
+
+def load(log_path: str) -> Series:
+    """Read the plotted topics of a log (one pass, :func:`tools.analysis.logdata.load`)."""
+    from tools.analysis import logdata
+
+    return series(logdata.load(log_path))
 
 
 # ------------------------------------------------------------------------------ summary
-def _rpo_days(s: Series) -> float | None:
-    """Time from the end of commissioning to the start of circumnavigation (days)."""
-    start = next((c[0] for c in s.phase_changes if c[1] == "commissioning"), None)
-    end = next((c[0] for c in s.phase_changes if c[2] == "circumnavigation"), None)
-    if start is None or end is None:
-        return None
-    return (end - start) / NS_PER_DAY
-
-
-def ellipse_extent_km(s: Series) -> tuple[float, float, float] | None:
-    """Peak-to-peak R, S, W extent (km) over the circumnavigation phase."""
-    if not len(s.rel_t):
-        return None
-    mask = s.phase_at(s.rel_t) == "circumnavigation"
-    if not mask.any():
-        return None
-    r = s.rel_r_m[mask]
-    return tuple(float(x) for x in (r.max(axis=0) - r.min(axis=0)) / 1e3)
-
-
-def minimal_summary(s: Series) -> dict:
-    """The figures compared with the paper, computed from the log alone."""
-    out = {
-        "scenario": s.scenario_name,
-        "simulated_days": round(((s.end_ns or (int(s.rel_t[-1]) if len(s.rel_t) else s.epoch_ns)) - s.epoch_ns)
-                                / NS_PER_DAY, 3),
-        "phases_reached": [s.initial_phase()] + [c[2] for c in s.phase_changes],
-        "total_dv_m_s": round(float(s.stopped_dv.sum()), 3),
-        "burns": int(len(s.stopped_dv)),
-        "final_range_km": round(float(s.rel_range_m[-1]) / 1e3, 3) if len(s.rel_range_m) else None,
-    }
-    rpo = _rpo_days(s)
-    out["rpo_days"] = None if rpo is None else round(rpo, 2)
-    ext = ellipse_extent_km(s)
-    out["ellipse_rsw_km"] = None if ext is None else [round(x, 2) for x in ext]
-    if len(s.tm.get("soc", [])):
-        out["min_soc"] = round(float(np.min(s.tm["soc"])), 4)
-    return out
-
-
-def _paper_rows(mine: dict, ext_summary: dict | None = None) -> list[tuple[str, str, str]]:
-    """Rows beside the paper; tools.analysis.summary's figures win over the report's own when present."""
+def _paper_rows(summary: dict) -> list[tuple[str, str, str]]:
+    """This run (from the summary) beside the paper (:mod:`tools.analysis.paper`)."""
     def f(v, fmt):
         return "not reached" if v is None else fmt.format(v)
 
-    mine = dict(mine)
-    x = ext_summary or {}
-    if isinstance(x.get("rpo_days"), (int, float)):
-        mine["rpo_days"] = x["rpo_days"]
-    if isinstance(x.get("total_dv_mps"), (int, float)):
-        mine["total_dv_m_s"] = x["total_dv_mps"]
-    el = x.get("ellipse_km")
+    el = summary.get("ellipse_km")
+    ext = None
     if isinstance(el, dict) and all(k in el for k in ("radial", "along_track", "cross_track")):
-        mine["ellipse_rsw_km"] = [el["radial"], el["along_track"], el["cross_track"]]
-    ext = mine.get("ellipse_rsw_km")
+        ext = [el["radial"], el["along_track"], el["cross_track"]]
     return [
-        ("RPO duration (end of commissioning → circumnavigation)", f(mine.get("rpo_days"), "{:.1f} d"),
-         f"{PAPER['rpo_days']:.0f} d"),
-        ("total ΔV", f(mine.get("total_dv_m_s"), "{:.2f} m/s"), f"{PAPER['dv_m_s']} m/s"),
-        ("safety ellipse R × S × W (peak to peak)",
+        ("RPO duration (start of RAAN phase → end of ellipse setup)", f(summary.get("rpo_days"), "{:.1f} d"),
+         f"{paper.RPO_DAYS:.0f} d"),
+        ("total ΔV", f(summary.get("total_dv_mps"), "{:.2f} m/s"),
+         f"{paper.DV_M_S} m/s (of {paper.DV_CAPACITY_M_S} m/s)"),
+        ("safety ellipse R × S × W (peak to peak, first 3 days of circumnavigation, dense truth)",
          "not reached" if ext is None else " × ".join(f"{x:.1f}" for x in ext) + " km",
-         " × ".join(f"{x:g}" for x in PAPER["ellipse_km"]) + " km"),
+         paper.ellipse_text() + " km"),
     ]
 
 
-def external_summary(log_path: str) -> tuple[dict | None, str | None]:
-    """``tools.analysis.summary.compute_summary`` if that module exists: (summary, error text).
+def summary_for(log_path: str, data=None) -> dict:
+    """The run's summary: ``summary.json`` beside the log when it is newer than the log (``epg run``
+    writes it just before the report), else computed (:func:`tools.analysis.summary.summarize`)."""
+    from tools.analysis.summary import compute_summary
 
-    A ``summary.json`` beside the log, newer than it (``epg run`` writes one just before
-    the report), is used instead of computing the summary again.
-    """
-    if importlib.util.find_spec("tools.analysis.summary") is None:
-        return None, None
     cached = pathlib.Path(log_path).with_name("summary.json")
     try:
         if cached.stat().st_mtime >= pathlib.Path(log_path).stat().st_mtime:
-            return dict(json.loads(cached.read_text())), None
+            return dict(json.loads(cached.read_text()))
     except (OSError, ValueError):
         pass
-    try:
-        from tools.analysis.summary import compute_summary
-
-        return dict(compute_summary(log_path)), None
-    except Exception as exc:  # noqa: BLE001 - a broken summary must not lose the plots
-        return None, f"tools.analysis.summary.compute_summary failed: {type(exc).__name__}: {exc}"
+    return compute_summary(log_path, data=data)
 
 
 # ------------------------------------------------------------------------------ plots
@@ -277,7 +209,7 @@ def _shade_phases(ax, s: Series) -> None:
 
 
 def _trajectory_planes(plt, s: Series, mask, title: str, equal: bool = True):
-    fig, axes = plt.subplots(1, 3, figsize=(15, 5), constrained_layout=True)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5))
     planes = [("R–S plane", 1, 0, "S, along-track (km)", "R, radial (km)"),
               ("R–W plane", 2, 0, "W, cross-track (km)", "R, radial (km)"),
               ("S–W plane", 1, 2, "S, along-track (km)", "W, cross-track (km)")]
@@ -305,7 +237,7 @@ def _trajectory_planes(plt, s: Series, mask, title: str, equal: bool = True):
 
 
 def _trajectory_3d(plt, s: Series, mask, title: str):
-    fig = plt.figure(figsize=(8, 7), constrained_layout=True)
+    fig = plt.figure(figsize=(8, 7))
     ax = fig.add_subplot(projection="3d")
     ax.set_title(title)
     if not mask.any():
@@ -324,7 +256,7 @@ def _trajectory_3d(plt, s: Series, mask, title: str):
 
 
 def _range(plt, s: Series):
-    fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(11, 4.5))
     ax.set_title("Relative distance chaser–target")
     if not len(s.rel_t):
         _no_data(ax, "no epg/sim/relative samples")
@@ -348,7 +280,7 @@ def _delta_oe(plt, s: Series):
             ("delta_i_rad", "Δi (deg)", 180 / math.pi, "delta_i_deg", 1.0),
             ("delta_raan_rad", "ΔΩ (deg)", 180 / math.pi, "delta_raan_deg", 1.0),
             ("delta_u_rad", "Δu (deg)", 180 / math.pi, "delta_u_deg", 1.0)]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 12), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(len(rows), 1, figsize=(11, 12), sharex=True)
     fig.suptitle("Mean-element differences chaser − target (onboard, epg/flight/telemetry) vs desired")
     t = s.tm.get("t_ns")
     have = t is not None and len(t) > 0
@@ -380,8 +312,42 @@ def _delta_oe(plt, s: Series):
     return fig
 
 
+def _separation(plt, s: Series, summary: dict):
+    """Radial–cross-track separation sqrt(R² + W²) after the approach: the dense truth (minimum per
+    600 s interval, so no dip is lost at this scale) beside the 600 s samples."""
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    ax.set_title("Radial–cross-track separation √(R² + W²) after the approach (passive safety)")
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel("separation (km)")
+    ax.grid(alpha=0.3, which="both")
+    d = s.dense
+    if d is None or not len(d.t_ns):
+        _no_data(ax, "approach not finished")
+        return fig
+    _shade_phases(ax, s)
+    rw = d.rw_m
+    per = max(1, int(round(600e9 / max(int(np.median(np.diff(d.t_ns))) if len(d.t_ns) > 1 else 600e9, 1))))
+    n = len(rw) // per * per
+    if n:
+        mins = rw[:n].reshape(-1, per).min(axis=1)
+        ax.plot(s.days(d.t_ns[:n:per]), mins / 1e3, color="k", lw=0.8, label="dense truth (10 s), min per 600 s",
+                zorder=3)
+    m = s.rel_t >= d.t_ns[0]
+    ax.plot(s.days(s.rel_t[m]), np.hypot(s.rel_r_m[m, 0], s.rel_r_m[m, 2]) / 1e3, color="tab:orange", lw=0.4,
+            label="600 s log samples", zorder=1)
+    ax.set_xlim(*s.days([d.t_ns[0], d.t_ns[-1]]))
+    t_min = summary.get("min_rw_separation_t_days")
+    if t_min is not None:
+        ax.plot([t_min], [summary["min_rw_separation_km"]], marker="v", color="tab:red", ls="none",
+                label=f"minimum {summary['min_rw_separation_km'] * 1e3:.0f} m at day {t_min:.2f}")
+    if np.all(rw > 0):
+        ax.set_yscale("log")
+    ax.legend(loc="lower left", fontsize=8)
+    return fig
+
+
 def _thrust(plt, s: Series):
-    fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(3, 1, figsize=(11, 6.5), sharex=True)
     fig.suptitle("Thrust commands (epg/flight/thrust), chaser RSW axes")
     for ax, axis in zip(axes, "RSW"):
         ax.set_ylabel(f"{axis} thrust (mN)")
@@ -409,7 +375,7 @@ def _thrust(plt, s: Series):
 
 
 def _dv(plt, s: Series):
-    fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(11, 4.5))
     ax.set_title("Cumulative ΔV")
     ax.set_xlabel("time since epoch (days)")
     ax.set_ylabel("ΔV (m/s)")
@@ -427,13 +393,13 @@ def _dv(plt, s: Series):
     if len(s.tm.get("dv_used_m_s", [])):
         ax.plot(s.days(s.tm["t_ns"]), s.tm["dv_used_m_s"], color="tab:orange", lw=1.0, ls="--",
                 label="commanded, onboard (telemetry)")
-    ax.axhline(PAPER["dv_m_s"], color="tab:purple", ls=":", lw=1.2, label=f"paper total {PAPER['dv_m_s']} m/s")
+    ax.axhline(paper.DV_M_S, color="tab:purple", ls=":", lw=1.2, label=f"paper total {paper.DV_M_S} m/s")
     ax.legend(loc="upper left", fontsize=8)
     return fig
 
 
 def _soc(plt, s: Series):
-    fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(11, 4))
     ax.set_title("Battery state of charge (telemetry)")
     ax.set_xlabel("time since epoch (days)")
     ax.set_ylabel("SoC (%)")
@@ -449,8 +415,16 @@ def _soc(plt, s: Series):
     return fig
 
 
-def plot_all(s: Series, out_dir: pathlib.Path) -> list[tuple[str, pathlib.Path]]:
+def _margins(fig) -> None:
+    """Fixed margins in inches (matplotlib's constrained layout cost ~40 % of the report's time)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=1.0 / w, right=1 - 0.25 / w, bottom=0.6 / h, top=1 - 0.65 / h,
+                        hspace=0.35 if h < 10 else 0.2, wspace=0.3)
+
+
+def plot_all(s: Series, out_dir: pathlib.Path, summary: dict | None = None) -> list[tuple[str, pathlib.Path]]:
     """Draw every figure as a PNG in ``out_dir``; returns (caption, path) pairs."""
+    summary = summary or {}
     plt = _mpl()
     all_mask = np.ones(len(s.rel_t), dtype=bool)
     prox = s.phase_at(s.rel_t) if len(s.rel_t) else np.array([], dtype=object)
@@ -469,6 +443,7 @@ def plot_all(s: Series, out_dir: pathlib.Path) -> list[tuple[str, pathlib.Path]]
          lambda: _trajectory_planes(plt, s, all_mask, "Relative trajectory in the target's RSW frame (whole run)",
                                     equal=False)),
         ("range", "Relative distance", lambda: _range(plt, s)),
+        ("separation", "Radial–cross-track separation (dense truth)", lambda: _separation(plt, s, summary)),
         ("delta_oe", "ΔOE against the desired values", lambda: _delta_oe(plt, s)),
         ("thrust", "Thrust commands", lambda: _thrust(plt, s)),
         ("delta_v", "Cumulative ΔV", lambda: _dv(plt, s)),
@@ -479,6 +454,7 @@ def plot_all(s: Series, out_dir: pathlib.Path) -> list[tuple[str, pathlib.Path]]
     out = []
     for stem, caption, make in figures:
         fig = make()
+        _margins(fig)
         path = out_dir / f"{stem}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
@@ -503,25 +479,32 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def write_report(log_path: str, out_dir) -> pathlib.Path:
+def write_report(log_path: str, out_dir, data=None, summary: dict | None = None, dense=None) -> pathlib.Path:
     """Write the PNGs and ``report.html`` (images embedded) for a log; returns the HTML path.
 
+    ``data`` (:class:`tools.analysis.logdata.LogData`), ``summary`` and ``dense`` (the dense
+    relative trajectory after the approach) are what ``epg run`` already has; each missing one
+    is read or computed here (the summary from ``summary.json`` when it is newer than the log).
     Without matplotlib the page holds the tables and a note, and a line goes to stderr.
     """
+    from tools.analysis import logdata
+
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    s = load(str(log_path))
-    mine = minimal_summary(s)
-    ext, ext_err = external_summary(str(log_path))
+    data = data if data is not None else logdata.load(str(log_path))
+    summary = summary if summary is not None else summary_for(str(log_path), data)
+    if dense is None:
+        from tools.analysis.summary import dense_for
+
+        dense = dense_for(data)
+    s = series(data, dense)
     notes = []
     try:
-        images = plot_all(s, out)
+        images = plot_all(s, out, summary)
     except ReportUnavailable as exc:
         images = []
         notes.append(str(exc))
         print(f"epg report: {exc}", file=sys.stderr)
-    if ext_err:
-        notes.append(ext_err)
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'>",
         f"<title>EP-Gemini report: {html.escape(s.scenario_name)}</title>",
@@ -534,12 +517,11 @@ def write_report(log_path: str, out_dir) -> pathlib.Path:
     ]
     parts += [f"<p class='note'>{html.escape(n)}</p>" for n in notes]
     parts.append("<h2>This run beside the paper (AAS 23-296)</h2>")
-    parts.append(_table(_paper_rows(mine, ext), ("figure", "this run", "paper")))
+    parts.append(_table(_paper_rows(summary), ("figure", "this run", "paper")))
     parts.append("<h2>Summary</h2>")
-    table = ext if ext is not None else mine
-    src = "tools.analysis.summary.compute_summary" if ext is not None else "computed by the report from the log"
-    parts.append(f"<p>({src})</p>")
-    parts.append(_table([(k, _fmt(v)) for k, v in table.items()], ("quantity", "value")))
+    parts.append("<p>(summary.json, tools.analysis.summary; safety figures from the dense truth: "
+                 + html.escape(str(summary.get("safety_method", "no proximity phase reached"))) + ")</p>")
+    parts.append(_table([(k, _fmt(v)) for k, v in summary.items()], ("quantity", "value")))
     if s.phase_changes:
         parts.append("<h2>Phase changes</h2>")
         parts.append(_table([(ns_to_iso(t), f"{(t - s.epoch_ns) / NS_PER_DAY:.2f}", a, b, r)

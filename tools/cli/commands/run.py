@@ -66,30 +66,48 @@ def _run(args) -> int:
 
 
 def headline(summary: dict) -> list[str]:
-    """The mission result in three lines, beside the paper's (AAS 23-296)."""
+    """The mission result in a few lines, beside the paper's (AAS 23-296, :mod:`tools.analysis.paper`)."""
+    from tools.analysis import paper
+
     if not summary.get("ellipse_established"):
         phases = ", ".join(f"{p} until day {d:.1f}" for p, d in (summary.get("phase_end_days") or {}).items())
         return [f"safety ellipse not established (yet): {phases or 'no phase change'}; "
                 f"dV {summary.get('total_dv_mps', 0.0):.2f} m/s"]
     e = summary.get("ellipse_km") or {}
-    return [
-        f"safety ellipse established after a {summary['rpo_days']:.1f}-day RPO (paper: 41 d)",
-        f"dV {summary['total_dv_mps']:.2f} m/s (paper: 29.4 m/s of 67.5)",
+    lines = [
+        f"safety ellipse established after a {summary['rpo_days']:.1f}-day RPO (paper: {paper.RPO_DAYS:g} d)",
+        f"dV {summary['total_dv_mps']:.2f} m/s (paper: {paper.DV_M_S:g} m/s of {paper.DV_CAPACITY_M_S:g})",
         "ellipse R x A x C " + " x ".join(f"{e.get(k, float('nan')):.1f}" for k in ("radial", "along_track", "cross_track"))
-        + " km (paper: 14 x 27 x 8; ideal 13.9 x 27.7 x 4.8)",
+        + f" km (paper: {' x '.join(f'{x:g}' for x in paper.ELLIPSE_KM)}; "
+        f"ideal {' x '.join(f'{x:g}' for x in paper.IDEAL_ELLIPSE_KM)})",
     ]
+    if summary.get("min_rw_separation_km") is not None:
+        lines.append(f"passive safety (dense truth after the approach): min sqrt(R^2+W^2) "
+                     f"{summary['min_rw_separation_km'] * 1e3:.0f} m at day {summary['min_rw_separation_t_days']:.2f}, "
+                     f"min range {summary['min_range_km']:.2f} km at day {summary['min_range_t_days']:.2f}")
+    tl = summary.get("thrust_loss")
+    if tl:
+        lines.append(f"thrust loss ({tl['horizon_days']:g}-day horizon): worst min range {tl['worst_min_range_km']:.2f} km "
+                     f"(start day {tl['worst_min_range_start_t_days']:.2f}), worst min sqrt(R^2+W^2) "
+                     f"{tl['worst_min_rw_km'] * 1e3:.0f} m (start day {tl['worst_min_rw_start_t_days']:.2f})")
+    return lines
 
 
 def post_run(out: pathlib.Path, facts: dict) -> None:
-    """OUT/summary.json and the report (plots need the optional matplotlib; tables always)."""
+    """OUT/summary.json and the report from one pass over the log (plots need the optional
+    matplotlib; tables always)."""
+    from tools.analysis import logdata
     from tools.analysis.report import write_report
-    from tools.analysis.summary import compute_summary
+    from tools.analysis.summary import dense_for, summarize
 
-    summary = compute_summary(str(out / "log.mcap"))
+    log = str(out / "log.mcap")
+    data = logdata.load(log)
+    dense = dense_for(data)
+    summary = summarize(data, dense)
     summary["wall_s"] = round(facts["wall_s"], 3)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
     for line in headline(summary):
         print(f"  {line}", file=sys.stderr)
-    page = write_report(str(out / "log.mcap"), out)
+    page = write_report(log, out, data=data, summary=summary, dense=dense)
     print(f"epg run: report: {page}", file=sys.stderr)
