@@ -17,6 +17,8 @@ def register(sub) -> None:
                    help="run the same components in one process over the in-memory bus")
     p.add_argument("--port", type=int, default=0, help="zenoh router port (default: a free one)")
     p.add_argument("--no-report", action="store_true", help="skip the summary and plots at the end")
+    p.add_argument("--no-safety", action="store_true",
+                   help="skip the thrust-loss analysis at the end (epg safety; ~5 s CPU for the default run)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -61,7 +63,7 @@ def _run(args) -> int:
     print(f"epg run: done in {facts['wall_s']:.1f} s wall ({days * 86400 / max(facts['wall_s'], 1e-9):,.0f}x real "
           f"time, {facts['steps']} grants{loop}); log: {log}", file=sys.stderr)
     if not args.no_report:
-        post_run(out, facts)
+        post_run(out, facts, safety=not args.no_safety)
     return 0
 
 
@@ -93,9 +95,10 @@ def headline(summary: dict) -> list[str]:
     return lines
 
 
-def post_run(out: pathlib.Path, facts: dict) -> None:
+def post_run(out: pathlib.Path, facts: dict, safety: bool = True) -> None:
     """OUT/summary.json and the report from one pass over the log (plots need the optional
-    matplotlib; tables always)."""
+    matplotlib; tables always), then the thrust-loss analysis (``epg safety``), whose worst case
+    joins the summary."""
     from tools.analysis import logdata
     from tools.analysis.report import write_report
     from tools.analysis.summary import dense_for, summarize
@@ -105,6 +108,14 @@ def post_run(out: pathlib.Path, facts: dict) -> None:
     dense = dense_for(data)
     summary = summarize(data, dense)
     summary["wall_s"] = round(facts["wall_s"], 3)
+    if safety and dense is not None:
+        from tools.cli.commands.safety import run_analysis, write_outputs
+        from tools.analysis.thrust_loss import summary_entry
+
+        result, _, _ = run_analysis(log, 7.0, data=data, logged=dense)
+        if result["starts"]:
+            write_outputs(data, result, out, out / "log.mcap")  # thrust_loss.csv and .png
+            summary["thrust_loss"] = summary_entry(result)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"epg run: summary: {out / 'summary.json'}", file=sys.stderr)
     for line in headline(summary):
