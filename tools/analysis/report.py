@@ -422,8 +422,9 @@ def _margins(fig) -> None:
                         hspace=0.35 if h < 10 else 0.2, wspace=0.3)
 
 
-def plot_all(s: Series, out_dir: pathlib.Path, summary: dict | None = None) -> list[tuple[str, pathlib.Path]]:
-    """Draw every figure as a PNG in ``out_dir``; returns (caption, path) pairs."""
+def plot_all(s: Series, out_dir: pathlib.Path, summary: dict | None = None,
+             jobs: int = 2) -> list[tuple[str, pathlib.Path]]:
+    """Draw every figure as a PNG in ``out_dir`` (``jobs`` processes); returns (caption, path) pairs."""
     summary = summary or {}
     plt = _mpl()
     all_mask = np.ones(len(s.rel_t), dtype=bool)
@@ -451,15 +452,44 @@ def plot_all(s: Series, out_dir: pathlib.Path, summary: dict | None = None) -> l
     ]
     if not near:
         figures = [f for f in figures if f[0] != "trajectory_full"]
-    out = []
-    for stem, caption, make in figures:
-        fig = make()
-        _margins(fig)
-        path = out_dir / f"{stem}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        out.append((caption, path))
-    return out
+    paths = _draw_all(plt, [(make, out_dir / f"{stem}.png") for stem, _, make in figures], jobs)
+    return [(caption, path) for (_, caption, _), path in zip(figures, paths)]
+
+
+_FIGURES: list = []
+
+
+def _draw(plt, k: int) -> pathlib.Path:
+    make, path = _FIGURES[k]
+    fig = make()
+    _margins(fig)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _draw_forked(k: int) -> str:
+    return str(_draw(_mpl(), k))
+
+
+def _draw_all(plt, figures: list, jobs: int) -> list[pathlib.Path]:
+    """Draw the figures, in ``jobs`` forked processes when there are several (matplotlib is
+    single-threaded: ~0.2 s of CPU per figure, half the report's time)."""
+    _FIGURES[:] = figures
+    try:
+        if jobs > 1 and len(figures) > 1:
+            import multiprocessing as mp
+
+            try:
+                ctx = mp.get_context("fork")
+            except ValueError:  # no fork on this platform
+                ctx = None
+            if ctx is not None:
+                with ctx.Pool(min(jobs, len(figures))) as pool:
+                    return [pathlib.Path(p) for p in pool.map(_draw_forked, range(len(figures)), chunksize=1)]
+        return [_draw(plt, k) for k in range(len(figures))]
+    finally:
+        _FIGURES.clear()
 
 
 # ------------------------------------------------------------------------------ HTML
