@@ -47,10 +47,11 @@ PHASE_COLOURS = {
     "approach": "green",
     "ellipse_setup": "blue",
     "circumnavigation": "cyan",
+    "keeping": "darkcyan",
 }
 PHASE_LABELS = {"commissioning": "commissioning", "raan": "RAAN", "approach": "approach",
-                "ellipse_setup": "ellipse setup", "circumnavigation": "circumnavigation"}
-PROXIMITY = ("ellipse_setup", "circumnavigation")
+                "ellipse_setup": "ellipse setup", "circumnavigation": "circumnavigation", "keeping": "ellipse keeping"}
+PROXIMITY = ("ellipse_setup", "circumnavigation", "keeping")
 
 
 class ReportUnavailable(RuntimeError):

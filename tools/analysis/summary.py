@@ -16,7 +16,7 @@ Safety figures (issue 10), all from the truth evaluated densely every 10 s
 a re-propagation by the truth model to ~0.1 m), never from the 600 s samples alone:
 
 * ``ellipse_km`` / ``ellipse_centre_km``: peak-to-peak and mean of the relative position in the
-  target RSW frame over window ``first3d`` (the first 3 days of circumnavigation);
+  target RSW frame over window ``first3d`` (the first 3 days of circumnavigation; ``ellipse_window``);
 * ``min_rw_separation_km`` (radial–cross-track distance sqrt(R² + W²)) and ``min_range_km``,
   each with ``_t_days``, over window ``after_approach`` (end of the approach to the end of the
   run); the same with ``_circumnavigation`` (start of circumnavigation to the end of the run,
@@ -135,6 +135,7 @@ def summarize(data, dense=None) -> dict:
             if key == "first3d" and len(dr.t_ns):
                 axes = ("radial", "along_track", "cross_track")
                 out["ellipse_km"] = dict(zip(axes, (np.ptp(dr.r_m, axis=0) / 1e3).tolist()))
+                out["ellipse_window"] = "first3d"
                 out["ellipse_centre_km"] = dict(zip(axes, (dr.r_m.mean(axis=0) / 1e3).tolist()))
         rel = data.rel
         a, b = windows.get("after_approach", (t0, t_end))
