@@ -170,7 +170,8 @@ def load(log_path: str) -> LogData:
     thrust = sorted(_messages(ThrustCommandMsg, rows[topics.THRUST]), key=lambda c: c.t_ns)
     thruster = sorted(_messages(ThrusterEventMsg, rows[topics.THRUSTER]), key=lambda e: e.t_ns)
     tm_rows = sorted(rows[topics.TELEMETRY], key=lambda d: d["t_ns"])
-    tm = {k: np.array([d[k] for d in tm_rows]) for k in (tm_rows[0] if tm_rows else {}) if k not in ("seq", "pub_ns")}
+    keys = [k for k in (tm_rows[-1] if tm_rows else {}) if k not in ("seq", "pub_ns")]
+    tm = {k: np.array([d.get(k, 0) for d in tm_rows]) for k in keys}
     cmds = {c.burn_id: c for c in thrust}
     started, burns = {}, []
     for e in thruster:

@@ -111,8 +111,13 @@ def post_run(out: pathlib.Path, facts: dict, safety: bool = True) -> None:
     if safety and dense is not None:
         from tools.cli.commands.safety import run_analysis, write_outputs
         from tools.analysis.thrust_loss import summary_entry
+        from tools.errors import InputError
 
-        result, _, _ = run_analysis(log, 7.0, data=data, logged=dense)
+        try:
+            result, _, _ = run_analysis(log, 7.0, data=data, logged=dense)
+        except (InputError, ValueError) as exc:  # e.g. no scenario in the manifest: the rest still stands
+            print(f"epg run: thrust-loss analysis skipped: {exc}", file=sys.stderr)
+            result = {"starts": []}
         if result["starts"]:
             write_outputs(data, result, out, out / "log.mcap")  # thrust_loss.csv and .png
             summary["thrust_loss"] = summary_entry(result)
