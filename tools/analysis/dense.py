@@ -36,8 +36,10 @@ from interfaces.astro.frames import rsw_matrix
 
 STEP_S = 10.0
 #: Largest difference (m) between dense_relative and propagated_relative measured on the default
-#: 101-day run (seed 1) from the end of the approach to the end, firings included (module docstring).
-DENSE_ERROR_M = 0.10
+#: 101-day run (seed 1) from the end of the approach to the end (45.6 days, the six setup firings
+#: included): max 0.13 m, 99th percentile 0.075 m, median 0.009 m; the minima of sqrt(R² + W²) and
+#: of the range agree to 0.1 mm and 1.5 mm, the first-3-day peak-to-peak to 0.01 m.
+DENSE_ERROR_M = 0.13
 AXES = {"R": 0, "S": 1, "W": 2}
 
 

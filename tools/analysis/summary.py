@@ -13,7 +13,7 @@ appears when the flight software keeps the ellipse), ``max_burn_s``, ``min_gap_b
 
 Safety figures (issue 10), all from the truth evaluated densely every 10 s
 (:func:`tools.analysis.dense.dense_relative`: interpolation of the logged truth that agrees with
-a re-propagation by the truth model to ~0.1 m), never from the 600 s samples alone:
+a re-propagation by the truth model to 0.13 m), never from the 600 s samples alone:
 
 * ``ellipse_km`` / ``ellipse_centre_km``: peak-to-peak and mean of the relative position in the
   target RSW frame over window ``first3d`` (the first 3 days of circumnavigation; ``ellipse_window``);
@@ -37,7 +37,7 @@ FIRST_DAYS = 3.0
 #: Phases that count as "in the ellipse" (circumnavigation and what follows it).
 ELLIPSE_PHASES = ("circumnavigation", "keeping")
 METHOD = ("truth every 10 s: degree-7 Hermite of the logged truth (600 s) in the target RSW frame, "
-          "firings' Clohessy-Wiltshire response subtracted; max 0.10 m from a re-propagation with the "
+          "firings' Clohessy-Wiltshire response subtracted; max 0.13 m from a re-propagation with the "
           "truth model measured on the default run")
 
 
