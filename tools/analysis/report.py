@@ -557,9 +557,11 @@ def write_report(log_path: str, out_dir, data=None, summary: dict | None = None,
         parts.append("<h2>Phase changes</h2>")
         parts.append(_table([(ns_to_iso(t), f"{(t - s.epoch_ns) / NS_PER_DAY:.2f}", a, b, r)
                              for t, a, b, r in s.phase_changes], ("time", "day", "from", "to", "reason")))
-    loss = out / "thrust_loss.png"  # from epg safety / epg run, when it ran for this log
-    if images and loss.is_file() and loss.stat().st_mtime >= pathlib.Path(log_path).stat().st_mtime:
-        images.append(("Permanent thrust loss: minimum range and separation over the next days (epg safety)", loss))
+    log_mtime = pathlib.Path(log_path).stat().st_mtime
+    for loss in (out / "thrust_loss.png", pathlib.Path(log_path).with_name("thrust_loss.png")):
+        if images and loss.is_file() and loss.stat().st_mtime >= log_mtime:  # epg safety / epg run, for this log
+            images.append(("Permanent thrust loss: minimum range and separation over the next days (epg safety)", loss))
+            break
     for caption, path in images:
         b64 = base64.b64encode(path.read_bytes()).decode()
         parts.append(f"<h2>{html.escape(caption)}</h2><img alt='{html.escape(caption)}' "
