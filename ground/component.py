@@ -32,6 +32,7 @@ from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
 from interfaces.deployment import deployment_states
 from interfaces.keys import load_uplink_key
+from interfaces.scenario_config import MissionConfig
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
 from interfaces.timeutil import NS_PER_DAY, NS_PER_S
@@ -61,10 +62,10 @@ class PassPredictor:
         return [c for c in station_contacts(self.stations, t, r, min_duration_s=60.0) if c.start_ns > from_ns]
 
 
-def initial_mean_elements(data: dict) -> dict[str, me.MeanElements]:
+def initial_mean_elements(cfg: MissionConfig) -> dict[str, me.MeanElements]:
     """What the ground knows at separation: the deployment state vectors, as mean elements."""
     out = {}
-    for sc, (r, v) in deployment_states(data).items():
+    for sc, (r, v) in deployment_states(cfg).items():
         m = me.osculating_to_mean(r[None, :], v[None, :])
         out[sc] = me.MeanElements(*(float(np.atleast_1d(x)[0]) for x in m.as_tuple()))
     return out
@@ -75,24 +76,24 @@ class GroundSegment:
     inputs = (GnssFixMsg,)
     outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
 
-    def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes | None = None) -> None:
-        g = data["ground"]
-        c = g["contacts"]
-        self.mode = c["mode"]
+    def __init__(self, config: MissionConfig, epoch_ns: int, rng: np.random.Generator,
+                 key: bytes | None = None) -> None:
+        g = config.ground
+        c = g.contacts
+        self.mode = c.mode
         self.epoch_ns = epoch_ns
-        self.data = data
-        self.predictor = PassPredictor([GroundStation.from_config(st) for st in c.get("stations", [])], epoch_ns)
+        self.config = config
+        self.predictor = PassPredictor([GroundStation.from_config(st) for st in c.stations], epoch_ns)
         # cadence mode: the whole schedule, drawn once (a jittered regular grid keeps the
         # long-run mean interval exact, see ground.contacts)
-        end_ns = epoch_ns + round(data["scenario"]["duration_days"] * NS_PER_DAY)
+        end_ns = epoch_ns + round(config.scenario.duration_days * NS_PER_DAY)
         self.cadence = [] if self.mode != "cadence" else cadence_contacts(
-            epoch_ns, end_ns, 60.0 * c["mean_interval_min"], 60.0 * c.get("jitter_min", 0.0),
-            60.0 * c["duration_min"], rng)
-        self.latency_ns = round(g["processing_latency_s"] * NS_PER_S)
-        up = g["uplink"]
+            epoch_ns, end_ns, 60.0 * c.mean_interval_min, 60.0 * c.jitter_min, 60.0 * c.duration_min, rng)
+        self.latency_ns = round(g.processing_latency_s * NS_PER_S)
+        up = g.uplink
         if key is None:
-            key = load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))
-        self.builder = UplinkBuilder(key, up["key_id"])
+            key = load_uplink_key(env_var=up.key_env, key_file=up.key_file)
+        self.builder = UplinkBuilder(key, up.key_id)
         self.reset(epoch_ns)
 
     def reset(self, t_ns: int) -> None:
@@ -100,7 +101,7 @@ class GroundSegment:
         self.pending_uplink: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
         self.estimates: dict[str, object] = {}  # newest estimate of each spacecraft (stations mode)
-        self.known = {sc: (m, t_ns) for sc, m in initial_mean_elements(self.data).items()}
+        self.known = {sc: (m, t_ns) for sc, m in initial_mean_elements(self.config).items()}
         self.passes: list = []  # (start_ns, end_ns, station, spacecraft), predicted, sorted
         self.last_pass_end: dict[str, int] = {}
         self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass

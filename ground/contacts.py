@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from interfaces.astro import frames
+from interfaces.scenario_config import Contacts, Station
 
 NS_PER_S = 1_000_000_000
 
@@ -54,10 +55,11 @@ class GroundStation:
     min_elevation_rad: float
 
     @classmethod
-    def from_config(cls, cfg: dict) -> "GroundStation":
-        """From a scenario entry ``{name, lat_deg, lon_deg, alt_km, min_elevation_deg}``."""
-        return cls(str(cfg["name"]), math.radians(cfg["lat_deg"]), math.radians(cfg["lon_deg"]),
-                   1000.0 * float(cfg["alt_km"]), math.radians(cfg["min_elevation_deg"]))
+    def from_config(cls, cfg: Station) -> "GroundStation":
+        """From a scenario entry (``ground.contacts.stations[k]``: name, lat_deg, lon_deg, alt_km,
+        min_elevation_deg)."""
+        return cls(cfg.name, math.radians(cfg.lat_deg), math.radians(cfg.lon_deg), 1000.0 * cfg.alt_km,
+                   math.radians(cfg.min_elevation_deg))
 
     def r_itrf_m(self) -> np.ndarray:
         return np.asarray(frames.geodetic_to_itrf(self.lat_rad, self.lon_rad, self.alt_m), dtype=float)
@@ -153,20 +155,17 @@ def station_contacts(stations, t_utc_ns, r_gcrf_m, min_duration_s: float = 0.0, 
     return sorted(out, key=lambda c: (c.start_ns, c.station))
 
 
-def contacts_from_config(cfg: dict, start_ns: int, end_ns: int, rng: np.random.Generator,
+def contacts_from_config(cfg: Contacts, start_ns: int, end_ns: int, rng: np.random.Generator,
                          t_utc_ns=None, r_gcrf_m=None) -> list[Contact]:
     """Contacts for a scenario ``ground.contacts`` section (``mode: cadence | stations``).
 
     Stations mode needs the spacecraft's sampled trajectory (``t_utc_ns``, ``r_gcrf_m``).
     """
-    mode = cfg.get("mode", "cadence")
-    if mode == "cadence":
-        return cadence_contacts(start_ns, end_ns, 60.0 * cfg["mean_interval_min"], 60.0 * cfg.get("jitter_min", 0.0),
-                                60.0 * cfg.get("duration_min", 0.0), rng)
-    if mode == "stations":
-        if t_utc_ns is None or r_gcrf_m is None:
-            raise ValueError("stations mode needs the spacecraft trajectory")
-        stations = [GroundStation.from_config(s) for s in cfg["stations"]]
-        return [c for c in station_contacts(stations, t_utc_ns, r_gcrf_m)
-                if c.end_ns >= start_ns and c.start_ns <= end_ns]
-    raise ValueError(f"unknown contact mode {mode!r} (cadence | stations)")
+    if cfg.mode == "cadence":
+        return cadence_contacts(start_ns, end_ns, 60.0 * cfg.mean_interval_min, 60.0 * cfg.jitter_min,
+                                60.0 * cfg.duration_min, rng)
+    if t_utc_ns is None or r_gcrf_m is None:
+        raise ValueError("stations mode needs the spacecraft trajectory")
+    stations = [GroundStation.from_config(s) for s in cfg.stations]
+    return [c for c in station_contacts(stations, t_utc_ns, r_gcrf_m)
+            if c.end_ns >= start_ns and c.start_ns <= end_ns]

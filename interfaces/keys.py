@@ -91,6 +91,8 @@ def load_uplink_key(env_var: str = DEFAULT_ENV_VAR, key_file: str | os.PathLike 
         if not create:
             raise FileNotFoundError(f"uplink key file {path} does not exist")
         _create_key_file(path)
+    if not path.is_file():
+        raise IsADirectoryError(f"uplink key file {path} is not a regular file")
     mode = stat.S_IMODE(path.stat().st_mode)
     if mode & 0o077:
         raise PermissionError(f"uplink key file {path} is accessible by group/others (mode {mode:o}); chmod 600 it")

@@ -49,12 +49,12 @@ def build(scenario, command_line: list[str] | None = None, mode: str = "zenoh", 
         "command_line": json.dumps(command_line if command_line is not None else sys.argv),
         "mode": mode,
     }
-    up = scenario.data.get("ground", {}).get("uplink")
-    if up:  # key id and fingerprint only: a replay can check it holds the right key; the key never lands here
+    up = scenario.config.ground.uplink if scenario.kind == "mission" else None
+    if up is not None:  # key id and fingerprint only: a replay can check it holds the right key; the key never lands here
         from interfaces.keys import key_fingerprint, load_uplink_key
 
-        m["uplink_key_id"] = up["key_id"]
-        m["uplink_key_fingerprint"] = key_fingerprint(load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file")))
+        m["uplink_key_id"] = up.key_id
+        m["uplink_key_fingerprint"] = key_fingerprint(load_uplink_key(env_var=up.key_env, key_file=up.key_file))
     for k, v in (extra or {}).items():
         m[k] = v if isinstance(v, str) else json.dumps(v)
     return m

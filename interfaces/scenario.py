@@ -1,14 +1,28 @@
-"""Scenario files: load a YAML scenario and validate every key and value.
+"""Scenario files: read a YAML scenario, resolve its ``base:``, validate it into the typed config.
 
 A scenario is the single place for every number of a run (the paper's values, the model
-settings, the seeds). Loading checks each key against the schema below: an unknown key,
-a wrong type or an impossible value raises :class:`ScenarioError` whose text is one line
-naming the file and the key, e.g.
+settings, the seeds). :func:`load` (a file) and :func:`parse` (text) give a :class:`Scenario`
+whose ``config`` is the typed, frozen configuration of ``interfaces.scenario_config`` (one
+validator: each field carries its check); components receive that, never the YAML.
+Any problem raises :class:`ScenarioError`, one line naming the file and the dotted key, e.g.
 ``scenarios/x.yaml: chaser.thruster.thrust_n: must be > 0, got -0.006``.
-Units follow the key names (km, deg, days, min only where the key says so).
+
+Input limits (hostile or broken files give one line, never a traceback): at most
+``MAX_BYTES``; UTF-8; nesting at most ``MAX_DEPTH`` deep; a key given twice in one mapping is
+an error (PyYAML would let the last one win silently).
+
+Inheritance: ``base: NAME`` loads the scenario NAME (a name, not a path: from the directory
+of the file, else the shipped ``scenarios/``) and deep-merges this file over it: mappings
+merge key by key, any other value (lists included) replaces the base's. Chains are allowed
+(at most ``MAX_BASES``), cycles are refused. ``Scenario.text`` is then the fully resolved
+scenario (as YAML): the run manifest stores it, and ``parse(text)`` gives the same config.
+
+Top-level sections owned by another module (e.g. fault injection) plug in with
+:func:`register_section`.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import pathlib
@@ -16,313 +30,281 @@ from typing import Any, Callable
 
 import yaml
 
-from interfaces.timeutil import NS_PER_DAY, iso_to_ns
+from interfaces import scenario_config as sc
+from interfaces.scenario_config import CaseConfig, FrozenMap, Invalid, MissionConfig, one_line, show
+
+__all__ = ["CaseConfig", "Invalid", "MissionConfig", "Scenario", "ScenarioError", "check_days", "check_seed",
+           "default_path", "load", "merge", "parse", "register_section", "resolve"]
+
+MAX_BYTES = 1 << 20      # 1 MiB: the default scenario is 5 KB
+MAX_DEPTH = 20           # mappings/lists inside each other (the schema needs 4)
+MAX_BASES = 8            # length of a base: chain
+
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
 class ScenarioError(ValueError):
     """One-line, user-facing scenario problem."""
 
 
-@dataclasses.dataclass(frozen=True)
-class Leaf:
-    kind: str  # number | int | bool | str | list | time | enum | vec3
-    check: Callable[[Any], str | None] | None = None
-    choices: tuple = ()
-    optional: bool = False
+#: kind -> {top-level key: validator(raw value, dotted key) -> frozen value (raise Invalid)}
+SECTIONS: dict[str, dict[str, Callable[[Any, str], Any]]] = {"mission": {}, "case": {}}
 
 
-def num(lo=None, hi=None, lo_open=False, hi_open=False, optional=False) -> Leaf:
-    def check(x):
-        if not math.isfinite(x):
-            return f"must be finite, got {x}"
-        if lo is not None and (x <= lo if lo_open else x < lo):
-            return f"must be {'>' if lo_open else '>='} {lo}, got {x}"
-        if hi is not None and (x >= hi if hi_open else x > hi):
-            return f"must be {'<' if hi_open else '<='} {hi}, got {x}"
-        return None
-    return Leaf("number", check, optional=optional)
+def register_section(name: str, validator: Callable[[Any, str], Any], kind: str = "mission") -> None:
+    """Accept a top-level section ``name`` validated by ``validator(raw, key)``.
+
+    The validator returns a frozen value (``cfg.extensions[name]``, also ``cfg[name]``) or
+    raises ``interfaces.scenario_config.Invalid(dotted_key, message)``. A section left out of
+    the file is absent from ``extensions``. Modules in ``interfaces/`` register at import;
+    import them at the end of this file so every loader knows them.
+    """
+    if name in {f.name for f in dataclasses.fields(MissionConfig if kind == "mission" else CaseConfig)}:
+        raise ValueError(f"{name}: already a section of the {kind} scenario")
+    SECTIONS[kind][name] = validator
 
 
-def integer(lo=None, hi=None) -> Leaf:
-    def check(x):
-        if lo is not None and x < lo:
-            return f"must be >= {lo}, got {x}"
-        if hi is not None and x > hi:
-            return f"must be <= {hi}, got {x}"
-        return None
-    return Leaf("int", check)
+# ---------------------------------------------------------------------- reading YAML safely
+def _depth_ok(text: str, path: str) -> None:
+    """Refuse nesting deeper than MAX_DEPTH before composing (libyaml's composer recurses)."""
+    depth = 0
+    starts = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
+    ends = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+    for ev in yaml.parse(text, Loader=_Loader):
+        if isinstance(ev, starts):
+            depth += 1
+            if depth > MAX_DEPTH:
+                line = ev.start_mark.line + 1 if ev.start_mark else "?"
+                raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels (line {line})")
+        elif isinstance(ev, ends):
+            depth -= 1
 
 
-def enum(*choices) -> Leaf:
-    return Leaf("enum", choices=choices)
+def _no_duplicate_keys(root: yaml.Node, path: str) -> None:
+    """A key given twice in one mapping is an error naming the dotted key and both lines."""
+    seen_nodes: set[int] = set()
+    stack: list[tuple[yaml.Node, str]] = [(root, "")]
+    while stack:
+        node, where = stack.pop()
+        if id(node) in seen_nodes:  # aliases share nodes: visit each once
+            continue
+        seen_nodes.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            keys: dict[tuple, int] = {}
+            for k, v in node.value:
+                if isinstance(k, yaml.ScalarNode):
+                    if k.tag == "tag:yaml.org,2002:merge":
+                        continue
+                    sig = (k.tag, k.value)
+                    dotted = f"{where}.{k.value}" if where else str(k.value)
+                    if sig in keys:
+                        raise ScenarioError(f"{path}: {one_line(dotted, 80)}: duplicate key (lines {keys[sig] + 1} "
+                                            f"and {k.start_mark.line + 1})")
+                    keys[sig] = k.start_mark.line
+                    stack.append((v, dotted))
+                else:
+                    stack.append((v, where))
+        elif isinstance(node, yaml.SequenceNode):
+            for j, item in enumerate(node.value):
+                stack.append((item, f"{where}[{j}]"))
 
 
-BOOL = Leaf("bool")
-STR = Leaf("str")
-TIME = Leaf("time")
-VEC3 = Leaf("vec3")
-POS = num(0.0, lo_open=True)
-NONNEG = num(0.0)
-FRACTION = num(0.0, 1.0)
-
-SPACECRAFT_BODY = {
-    "mass_kg": POS, "drag_area_m2": NONNEG, "cd": NONNEG, "srp_area_m2": NONNEG, "cr": num(0.0, 2.0),
-}
-
-FORCE_MODEL = {
-    "gravity": {
-        "model": enum("egm96", "j2", "point_mass"),
-        "degree": integer(2, 36), "order": integer(0, 36),
-        "mu_m3_s2": POS, "j2": num(), "re_m": POS, "axis": enum("gcrf_z"),
-    },
-    "drag?": {
-        "model": enum("nrlmsise00"),
-        "f107_sfu": num(0.0, 400.0), "f107a_sfu": num(0.0, 400.0), "ap": num(0.0, 400.0),
-        "ap_mode": enum("three_hourly", "daily"),
-    },
-    "srp?": {"p_1au_n_m2": NONNEG, "shadow": enum("conical", "cylindrical", "none")},
-    "third_body": {"sun": BOOL, "moon": BOOL},
-}
-
-INTEGRATOR = {"rtol": num(1e-15, 1e-6), "atol_m": num(0.0, 10.0, lo_open=True)}
-
-ELEMENTS = {
-    "a_km": num(6378.137, lo_open=True), "e": num(0.0, 1.0, hi_open=True), "i_deg": num(0.0, 180.0),
-    "raan_deg": num(-360.0, 360.0), "argp_deg": num(-360.0, 360.0), "nu_deg": num(-360.0, 360.0),
-}
-
-MISSION_SCHEMA = {
-    "scenario": {"name": STR, "epoch_utc": TIME, "duration_days": num(0.0, 3650.0, lo_open=True),
-                 "seed": integer(0)},
-    "target": {"initial_elements": ELEMENTS, **SPACECRAFT_BODY},
-    "chaser": {
-        "separation": {"delta_a_km": num(-100.0, 100.0), "delta_e": num(-0.1, 0.1)},
-        **SPACECRAFT_BODY,
-        "thruster": {"thrust_n": POS, "isp_s": POS, "power_w": NONNEG, "total_impulse_n_s": POS,
-                     "max_firing_s": POS},
-        "battery": {"capacity_wh": POS, "initial_soc": FRACTION, "min_soc": FRACTION, "bus_load_w": NONNEG,
-                    "solar_power_sun_pointing_w": NONNEG, "solar_power_firing_w": NONNEG},
-    },
-    "force_model": FORCE_MODEL,
-    "integrator": INTEGRATOR,
-    "gnss": {"rate_s": num(1.0, 86400.0), "sigma_pos_m": NONNEG, "sigma_vel_m_s": NONNEG,
-             "outages": Leaf("list")},
-    "truth_log": {"rate_s": num(1.0, 86400.0)},
-    "ground": {
-        "contacts": {"mode": enum("cadence", "stations"), "mean_interval_min": POS, "jitter_min": NONNEG,
-                     "duration_min": POS, "stations": Leaf("list")},
-        "processing_latency_s": NONNEG,
-        "uplink": {"key_env": STR, "key_id": STR, "key_file?": STR, "window": integer(1),
-                   "max_age_s?": POS},
-    },
-    "flight": {
-        "commissioning_days": NONNEG, "circumnavigation_days": NONNEG,
-        "desired": {"delta_a_km": num(), "delta_e": num(0.0, 0.1), "delta_i_deg": num(-10.0, 10.0),
-                    "delta_raan_deg": num(), "delta_u_deg": num(), "e_direction_deg": num(-360.0, 360.0),
-                    "cancel_j2_drift": Leaf("bool", optional=True)},
-        "approach_distance_km": POS, "charging_orbits": num(0.0), "stale_data_limit_min": POS,
-        "guidance?": {   # flight/controller.py GUIDANCE_DEFAULTS: every key may be left out
-            "raan_phase_days": num(0.0, lo_open=True, optional=True),
-            "max_hold_offset_km": num(0.0, lo_open=True, optional=True),
-            "approach_reserve_km": num(0.0, lo_open=True, optional=True),
-            "approach_days": num(0.0, lo_open=True, optional=True),
-            "centring_days": num(0.0, lo_open=True, optional=True),
-            "setup_lead_days": num(0.0, optional=True), "setup_days": num(0.0, lo_open=True, optional=True),
-            "e_cor_mode": Leaf("enum", choices=("pair", "paper"), optional=True),
-            "double_duty": Leaf("bool", optional=True), "fix_raan_in_i_cor": Leaf("bool", optional=True),
-            "min_burn_s": Leaf("int", integer(1, 900).check, optional=True),
-            "da_tol_m": num(0.0, lo_open=True, optional=True), "i_tol_deg": num(0.0, lo_open=True, optional=True),
-            "e_tol": num(0.0, lo_open=True, optional=True), "centre_tol_km": num(0.0, lo_open=True, optional=True),
-            "planning_lead_s": num(0.0, 3600.0, optional=True),
-            "telemetry_interval_s": num(60.0, 86400.0, optional=True),
-        },
-    },
-}
-
-CASE_SCHEMA = {
-    "case": {"name": STR, "epoch_utc": TIME},
-    "spacecraft": {"r_gcrf_m": VEC3, "v_gcrf_m_s": VEC3, **SPACECRAFT_BODY},
-    "force_model": FORCE_MODEL,
-    "integrator": INTEGRATOR,
-    "output": {"step_s": num(1.0, 86400.0)},
-}
-
-#: Keys that may be left out (dotted paths into the schema; "key?" in a schema marks a
-#: section that may be null or absent; leaves marked optional likewise).
-OPTIONAL = {
-    "force_model.gravity.degree", "force_model.gravity.order", "force_model.gravity.mu_m3_s2",
-    "force_model.gravity.j2", "force_model.gravity.re_m", "force_model.gravity.axis",
-    "ground.uplink.window", "gnss.outages", "ground.contacts.stations", "ground.contacts.jitter_min",
-}
-
-
-def _check(schema: dict, data: Any, path: str, errors: list[str]) -> None:
-    if not isinstance(data, dict):
-        errors.append(f"{path or 'top level'}: must be a mapping, got {type(data).__name__}")
-        return
-    keys = {k.rstrip("?"): k for k in schema}
-    for key in data:
-        if key not in keys:
-            where = f"{path}." if path else ""
-            errors.append(f"{where}{key}: unknown key (known here: {', '.join(sorted(keys))})")
-            return
-    for name, raw in keys.items():
-        sub = schema[raw]
-        dotted = f"{path}.{name}" if path else name
-        if name not in data:
-            if raw.endswith("?") or dotted in OPTIONAL or (isinstance(sub, Leaf) and sub.optional):
-                continue
-            errors.append(f"{dotted}: missing")
-            return
-        value = data[name]
-        if isinstance(sub, dict):
-            if value is None and raw.endswith("?"):
-                continue
-            _check(sub, value, dotted, errors)
-        else:
-            msg = _check_leaf(sub, value)
-            if msg:
-                errors.append(f"{dotted}: {msg}")
-        if errors:
-            return
-
-
-def _check_leaf(leaf: Leaf, value: Any) -> str | None:
-    kind = leaf.kind
-    if kind == "number":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            hint = ""
-            try:
-                float(value)
-                hint = " (YAML reads 1e14 as text: write 1.0e+14, with a dot and a signed exponent)"
-            except (TypeError, ValueError):
-                pass
-            return f"must be a number, got {value!r}{hint}"
-        return leaf.check(float(value)) if leaf.check else None
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            return f"must be an integer, got {value!r}"
-        return leaf.check(value) if leaf.check else None
-    if kind == "bool":
-        return None if isinstance(value, bool) else f"must be true or false, got {value!r}"
-    if kind == "str":
-        return None if isinstance(value, str) and value else f"must be a non-empty string, got {value!r}"
-    if kind == "enum":
-        return None if value in leaf.choices else f"must be one of {', '.join(map(str, leaf.choices))}, got {value!r}"
-    if kind == "list":
-        return None if isinstance(value, list) else f"must be a list, got {value!r}"
-    if kind == "vec3":
-        ok = isinstance(value, list) and len(value) == 3 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
-        return None if ok else f"must be a list of 3 finite numbers, got {value!r}"
-    if kind == "time":
+def _yaml(text: str, path: str) -> Any:
+    if len(text) > MAX_BYTES or len(text.encode("utf-8", "surrogatepass")) > MAX_BYTES:
+        raise ScenarioError(f"{path}: larger than {MAX_BYTES // 1024} KiB (a scenario is a few KB)")
+    try:
+        _depth_ok(text, path)
+        loader = _Loader(text)
         try:
-            iso_to_ns(str(value))
-        except ValueError as exc:
-            return f"must be an ISO-8601 UTC time like 2024-06-01T00:00:00Z ({exc})"
-        return None
-    raise AssertionError(kind)
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            _no_duplicate_keys(node, path)
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = getattr(mark, "line", None)
+        where = f" (line {line + 1})" if line is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{path}: not valid YAML{where}: {one_line(problem)}") from None
+    except (ValueError, OverflowError, TypeError) as exc:  # e.g. a timestamp 2024-13-45, a 5000-digit int
+        raise ScenarioError(f"{path}: not valid YAML: {one_line(str(exc))}") from None
 
 
-def _cross_checks(d: dict) -> list[str]:
-    errs = []
-    if "chaser" in d:
-        b = d["chaser"]["battery"]
-        if b["min_soc"] >= b["initial_soc"]:
-            errs.append(f"chaser.battery.min_soc: must be below initial_soc ({b['initial_soc']}), got {b['min_soc']}")
-        fm = d["force_model"]["gravity"]
-        if fm["model"] == "egm96" and fm.get("order", 0) > fm.get("degree", 0):
-            errs.append(f"force_model.gravity.order: must be <= degree ({fm.get('degree')}), got {fm.get('order')}")
-        for k, o in enumerate(d["gnss"].get("outages", [])):
-            if not (isinstance(o, dict) and set(o) == {"start_days", "end_days", "spacecraft"}
-                    and o["spacecraft"] in ("target", "chaser", "both") and o["end_days"] > o["start_days"]):
-                errs.append(f"gnss.outages[{k}]: must be {{start_days, end_days > start_days, spacecraft: target|chaser|both}}, got {o!r}")
-        for k, s in enumerate(d["ground"]["contacts"].get("stations", [])):
-            need = {"name", "lat_deg", "lon_deg", "alt_km", "min_elevation_deg"}
-            if not (isinstance(s, dict) and set(s) == need and -90 <= s["lat_deg"] <= 90 and 0 <= s["min_elevation_deg"] < 90):
-                errs.append(f"ground.contacts.stations[{k}]: must be {{{', '.join(sorted(need))}}} with valid values, got {s!r}")
-        if d["ground"]["contacts"]["mode"] == "stations" and not d["ground"]["contacts"].get("stations"):
-            errs.append("ground.contacts.stations: mode is 'stations' but no station is given")
-    return errs
+def _read(path: pathlib.Path, shown: str) -> str:
+    """File text: a regular file, at most MAX_BYTES, UTF-8."""
+    try:
+        if not path.is_file():
+            raise ScenarioError(f"{shown}: {'is a directory' if path.is_dir() else 'not a regular file'}"
+                                if path.exists() else f"{shown}: no such scenario file")
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{shown}: cannot read scenario ({exc.strerror or exc})") from None
+    if len(raw) > MAX_BYTES:
+        raise ScenarioError(f"{shown}: larger than {MAX_BYTES // 1024} KiB (a scenario is a few KB)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{shown}: not UTF-8 text (byte {exc.start})") from None
 
 
+# ---------------------------------------------------------------------- inheritance
+def merge(base: dict, over: dict) -> dict:
+    """Deep merge: mappings key by key (``over`` wins), anything else (lists too) replaced."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _resolve_base(data: dict, path: str, here: pathlib.Path | None, chain: tuple) -> tuple[dict, tuple]:
+    """``data`` with its ``base:`` chain merged in; also the chain of base names."""
+    name = data.get("base")
+    data = {k: v for k, v in data.items() if k != "base"}
+    if not isinstance(name, str) or not sc.NAME_RE.fullmatch(name) or ".." in name:
+        raise ScenarioError(f"{path}: base: must be the name of a scenario (not a path), got {show(name)}")
+    if len(chain) >= MAX_BASES:
+        raise ScenarioError(f"{path}: base: more than {MAX_BASES} levels of base scenarios")
+    stem = name[:-5] if name.endswith(".yaml") else name
+    candidates = ([here / f"{stem}.yaml"] if here is not None else []) + [default_path().parent / f"{stem}.yaml"]
+    found = next((p for p in candidates if p.is_file()), None)
+    if found is None:
+        raise ScenarioError(f"{path}: base: no scenario named {stem!r} (shipped ones: {_shipped()})")
+    key = str(found.resolve())
+    if key in chain:
+        raise ScenarioError(f"{path}: base: {stem!r} inherits from itself")
+    shown = str(found)
+    base = _yaml(_read(found, shown), shown)
+    if not isinstance(base, dict):
+        raise ScenarioError(f"{shown}: must be a YAML mapping")
+    names: tuple = (stem,)
+    if "base" in base:
+        base, more = _resolve_base(base, shown, found.parent, chain + (key,))
+        names += more
+    return merge(base, data), names
+
+
+# ---------------------------------------------------------------------- the scenario
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """A validated scenario: its data (plain dicts), source text and path."""
+    """A validated scenario: typed ``config``, the resolved ``text`` (for the manifest), its path."""
 
     path: str
     text: str
-    data: dict
+    config: MissionConfig | CaseConfig
     kind: str  # "mission" | "case"
+    _raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def data(self) -> dict:
+        """A plain-dict copy of the resolved scenario (for tools that print it; components take
+        ``config``)."""
+        return copy.deepcopy(self._raw)
 
     @property
     def name(self) -> str:
-        return self.data["scenario" if self.kind == "mission" else "case"]["name"]
+        return self.config.name
 
     @property
     def epoch_ns(self) -> int:
-        return iso_to_ns(self.data["scenario" if self.kind == "mission" else "case"]["epoch_utc"])
+        return self.config.epoch_ns
 
     @property
     def seed(self) -> int:
-        return int(self.data["scenario"]["seed"])
+        return self.config.seed
 
     @property
     def end_ns(self) -> int:
-        return self.epoch_ns + round(self.data["scenario"]["duration_days"] * NS_PER_DAY)
+        return self.config.end_ns
 
     def with_overrides(self, *, days: float | None = None, seed: int | None = None) -> "Scenario":
-        """A copy with the duration and/or seed replaced (command-line overrides)."""
-        import copy
-
-        data = copy.deepcopy(self.data)
+        """A copy with the duration and/or seed replaced (command-line overrides, named in errors)."""
+        if days is None and seed is None:
+            return self
+        check_days(days)
+        check_seed(seed)
+        raw = copy.deepcopy(self._raw)
+        notes = []
         if days is not None:
-            if not (days > 0 and math.isfinite(days)):
-                raise ScenarioError(f"--days: must be > 0, got {days}")
-            data["scenario"]["duration_days"] = float(days)
+            raw["scenario"]["duration_days"] = float(days)
+            notes.append(f"--days {float(days)!r}")
         if seed is not None:
-            if seed < 0:
-                raise ScenarioError(f"--seed: must be >= 0, got {seed}")
-            data["scenario"]["seed"] = int(seed)
-        text = self.text
-        for key, value in (("duration_days", days), ("seed", seed)):
-            if value is not None:
-                text = _replace_scenario_value(text, key, repr(float(value)) if key == "duration_days" else str(int(value)))
-        # the text must stay the exact scenario that runs (the manifest stores it; replay parses it)
-        if parse(text, self.path, self.kind).data != data:
-            raise ScenarioError(f"{self.path}: cannot apply --days/--seed to the scenario text")
-        return Scenario(self.path, text, data, self.kind)
+            raw["scenario"]["seed"] = int(seed)
+            notes.append(f"--seed {int(seed)}")
+        try:
+            cfg = _build(raw, self.path, self.kind)
+        except ScenarioError as exc:
+            if days is not None and "scenario.duration_days" in str(exc):
+                raise ScenarioError(f"--days: {str(exc).split('scenario.duration_days: ', 1)[1]}") from None
+            raise
+        text = _dump(raw, self.path, self._header_notes() + notes)
+        return Scenario(self.path, text, cfg, self.kind, raw)
+
+    def _header_notes(self) -> list[str]:
+        first = self.text.split("\n", 1)[0]
+        return [first[len(_HEADER):]] if first.startswith(_HEADER) else []
 
 
-def _replace_scenario_value(text: str, key: str, value: str) -> str:
-    """Replace ``key: value`` inside the top-level ``scenario:`` section, keeping comments."""
-    import re
-
-    lines = text.splitlines(keepends=True)
-    inside = False
-    for k, line in enumerate(lines):
-        if re.match(r"^scenario:\s*(#.*)?$", line):
-            inside = True
-            continue
-        if inside and re.match(r"^\S", line):
-            break
-        m = re.match(rf"^(\s+{key}:\s*)([^#\s]+)(.*)$", line.rstrip("\n")) if inside else None
-        if m:
-            lines[k] = f"{m.group(1)}{value}  # set on the command line (the file says {m.group(2)})\n"
-            return "".join(lines)
-    raise ScenarioError(f"scenario.{key}: not found in the scenario text")
+_HEADER = "# resolved scenario: "
 
 
-def parse(text: str, path: str = "<string>", kind: str | None = None) -> Scenario:
-    """Validate scenario text; raise ScenarioError (one line) on any problem."""
+def check_days(days: float | None, name: str = "--days") -> None:
+    """A command-line duration (days): finite, within the scenario's duration bounds."""
+    if days is None:
+        return
+    if not (isinstance(days, (int, float)) and math.isfinite(days)):
+        raise ScenarioError(f"{name}: must be a finite number of days, got {days}")
+    if not sc.MIN_DURATION_DAYS <= days <= sc.MAX_DURATION_DAYS:
+        raise ScenarioError(f"{name}: must be {sc.MIN_DURATION_DAYS:g} .. {sc.MAX_DURATION_DAYS:g} days, got {days:g}")
+
+
+def check_seed(seed: int | None) -> None:
+    if seed is None:
+        return
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= 2**64 - 1:
+        raise ScenarioError(f"--seed: must be an integer 0 .. 2**64-1, got {seed}")
+
+
+def _dump(raw: dict, path: str, notes: list[str]) -> str:
+    body = yaml.dump(raw, Dumper=_Dumper, sort_keys=False, default_flow_style=False, allow_unicode=False,
+                     width=1 << 16)
+    what = ", ".join([path, *notes])
+    return (f"{_HEADER}{what}\n# (base scenarios and command-line values applied: this text alone is the run's "
+            f"configuration)\n{body}")
+
+
+def _build(data: dict, path: str, kind: str) -> MissionConfig | CaseConfig:
+    own = SECTIONS[kind]
+    plain = {k: v for k, v in data.items() if k not in own}
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f" (line {line + 1})" if line is not None else ""
-        raise ScenarioError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+        cfg = sc.build(CaseConfig if kind == "case" else MissionConfig, plain)
+        if own:
+            ext = {k: own[k](data[k], k) for k in own if k in data}
+            cfg = dataclasses.replace(cfg, extensions=FrozenMap(ext))
+    except Invalid as exc:
+        raise ScenarioError(f"{path}: {exc.key}: {exc.message}") from None
+    return cfg
+
+
+def parse(text: str, path: str = "<string>", kind: str | None = None, *,
+          here: pathlib.Path | None = None) -> Scenario:
+    """Validate scenario text; raise ScenarioError (one line) on any problem.
+
+    ``here``: directory where ``base:`` names are looked for first (the file's own).
+    """
+    if not isinstance(text, str):
+        raise ScenarioError(f"{path}: scenario text must be str")
+    data = _yaml(text, path)
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: must be a YAML mapping")
+    notes: list[str] = []
+    if "base" in data:
+        data, names = _resolve_base(data, path, here, ())
+        notes.append("base " + " <- ".join(names))
     found = "case" if "case" in data else "mission"
     if kind is None:
         kind = found
@@ -330,40 +312,64 @@ def parse(text: str, path: str = "<string>", kind: str | None = None) -> Scenari
         what = {"case": "a single-spacecraft propagation case (run it with epg propagate)",
                 "mission": "a mission scenario (run it with epg run)"}
         raise ScenarioError(f"{path}: this is {what[found]}, not {what[kind].split(' (')[0]}")
-    schema = CASE_SCHEMA if kind == "case" else MISSION_SCHEMA
-    errors: list[str] = []
-    _check(schema, data, "", errors)
-    if not errors:
-        errors = _cross_checks(data)
-    if errors:
-        raise ScenarioError(f"{path}: {errors[0]}")
-    return Scenario(path=str(path), text=text, data=data, kind=kind)
+    cfg = _build(data, path, kind)
+    out_text = _dump(data, path, notes) if notes else text
+    return Scenario(path=str(path), text=out_text, config=cfg, kind=kind, _raw=data)
 
 
 def load(path: str | pathlib.Path, kind: str | None = None) -> Scenario:
+    """Read and validate a scenario file; also checks the files it names exist (key file)."""
     p = pathlib.Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario ({exc.strerror})") from None
-    return parse(text, str(path), kind)
+    s = parse(_read(p, str(path)), str(path), kind, here=p.parent)
+    if s.kind == "mission":
+        key_file = s.config.ground.uplink.key_file
+        if key_file is not None:
+            kp = pathlib.Path(key_file).expanduser()
+            if not kp.is_file():
+                why = "is a directory" if kp.is_dir() else "not a regular file" if kp.exists() else "no such file"
+                raise ScenarioError(f"{path}: ground.uplink.key_file: {why}: {show(key_file)}")
+    return s
 
 
 def default_path() -> pathlib.Path:
     """The default scenario shipped with the project (scenarios/ep_gemini.yaml)."""
-    here = pathlib.Path(__file__).resolve().parent.parent / "scenarios" / "ep_gemini.yaml"
-    return here
+    return pathlib.Path(__file__).resolve().parent.parent / "scenarios" / "ep_gemini.yaml"
+
+
+def _shipped() -> str:
+    return ", ".join(sorted(q.stem for q in default_path().parent.glob("*.yaml")))
 
 
 def resolve(name_or_path: str | None) -> pathlib.Path:
-    """A scenario argument: a path, or a name of a file in scenarios/ (with or without .yaml)."""
+    """A scenario argument: a name of a shipped scenario, or a path given as a path.
+
+    A path contains a ``/`` or ends in ``.yaml``/``.yml`` and must be an existing file (a bare
+    ``NAME.yaml`` not found here falls back to the shipped NAME). A name (letters, digits,
+    ``_ . -``, no ``..``) is looked up in ``scenarios/`` only: it can never reach a file
+    outside it.
+    """
     if not name_or_path:
         return default_path()
-    p = pathlib.Path(name_or_path)
-    if p.exists():
-        return p
-    shipped = default_path().parent / (name_or_path if name_or_path.endswith(".yaml") else name_or_path + ".yaml")
-    if shipped.exists():
+    arg = str(name_or_path)
+    shown = one_line(arg, 80)
+    if "/" in arg or "\\" in arg or arg.endswith((".yaml", ".yml")):
+        p = pathlib.Path(arg)
+        if p.is_file():
+            return p
+        stem = arg[: arg.rfind(".")]
+        if "/" not in arg and "\\" not in arg and sc.NAME_RE.fullmatch(stem) and ".." not in stem:
+            shipped = default_path().parent / f"{stem}.yaml"
+            if shipped.is_file():
+                return shipped
+        why = "is a directory" if p.is_dir() else "not a regular file" if p.exists() else "no such scenario file"
+        raise ScenarioError(f"{shown}: {why} (shipped ones: {_shipped()})")
+    if not sc.NAME_RE.fullmatch(arg) or ".." in arg:
+        raise ScenarioError(f"{shown}: not a scenario name (letters, digits, _ . -) nor a path to a .yaml file")
+    shipped = default_path().parent / f"{arg}.yaml"
+    if shipped.is_file():
         return shipped
-    raise ScenarioError(f"{name_or_path}: no such scenario file (shipped ones: "
-                        f"{', '.join(sorted(q.stem for q in default_path().parent.glob('*.yaml')))})")
+    raise ScenarioError(f"{shown}: no such scenario file (shipped ones: {_shipped()})")
+
+
+# Sections owned by other modules register here (``register_section``), e.g.:
+# from interfaces import faults  # noqa: E402,F401  (campaign: faults:/dispersions:)

@@ -30,6 +30,7 @@ from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
                                  ThrusterEventMsg, TruthStateMsg)
+from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_DAY
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
 
@@ -58,15 +59,15 @@ class _Snapshot:
 SEGMENT_NS = 3600 * NS_PER_S
 
 
-def initial_states(data: dict) -> dict[str, np.ndarray]:
+def initial_states(cfg: MissionConfig) -> dict[str, np.ndarray]:
     """Truth state vectors ``[r, v, mass]`` at the epoch (``interfaces.deployment``)."""
-    return {name: np.concatenate([r, v, [data[name]["mass_kg"]]]) for name, (r, v) in deployment_states(data).items()}
+    return {name: np.concatenate([r, v, [getattr(cfg, name).mass_kg]]) for name, (r, v) in deployment_states(cfg).items()}
 
 
-def physical(data: dict, name: str) -> SpacecraftPhysical:
-    s = data[name]
-    return SpacecraftPhysical(mass_kg=s["mass_kg"], drag_area_m2=s["drag_area_m2"], cd=s["cd"],
-                              srp_area_m2=s["srp_area_m2"], cr=s["cr"])
+def physical(cfg: MissionConfig, name: str) -> SpacecraftPhysical:
+    s = getattr(cfg, name)
+    return SpacecraftPhysical(mass_kg=s.mass_kg, drag_area_m2=s.drag_area_m2, cd=s.cd,
+                              srp_area_m2=s.srp_area_m2, cr=s.cr)
 
 
 class TruthSimulator:
@@ -76,22 +77,23 @@ class TruthSimulator:
     inputs = (ThrustCommandMsg,)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
 
-    def __init__(self, data: dict, epoch_ns: int, rngs: dict[str, np.random.Generator], propagators: dict) -> None:
-        self.data = data
+    def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
+                 propagators: dict) -> None:
+        self.config = config
         self.epoch_ns = epoch_ns
         self.rng = rngs
         self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
-        g = data["gnss"]
-        self.gnss_step_ns = round(g["rate_s"] * NS_PER_S)
-        self.sigma_r, self.sigma_v = g["sigma_pos_m"], g["sigma_vel_m_s"]
-        self.outages = [(epoch_ns + round(o["start_days"] * NS_PER_DAY), epoch_ns + round(o["end_days"] * NS_PER_DAY),
-                         o["spacecraft"]) for o in g.get("outages", [])]
-        self.truth_step_ns = round(data["truth_log"]["rate_s"] * NS_PER_S)
-        th = data["chaser"]["thruster"]
-        self.max_thrust_n = th["thrust_n"]
-        self.isp_s = th["isp_s"]
-        self.max_firing_ns = round(th["max_firing_s"] * NS_PER_S)
-        self.dry_mass_kg = data["chaser"]["mass_kg"] - th["total_impulse_n_s"] / (th["isp_s"] * G0_M_S2)
+        g = config.gnss
+        self.gnss_step_ns = round(g.rate_s * NS_PER_S)
+        self.sigma_r, self.sigma_v = g.sigma_pos_m, g.sigma_vel_m_s
+        self.outages = [(epoch_ns + round(o.start_days * NS_PER_DAY), epoch_ns + round(o.end_days * NS_PER_DAY),
+                         o.spacecraft) for o in g.outages]
+        self.truth_step_ns = round(config.truth_log.rate_s * NS_PER_S)
+        th = config.chaser.thruster
+        self.max_thrust_n = th.thrust_n
+        self.isp_s = th.isp_s
+        self.max_firing_ns = round(th.max_firing_s * NS_PER_S)
+        self.dry_mass_kg = config.chaser.mass_kg - th.total_impulse_n_s / (th.isp_s * G0_M_S2)
         self.burns: list[_Burn] = []
         self.reset(epoch_ns)
 
@@ -99,7 +101,7 @@ class TruthSimulator:
     def reset(self, t_ns: int) -> None:
         self.now_ns = t_ns            # last granted time: messages up to it are released
         self.t_end = t_ns             # integrated up to here; self.y is the state there
-        self.y = initial_states(self.data)
+        self.y = initial_states(self.config)
         self.burns = []
         self._started = False
         self._events: list = []

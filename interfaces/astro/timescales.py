@@ -168,3 +168,31 @@ def parse_utc_iso(text: str) -> int:
     days = era * 146097 + doe - 719468
     sec = days * 86400 + hh * 3600 + mm * 60 + int(whole)
     return sec * 1_000_000_000 + frac_ns
+
+
+_UTC_RANGE_NS: tuple[int, int] | None = None
+
+
+def utc_table_range_ns() -> tuple[int, int]:
+    """``[first, end)`` UTC POSIX ns that the time scales serve without guessing.
+
+    ERFA's leap-second table (``erfa.dat``) starts on 1960-01-01 (UTC before it is not
+    defined) and calls a year "dubious" more than five years after its own release (no
+    leap second is known there); ``end`` is the first instant of the first dubious year.
+    """
+    global _UTC_RANGE_NS
+    if _UTC_RANGE_NS is None:
+        import warnings
+
+        year = 2020
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", erfa.ErfaWarning)
+            while year < 2200:
+                try:
+                    erfa.dat(year + 1, 1, 1, 0.0)
+                except erfa.ErfaWarning:
+                    break
+                year += 1
+        first = parse_utc_iso("1960-01-01T00:00:00Z")
+        _UTC_RANGE_NS = (first, parse_utc_iso(f"{year + 1:04d}-01-01T00:00:00Z"))
+    return _UTC_RANGE_NS

@@ -5,7 +5,8 @@ the run epoch ``epoch_utc_ns``; UTC is treated as uniform over a run (a leap sec
 is not represented: it would shift Earth orientation by 1 s of rotation, ~460 m at the equator).
 
 Force models come from the scenario's ``force_model`` section (see ``scenarios/*.yaml``), the
-integrator settings from ``integrator``:
+integrator settings from ``integrator``, both as the typed, validated sections of
+``interfaces.scenario_config`` (the one place their values are checked):
 
 - ``gravity``: ``{model: egm96, degree, order}`` (EGM96 spherical harmonics in ITRF, shipped file
   up to 36×36) or ``{model: j2, mu_m3_s2, j2, re_m, axis: gcrf_z}`` (point mass + J2 about GCRF z);
@@ -26,6 +27,7 @@ import numpy as np
 from interfaces.astro.constants import (AU_M, G0_M_S2, MU_MOON_M3_S2, MU_SUN_M3_S2,
                                         OMEGA_EARTH_RAD_S, R_SUN_M, WGS84_A_M, WGS84_F)
 from interfaces.astro.timescales import EarthOrientationTable
+from interfaces.scenario_config import Egm96Gravity, ForceModel, Integrator, J2Gravity
 from sim.environment.atmosphere import Nrlmsise00
 from sim.environment.context import EnvironmentContext
 from sim.environment.ephemeris import body_position
@@ -58,38 +60,14 @@ class ThrustSpec:
     isp_s: float
 
 
-def _require(section: dict, key: str, prefix: str):
-    if not isinstance(section, dict) or key not in section:
-        raise ValueError(f"{prefix}.{key}: missing")
-    return section[key]
-
-
-def _number(section: dict, key: str, prefix: str, lo=None, hi=None, positive=False) -> float:
-    val = _require(section, key, prefix)
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not np.isfinite(val):
-        raise ValueError(f"{prefix}.{key}: {val!r} is not a finite number")
-    val = float(val)
-    if positive and val <= 0:
-        raise ValueError(f"{prefix}.{key}: {val!r} must be > 0")
-    if lo is not None and val < lo or hi is not None and val > hi:
-        raise ValueError(f"{prefix}.{key}: {val!r} outside [{lo}, {hi}]")
-    return val
-
-
-def _no_unknown(section: dict, allowed: set, prefix: str) -> None:
-    for key in section:
-        if key not in allowed:
-            raise ValueError(f"{prefix}.{key}: unknown key (allowed: {', '.join(sorted(allowed))})")
-
-
 class Propagator:
     """Numerical propagator of one spacecraft with the scenario force model.
 
     Parameters
     ----------
-    force_model, integrator : dict
-        The scenario YAML sections (module docstring). Bad values raise ``ValueError`` whose
-        message starts with the key path, e.g. ``"force_model.drag.ap_mode: ..."``.
+    force_model : interfaces.scenario_config.ForceModel
+    integrator : interfaces.scenario_config.Integrator
+        The scenario's sections, typed and already validated (module docstring).
     epoch_utc_ns : int
         Run epoch, POSIX UTC nanoseconds.
     physical : SpacecraftPhysical
@@ -98,68 +76,39 @@ class Propagator:
         default none: UT1 = UTC, no polar motion.
     """
 
-    def __init__(self, force_model: dict, integrator: dict, epoch_utc_ns: int,
+    def __init__(self, force_model: ForceModel, integrator: Integrator, epoch_utc_ns: int,
                  physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None):
-        if not isinstance(force_model, dict):
-            raise ValueError("force_model: must be a mapping")
-        if not isinstance(integrator, dict):
-            raise ValueError("integrator: must be a mapping")
         self.physical = physical
         self.epoch_utc_ns = int(epoch_utc_ns)
         self.env = EnvironmentContext(self.epoch_utc_ns, eop)
-        _no_unknown(force_model, {"gravity", "drag", "srp", "third_body"}, "force_model")
-        _no_unknown(integrator, {"rtol", "atol_m"}, "integrator")
-        self.rtol = _number(integrator, "rtol", "integrator", lo=1e-15, hi=1e-3)
-        atol_m = _number(integrator, "atol_m", "integrator", positive=True)
+        self.rtol = integrator.rtol
+        atol_m = integrator.atol_m
         self.atol = np.array([atol_m] * 3 + [atol_m * 1e-2] * 3 + [1e-9])
 
         fp = np.zeros(cp.P_SIZE)
         codes = []
         cnm = snm = np.zeros((2, 2))
         n_scratch = 4
-        grav = _require(force_model, "gravity", "force_model")
-        if not isinstance(grav, dict):
-            raise ValueError("force_model.gravity: must be a mapping")
-        model = grav.get("model")
-        if model == "egm96":
-            _no_unknown(grav, {"model", "degree", "order"}, "force_model.gravity")
-            deg = _require(grav, "degree", "force_model.gravity")
-            order = _require(grav, "order", "force_model.gravity")
-            if not isinstance(deg, int) or isinstance(deg, bool):
-                raise ValueError(f"force_model.gravity.degree: {deg!r} is not an integer")
-            if not isinstance(order, int) or isinstance(order, bool):
-                raise ValueError(f"force_model.gravity.order: {order!r} is not an integer")
-            field = GravityField(deg, order)
+        grav = force_model.gravity
+        if isinstance(grav, Egm96Gravity):
+            field = GravityField(grav.degree, grav.order)
             cnm, snm = field.cnm, field.snm
             fp[cp.P_GM], fp[cp.P_RADIUS] = field.gm_m3_s2, field.radius_m
-            fp[cp.P_NMAX], fp[cp.P_MMAX] = deg, order
-            n_scratch = deg + 3
+            fp[cp.P_NMAX], fp[cp.P_MMAX] = grav.degree, grav.order
+            n_scratch = grav.degree + 3
             codes.append(cp.M_HARMONIC)
             self.mu_m3_s2 = field.gm_m3_s2
-        elif model == "j2":
-            _no_unknown(grav, {"model", "mu_m3_s2", "j2", "re_m", "axis"}, "force_model.gravity")
-            if grav.get("axis", "gcrf_z") != "gcrf_z":
-                raise ValueError(f"force_model.gravity.axis: {grav.get('axis')!r} (only gcrf_z)")
-            fp[cp.P_MU_J2] = _number(grav, "mu_m3_s2", "force_model.gravity", positive=True)
-            fp[cp.P_J2] = _number(grav, "j2", "force_model.gravity")
-            fp[cp.P_RE_J2] = _number(grav, "re_m", "force_model.gravity", positive=True)
+        elif isinstance(grav, J2Gravity):  # axis: gcrf_z, the only one the config admits
+            fp[cp.P_MU_J2], fp[cp.P_J2], fp[cp.P_RE_J2] = grav.mu_m3_s2, grav.j2, grav.re_m
             codes.append(cp.M_J2)
             self.mu_m3_s2 = fp[cp.P_MU_J2]
-        else:
-            raise ValueError(f"force_model.gravity.model: {model!r} is not one of egm96, j2")
+        else:  # pragma: no cover - the typed config admits no other model
+            raise TypeError(f"gravity model {grav!r}")
 
-        drag = force_model.get("drag")
+        drag = force_model.drag
         atm_cfg = dict(f107_sfu=150.0, f107a_sfu=150.0, ap=15.0, ap_mode="three_hourly")
         if drag is not None:
-            if not isinstance(drag, dict):
-                raise ValueError("force_model.drag: must be a mapping or null")
-            _no_unknown(drag, {"model", "f107_sfu", "f107a_sfu", "ap", "ap_mode"}, "force_model.drag")
-            if drag.get("model") != "nrlmsise00":
-                raise ValueError(f"force_model.drag.model: {drag.get('model')!r} (only nrlmsise00)")
-            atm_cfg = dict(f107_sfu=_number(drag, "f107_sfu", "force_model.drag", lo=0.0, hi=1000.0),
-                           f107a_sfu=_number(drag, "f107a_sfu", "force_model.drag", lo=0.0, hi=1000.0),
-                           ap=_number(drag, "ap", "force_model.drag", lo=0.0, hi=400.0),
-                           ap_mode=_require(drag, "ap_mode", "force_model.drag"))
+            atm_cfg = dict(f107_sfu=drag.f107_sfu, f107a_sfu=drag.f107a_sfu, ap=drag.ap, ap_mode=drag.ap_mode)
             codes.append(cp.M_DRAG)
         self.atmosphere = Nrlmsise00(**atm_cfg)
         self.drag_enabled = drag is not None
@@ -169,34 +118,19 @@ class Propagator:
         fp[cp.P_YEAR_DAYS] = self.env.year_days
         fp[cp.P_WGS_A], fp[cp.P_WGS_F] = WGS84_A_M, WGS84_F
 
-        srp = force_model.get("srp")
+        srp = force_model.srp
         fp[cp.P_P1AU], fp[cp.P_AU] = 4.56e-6, AU_M
         fp[cp.P_R_EARTH_SHADOW], fp[cp.P_R_SUN] = WGS84_A_M, R_SUN_M
-        if srp is not None:
-            if not isinstance(srp, dict):
-                raise ValueError("force_model.srp: must be a mapping or null")
-            _no_unknown(srp, {"p_1au_n_m2", "shadow"}, "force_model.srp")
-            fp[cp.P_P1AU] = _number(srp, "p_1au_n_m2", "force_model.srp", positive=True)
-            if srp.get("shadow") != "conical":
-                raise ValueError(f"force_model.srp.shadow: {srp.get('shadow')!r} (only conical)")
+        if srp is not None:  # shadow: conical, the only one the config admits
+            fp[cp.P_P1AU] = srp.p_1au_n_m2
             codes.append(cp.M_SRP)
         fp[cp.P_CRA] = physical.cr * physical.srp_area_m2
 
-        tb = force_model.get("third_body") or {}
-        if not isinstance(tb, dict):
-            raise ValueError("force_model.third_body: must be a mapping")
-        _no_unknown(tb, {"sun", "moon"}, "force_model.third_body")
-        for key, code in (("sun", cp.M_SUN), ("moon", cp.M_MOON)):
-            val = tb.get(key, False)
-            if not isinstance(val, bool):
-                raise ValueError(f"force_model.third_body.{key}: {val!r} is not true/false")
-            if val:
-                codes.append(code)
+        tb = force_model.third_body
+        codes += [code for on, code in ((tb.sun, cp.M_SUN), (tb.moon, cp.M_MOON)) if on]
         fp[cp.P_MU_SUN], fp[cp.P_MU_MOON] = MU_SUN_M3_S2, MU_MOON_M3_S2
         fp[cp.P_NODE_STEP] = self.env.node_step_s
 
-        if physical.mass_kg <= 0:
-            raise ValueError("spacecraft.mass_kg: must be > 0")
         self.codes = np.array(codes, dtype=np.int64)
         self._fp = fp
         self._cnm = np.ascontiguousarray(cnm)

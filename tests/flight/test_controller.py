@@ -1,5 +1,4 @@
 """Flight controller as a component: telecommand answers, stale data, phase entry, firing rules."""
-import copy
 import math
 
 import numpy as np
@@ -24,7 +23,7 @@ I = math.radians(35.008)
 @pytest.fixture
 def setup():
     sc = load(default_path())
-    data = copy.deepcopy(sc.data)
+    data = sc.config  # the typed, validated scenario (interfaces.scenario_config)
     ver = UplinkVerifier(KEY, 64, 3600 * S, key_id="k1")
     fc = FlightController(data, np.random.default_rng(0), verifier=ver)
     fc.reset(sc.epoch_ns)

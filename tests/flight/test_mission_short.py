@@ -57,7 +57,7 @@ def test_ellipse_size_matches_the_desired_relative_elements(run):
 def test_relative_mean_elements_reach_the_paper_targets(run):
     """The onboard Delta OE at the end equal the scenario's desired values (paper: 0.001, 0.02 deg)."""
     _, telemetry = run
-    des = load(SHORT).data["flight"]["desired"]
+    des = load(SHORT).config.flight.desired
     last = telemetry[-1]
     assert last.phase == "circumnavigation"
     assert math.hypot(last.delta_ex, last.delta_ey) == pytest.approx(des["delta_e"], abs=1e-4)

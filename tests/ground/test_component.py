@@ -35,14 +35,14 @@ def stations(tmp_path_factory):
 
 def test_cadence_contacts_average_the_configured_interval_and_uplink_authenticated_frames(cadence):
     sc, log = cadence
-    c = sc.data["ground"]["contacts"]
+    c = sc.config.ground.contacts
     n = len(log["epg/ground/contact"])
-    assert abs(n - 1440 / c["mean_interval_min"]) <= 1.5  # jitter is a fraction of the interval
+    assert abs(n - 1440 / c.mean_interval_min) <= 1.5  # jitter is a fraction of the interval
     frames_ = log["epg/ground/uplink"]
     assert len(frames_) >= n - 1
-    up = sc.data["ground"]["uplink"]
-    ver = UplinkVerifier(load_uplink_key(up["key_env"], up.get("key_file")), window=up["window"],
-                         max_age_ns=3600 * 10**9, key_id=up["key_id"])
+    up = sc.config.ground.uplink
+    ver = UplinkVerifier(load_uplink_key(up.key_env, up.key_file), window=up.window,
+                         max_age_ns=3600 * 10**9, key_id=up.key_id)
     for f in frames_:
         ok, reason, payload = ver.verify(bytes.fromhex(f.frame_hex), f.t_ns)
         assert ok, reason
@@ -73,7 +73,7 @@ def test_mean_estimates_are_near_circular_and_consistent_with_the_paper_orbit(ca
 
 def test_station_contacts_happen_only_while_the_spacecraft_is_above_the_mask(stations):
     sc, log = stations
-    st = [GroundStation.from_config(s) for s in sc.data["ground"]["contacts"]["stations"]]
+    st = [GroundStation.from_config(s) for s in sc.config.ground.contacts.stations]
     contacts = log["epg/ground/contact"]
     assert len(contacts) >= 8  # ~6 passes a day per spacecraft over southern Taiwan at i = 35 deg
     for c in contacts:

@@ -14,6 +14,7 @@ from ground import contacts as gc
 from interfaces.astro import elements as el
 from interfaces.astro import frames
 from interfaces.astro.constants import WGS84_A_M
+from interfaces.scenario_config import Contacts, Station, build
 
 S = 1_000_000_000
 EPOCH_NS = 1_798_761_600 * S   # 2027-01-01T00:00:00Z
@@ -79,8 +80,8 @@ def test_station_under_the_orbit_sees_a_pass():
 
 def test_station_contacts_consistent_with_elevation_and_mask():
     t, r = _two_body_track()
-    st = gc.GroundStation.from_config({"name": "tainan", "lat_deg": 22.99, "lon_deg": 120.22, "alt_km": 0.05,
-                                       "min_elevation_deg": 10.0})
+    st = gc.GroundStation.from_config(build(Station, {"name": "tainan", "lat_deg": 22.99, "lon_deg": 120.22,
+                                                      "alt_km": 0.05, "min_elevation_deg": 10.0}))
     cs = gc.station_contacts([st], t, r)
     assert 1 <= len(cs) <= 10                      # a 35 deg orbit passes Tainan a few times a day
     m = frames.gcrf_to_itrf_matrix(t)
@@ -102,12 +103,11 @@ def test_contacts_from_config():
     cfg = {"mode": "cadence", "mean_interval_min": 175.0, "jitter_min": 20.0, "duration_min": 8.0,
            "stations": [{"name": "tainan", "lat_deg": 22.99, "lon_deg": 120.22, "alt_km": 0.05,
                          "min_elevation_deg": 10.0}]}
-    cs = gc.contacts_from_config(cfg, 0, 86400 * S, np.random.default_rng(3))
+    cs = gc.contacts_from_config(build(Contacts, cfg), 0, 86400 * S, np.random.default_rng(3))
     assert 7 <= len(cs) <= 9 and cs[0].station == "cadence"
     t, r = _two_body_track()
-    cs = gc.contacts_from_config(dict(cfg, mode="stations"), int(t[0]), int(t[-1]), np.random.default_rng(3), t, r)
+    stations = build(Contacts, dict(cfg, mode="stations"))
+    cs = gc.contacts_from_config(stations, int(t[0]), int(t[-1]), np.random.default_rng(3), t, r)
     assert cs and all(c.station == "tainan" for c in cs)
     with pytest.raises(ValueError):
-        gc.contacts_from_config(dict(cfg, mode="stations"), 0, 1, np.random.default_rng(3))
-    with pytest.raises(ValueError):
-        gc.contacts_from_config(dict(cfg, mode="moon"), 0, 1, np.random.default_rng(3))
+        gc.contacts_from_config(stations, 0, 1, np.random.default_rng(3))

@@ -31,7 +31,7 @@ def test_the_ellipse_is_set_up_within_the_papers_41_days_and_below_15_m_s(summar
 
 def test_every_firing_rule_holds(summary):
     sc, s = summary
-    d = sc.data
+    d = sc.config
     period_s = 2 * math.pi * math.sqrt((d["target"]["initial_elements"]["a_km"] * 1e3) ** 3 / 3.986004415e14)
     assert s["max_burn_s"] <= d["chaser"]["thruster"]["max_firing_s"]
     assert s["min_gap_between_burns_s"] >= d["flight"]["charging_orbits"] * period_s
@@ -41,7 +41,7 @@ def test_every_firing_rule_holds(summary):
 
 def test_the_ellipse_has_the_ideal_size_for_the_desired_relative_elements(summary):
     sc, s = summary
-    des = sc.data["flight"]["desired"]
+    des = sc.config.flight.desired
     a_km = 6922.5  # mean semi-major axis (mission-physics notes)
     ideal = {"radial": 2 * a_km * des["delta_e"], "along_track": 4 * a_km * des["delta_e"],
              "cross_track": 2 * a_km * math.radians(des["delta_i_deg"])}  # 13.9 x 27.7 x 4.8 km

@@ -33,7 +33,7 @@ def test_default_scenario_holds_the_corrected_paper_values():
     ("isp_s: 100.0", "isp_sec: 100.0", "chaser.thruster.isp_sec: unknown key"),
     ("mode: cadence", "mode: sometimes", "ground.contacts.mode: must be one of"),
     ("seed: 1", "seed: one", "scenario.seed: must be an integer"),
-    ("e: 0.0019", "e: 1.5", "target.initial_elements.e: must be < 1.0"),
+    ("e: 0.0019", "e: 1.5", "target.initial_elements.e: must be < 0.1"),
     ("rate_s: 60.0", "rate_s: 1.0e+14", "gnss.rate_s: must be <= 86400"),
     ("epoch_utc: \"2024-06-01T00:00:00Z\"", "epoch_utc: \"June first\"", "scenario.epoch_utc: must be an ISO-8601"),
 ])

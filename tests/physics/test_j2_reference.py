@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.timescales import parse_utc_iso
 from sim.dynamics.propagator import Propagator, SpacecraftPhysical, ThrustSpec
+from interfaces.scenario_config import ForceModel, Integrator, build
 
 CASE = yaml.safe_load(Path(__file__).resolve().parents[2].joinpath("scenarios/validation_j2.yaml").read_text(encoding="utf-8"))
 SC = CASE["spacecraft"]
@@ -25,7 +26,7 @@ MU, J2, RE = G["mu_m3_s2"], G["j2"], G["re_m"]
 def prop(j2=J2, integrator=None):
     fm = dict(CASE["force_model"])
     fm["gravity"] = dict(G, j2=j2)
-    return Propagator(fm, integrator or CASE["integrator"], EPOCH_NS, PHYS)
+    return Propagator(build(ForceModel, fm), build(Integrator, integrator or CASE["integrator"]), EPOCH_NS, PHYS)
 
 
 def rhs_j2(t, y):

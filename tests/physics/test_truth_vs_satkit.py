@@ -9,6 +9,7 @@ import yaml
 
 from interfaces.astro.timescales import parse_utc_iso
 from sim.dynamics.propagator import Propagator, SpacecraftPhysical
+from interfaces.scenario_config import ForceModel, Integrator, build
 from satkit_oracle import eop_table, oracle, propagate_full
 
 CASE = yaml.safe_load(Path(__file__).resolve().parents[2].joinpath("scenarios/validation_full.yaml").read_text(encoding="utf-8"))
@@ -21,7 +22,8 @@ needs_satkit = pytest.mark.skipif(oracle() is None, reason="satkit / satkit-data
 
 
 def ours(days, integrator=None, samples=None, eop=None):
-    p = Propagator(CASE["force_model"], integrator or CASE["integrator"], EPOCH_NS, PHYS, eop=eop)
+    p = Propagator(build(ForceModel, CASE["force_model"]), build(Integrator, integrator or CASE["integrator"]),
+                   EPOCH_NS, PHYS, eop=eop)
     return p.propagate(0.0, Y0, days * 86400.0, sample_times_s=samples)
 
 

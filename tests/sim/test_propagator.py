@@ -1,4 +1,4 @@
-"""Propagator API: configuration checks, determinism, splitting, samples, thrust, illumination."""
+"""Propagator API (its configuration is checked by interfaces.scenario_config): determinism, splitting, samples, thrust, illumination."""
 from pathlib import Path
 
 import numpy as np
@@ -7,6 +7,7 @@ import yaml
 
 from interfaces.astro.timescales import parse_utc_iso
 from sim.dynamics.propagator import Propagator, SpacecraftPhysical, ThrustSpec
+from interfaces.scenario_config import ForceModel, Integrator, build
 
 ROOT = Path(__file__).resolve().parents[2]
 CASE = yaml.safe_load((ROOT / "scenarios" / "validation_full.yaml").read_text(encoding="utf-8"))
@@ -17,28 +18,8 @@ EPOCH = parse_utc_iso(CASE["case"]["epoch_utc"])
 
 
 def make(fm=None, integ=None):
-    return Propagator(fm or CASE["force_model"], integ or CASE["integrator"], EPOCH, PHYS)
-
-
-@pytest.mark.parametrize("patch, key", [
-    ({"drag": {**CASE["force_model"]["drag"], "ap_mode": "x"}}, "force_model.drag.ap_mode"),
-    ({"drag": {**CASE["force_model"]["drag"], "f107_sfu": -1.0}}, "force_model.drag.f107_sfu"),
-    ({"gravity": {"model": "egm2008", "degree": 20, "order": 20}}, "force_model.gravity.model"),
-    ({"gravity": {"model": "egm96", "degree": 20, "order": 30}}, "force_model.gravity.order"),
-    ({"srp": {"p_1au_n_m2": 4.56e-6, "shadow": "cylindrical"}}, "force_model.srp.shadow"),
-    ({"third_body": {"sun": "yes", "moon": True}}, "force_model.third_body.sun"),
-    ({"tides": True}, "force_model.tides"),
-])
-def test_bad_force_model_names_key(patch, key):
-    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
-        make(fm={**CASE["force_model"], **patch})
-
-
-def test_bad_integrator_names_key():
-    with pytest.raises(ValueError, match=r"integrator\.rtol"):
-        make(integ={"rtol": 0.5, "atol_m": 1e-4})
-    with pytest.raises(ValueError, match=r"integrator\.atol_m"):
-        make(integ={"rtol": 1e-12})
+    return Propagator(build(ForceModel, fm or CASE["force_model"]), build(Integrator, integ or CASE["integrator"]),
+                      EPOCH, PHYS)
 
 
 def test_identical_calls_identical_results():

@@ -81,9 +81,9 @@ def test_the_thruster_refuses_what_the_tank_cannot_give_and_overlapping_firings(
     e = sc.epoch_ns
     sim = composition.build_sim(sc)
     sim.advance_to(e)
-    th = sc.data["chaser"]["thruster"]
+    th = sc.config.chaser.thruster
     # 270 N s at 6 mN is 45,000 s of firing: 50 full 900-s firings empty the tank, the 51st is refused
-    n_ok = int(th["total_impulse_n_s"] / th["thrust_n"] // th["max_firing_s"])
+    n_ok = int(th.total_impulse_n_s / th.thrust_n // th.max_firing_s)
     for k in range(n_ok + 1):
         start = e + HOUR + k * 1000 * 10**9
         sim.on_message(ThrustCommandMsg(e, k + 1, start, start + 900 * 10**9, "S", 1, 0.006, "u_cor"))

@@ -30,6 +30,7 @@ from interfaces.astro.elements import keplerian_to_cartesian
 from interfaces.messages import (GnssFixMsg, IlluminationMsg, PhaseChangeMsg, ThrustCommandMsg, ThrusterEventMsg,
                                  UplinkFrameMsg, FlightTelemetryMsg, EventMsg)
 from interfaces.scenario import load, resolve
+from interfaces.scenario_config import MissionConfig, build
 
 S = 1_000_000_000
 RHO = 4e-13
@@ -97,7 +98,7 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
     b_t = d["target"]["cd"] * d["target"]["drag_area_m2"] / d["target"]["mass_kg"]
     area_c = d["chaser"]["cd"] * d["chaser"]["drag_area_m2"]
 
-    fc = FlightController(d, np.random.default_rng(seed + 100), verifier=PassVerifier())
+    fc = FlightController(build(MissionConfig, d), np.random.default_rng(seed + 100), verifier=PassVerifier())
     fc.reset(epoch)
     wake = fc.next_wakeup_ns()
     cmds: list[ThrustCommandMsg] = []

@@ -1,6 +1,7 @@
 """Command-line arguments shared by the run commands, and scenario loading for them."""
 from __future__ import annotations
 
+import argparse
 import socket
 
 from interfaces import scenario as scenario_mod
@@ -9,25 +10,81 @@ from tools.errors import InputError
 DEFAULT_PORT = 7447
 
 
+def port_arg(text: str, allow_zero: bool = False) -> int:
+    """``--port``: a TCP port 1..65535 (0 = pick a free one, where the command allows it)."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a TCP port number, got {text!r}") from None
+    lo = 0 if allow_zero else 1
+    if not lo <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port {lo}..65535, got {port}")
+    return port
+
+
+def port_or_free_arg(text: str) -> int:
+    return port_arg(text, allow_zero=True)
+
+
+def days_arg(text: str) -> float:
+    """``--days``: simulated days within the scenario's duration bounds."""
+    try:
+        days = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of days, got {text!r}") from None
+    try:
+        scenario_mod.check_days(days, name="days")
+    except scenario_mod.ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc).split(": ", 1)[1]) from None
+    return days
+
+
+def seed_arg(text: str) -> int:
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if not 0 <= seed <= 2**64 - 1:
+        raise argparse.ArgumentTypeError(f"must be 0 .. 2**64-1, got {seed}")
+    return seed
+
+
 def add_scenario_args(p, port: bool = True) -> None:
     p.add_argument("scenario", nargs="?", default=None,
-                   help="scenario YAML file or name in scenarios/ (default: ep_gemini)")
-    p.add_argument("--days", type=float, default=None, help="stop after N simulated days")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+                   help="scenario name in scenarios/ (default: ep_gemini) or path to a YAML file")
+    p.add_argument("--days", type=days_arg, default=None, help="stop after N simulated days")
+    p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the scenario's)")
     if port:
-        p.add_argument("--port", type=int, default=DEFAULT_PORT,
+        p.add_argument("--port", type=port_arg, default=DEFAULT_PORT,
                        help=f"zenoh router port on 127.0.0.1 (default {DEFAULT_PORT})")
 
 
-def load_scenario(args):
-    """Scenario from the arguments, with --days/--seed applied; InputError (exit 2) on problems."""
+def load_scenario(args, *, key: bool = True):
+    """Scenario from the arguments, with --days/--seed applied; InputError (exit 2) on problems.
 
+    ``key``: also check up front that the uplink key loads (``$EPG_UPLINK_KEY`` or the key
+    file), so a malformed key is one line naming its source, not a failure mid-run.
+    """
     try:
         path = scenario_mod.resolve(args.scenario)
         sc = scenario_mod.load(path, kind="mission")
-        return sc.with_overrides(days=args.days, seed=args.seed)
+        sc = sc.with_overrides(days=args.days, seed=args.seed)
     except scenario_mod.ScenarioError as exc:
         raise InputError(str(exc)) from None
+    if key:
+        check_uplink_key(sc)
+    return sc
+
+
+def check_uplink_key(sc) -> None:
+    """The uplink key of the scenario loads; InputError naming the variable or the file otherwise."""
+    from interfaces.keys import load_uplink_key
+
+    up = sc.config.ground.uplink
+    try:
+        load_uplink_key(env_var=up.key_env, key_file=up.key_file)
+    except (OSError, ValueError) as exc:
+        raise InputError(str(exc).replace("\n", " ")) from None
 
 
 def free_port() -> int:

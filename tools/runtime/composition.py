@@ -24,19 +24,20 @@ def build_sim(scenario: Scenario):
     from sim.truth import TruthSimulator, physical
 
     from sim.dynamics.propagator import Propagator
-    d = scenario.data
-    props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n))
+    cfg = scenario.config
+    props = {n: Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, physical(cfg, n))
              for n in ("target", "chaser")}
-    rngs = {n: rng_for(scenario.seed, f"gnss_{n}") for n in ("target", "chaser")}
-    return TruthSimulator(d, scenario.epoch_ns, rngs, props)
+    rngs = {n: rng_for(cfg.seed, f"gnss_{n}") for n in ("target", "chaser")}
+    return TruthSimulator(cfg, cfg.epoch_ns, rngs, props)
 
 
 def build_participant(name: str, scenario: Scenario):
-    d = scenario.data
+    """Flight or ground, built from the typed, validated config (``interfaces.scenario_config``)."""
+    cfg = scenario.config
     cls = participant_class(name)
     if name == "ground":
-        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
-    return cls(d, rng_for(scenario.seed, "flight"))
+        return cls(cfg, cfg.epoch_ns, rng_for(cfg.seed, "ground"))
+    return cls(cfg, rng_for(cfg.seed, "flight"))
 
 
 def participant_class(name: str) -> type:

@@ -34,10 +34,10 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                   command_line: list[str], show_progress: bool = True, timeout_s: float | None = None) -> dict:
     """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    up = scenario.data["ground"]["uplink"]
+    up = scenario.config.ground.uplink
     from interfaces.keys import load_uplink_key
 
-    load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))  # create the default key once, not racing
+    load_uplink_key(env_var=up.key_env, key_file=up.key_file)  # create the default key once, not racing
     common = [scenario_arg, "--port", str(port)]
     if days is not None:
         common += ["--days", repr(float(days))]

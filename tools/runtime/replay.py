@@ -303,7 +303,7 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
     sc = scenario_from_manifest(manifest)
     counts = summary_counts(log_path)
     has_frames = counts.get(topics.UPLINK, 0) > 0
-    note = check_uplink_key(manifest, has_frames, sc.data.get("ground", {}).get("uplink"))
+    note = check_uplink_key(manifest, has_frames, sc.config.ground.uplink if sc.kind == "mission" else None)
     try:
         component = (build or composition.build_participant)(name, sc)
     except (OSError, ValueError) as exc:

@@ -17,17 +17,22 @@ from tools.errors import InputError
 def register(sub) -> None:
     p = sub.add_parser("propagate", help="propagate a validation case with the truth simulator, write GCRF CSV")
     p.add_argument("case", help="case YAML (e.g. scenarios/validation_full.yaml)")
-    p.add_argument("--days", type=float, required=True, help="propagation span (days)")
+    p.add_argument("--days", type=float, required=True, help="propagation span (days, at most three years)")
     p.add_argument("--out", required=True, help="output CSV path")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_run)
+
+
+#: Rows of output at most (a CSV row is ~100 bytes: 1 GB).
+MAX_ROWS = 10_000_000
 
 
 def load_case(path: str):
     """Parse and check a case file -> (epoch_ns, y0, physical, force_model, integrator, step_s).
 
     Validation is the scenario loader's (``interfaces.scenario``, case schema): one line
-    naming the file and the key, exit code 2.
+    naming the file and the key, exit code 2. ``force_model`` and ``integrator`` are the
+    typed sections (``interfaces.scenario_config``) the propagator takes.
     """
     import numpy as np
 
@@ -35,29 +40,45 @@ def load_case(path: str):
     from sim.dynamics.propagator import SpacecraftPhysical
 
     try:
-        case = scenario.load(path, kind="case")
+        case = scenario.load(scenario.resolve(path), kind="case")
     except scenario.ScenarioError as exc:
         raise InputError(str(exc)) from None
-    d = case.data
-    sc = d["spacecraft"]
-    phys = SpacecraftPhysical(float(sc["mass_kg"]), float(sc["drag_area_m2"]), float(sc["cd"]),
-                              float(sc["srp_area_m2"]), float(sc["cr"]))
-    y0 = np.array([*map(float, sc["r_gcrf_m"]), *map(float, sc["v_gcrf_m_s"]), phys.mass_kg])
-    return case.epoch_ns, y0, phys, d["force_model"], d["integrator"], float(d["output"]["step_s"])
+    cfg = case.config
+    sc = cfg.spacecraft
+    phys = SpacecraftPhysical(sc.mass_kg, sc.drag_area_m2, sc.cd, sc.srp_area_m2, sc.cr)
+    y0 = np.array([*sc.r_gcrf_m, *sc.v_gcrf_m_s, phys.mass_kg])
+    return cfg.epoch_ns, y0, phys, cfg.force_model, cfg.integrator, cfg.output.step_s
+
+
+def check_span(days: float, epoch_ns: int | None = None, step_s: float | None = None) -> None:
+    """``--days``: finite, at most MAX_DURATION_DAYS; with the case's epoch and output step
+    also inside the time tables and at most MAX_ROWS rows."""
+    from interfaces import scenario, scenario_config
+
+    try:
+        scenario.check_days(days)
+    except scenario.ScenarioError as exc:
+        raise InputError(str(exc)) from None
+    if epoch_ns is None or step_s is None:
+        return
+    _, end_ns = scenario_config.time_table_range_ns()
+    if epoch_ns + round(days * 86400e9) >= end_ns:
+        raise InputError(f"--days: the propagation must end inside the time-scale tables "
+                         f"(before {scenario_config.iso_day(end_ns)})")
+    rows = days * 86400.0 / step_s
+    if rows > MAX_ROWS:
+        raise InputError(f"--days: {days:g} days every {step_s:g} s is {rows:,.0f} rows, more than {MAX_ROWS:,}")
 
 
 def _run(args) -> int:
-    import numpy as np
-
     from sim.dynamics.propagator import Propagator
 
-    if not (args.days > 0 and math.isfinite(args.days)):
-        raise InputError(f"--days: must be > 0, got {args.days}")
+    import numpy as np
+
+    check_span(args.days)
     epoch_ns, y0, phys, fm, integ, step = load_case(args.case)
-    try:
-        prop = Propagator(fm, integ, epoch_ns, phys)
-    except ValueError as exc:
-        raise InputError(f"{args.case}: {exc}") from None
+    check_span(args.days, epoch_ns, step)
+    prop = Propagator(fm, integ, epoch_ns, phys)
     t_end = args.days * 86400.0
     n_out = int(math.floor(t_end / step + 1e-9)) + 1
     times = np.arange(n_out) * step

@@ -5,7 +5,7 @@ import pathlib
 import sys
 import threading
 
-from tools.cli.runargs import DEFAULT_PORT
+from tools.cli.runargs import DEFAULT_PORT, port_arg
 from tools.errors import InputError
 
 
@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--topics", nargs="+", default=None, metavar="KEYEXPR",
                    help="only topics matching these zenoh key expressions (e.g. 'epg/sim/**' epg/flight/telemetry)")
     p.add_argument("--loop", action="store_true", help="start again at the end (until interrupted)")
-    p.add_argument("--port", type=int, default=DEFAULT_PORT,
+    p.add_argument("--port", type=port_arg, default=DEFAULT_PORT,
                    help=f"zenoh port on 127.0.0.1 (default {DEFAULT_PORT}): listen as router, or --connect to it")
     p.add_argument("--connect", action="store_true", help="be a zenoh client of a router on --port (default: router)")
     p.add_argument("--wait-for", nargs="+", default=None, metavar="NAME",

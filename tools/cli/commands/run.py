@@ -6,7 +6,7 @@ import json
 import pathlib
 import sys
 
-from tools.cli.runargs import add_scenario_args, free_port, load_scenario
+from tools.cli.runargs import add_scenario_args, free_port, load_scenario, port_or_free_arg
 
 
 def register(sub) -> None:
@@ -15,15 +15,29 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, help="output directory (default runs/<scenario>-<time>/)")
     p.add_argument("--in-process", action="store_true",
                    help="run the same components in one process over the in-memory bus")
-    p.add_argument("--port", type=int, default=0, help="zenoh router port (default: a free one)")
+    p.add_argument("--port", type=port_or_free_arg, default=0, help="zenoh router port (default: a free one)")
     p.add_argument("--no-report", action="store_true", help="skip the summary and plots at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 
-def default_out(name: str) -> pathlib.Path:
+RUNS = pathlib.Path("runs")
+
+
+def default_out(name: str, root: pathlib.Path = RUNS) -> pathlib.Path:
+    """``runs/<name>-<time>/``: always a folder directly under the output root.
+
+    The scenario name is validated as a name (``interfaces.scenario_config.NAME_RE``); this
+    check holds even if it were not: a name that would leave the root is refused.
+    """
+    from tools.errors import InputError
+
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")  # a file name, not simulation logic
-    return pathlib.Path("runs") / f"{name}-{stamp}"
+    out = root / f"{name}-{stamp}"
+    if out.parent != root or name in ("", ".", "..") or "/" in name or "\\" in name \
+            or out.resolve().parent != root.resolve():
+        raise InputError(f"scenario.name: {name!r} would put the run folder outside {root}/")
+    return out
 
 
 def _run(args) -> int:

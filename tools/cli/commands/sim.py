@@ -11,4 +11,4 @@ def register(sub) -> None:
 def _run(args) -> int:
     from tools.runtime.processes import run_sim
 
-    return run_sim(load_scenario(args), args.port)
+    return run_sim(load_scenario(args, key=False), args.port)
