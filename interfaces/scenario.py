@@ -8,8 +8,10 @@ Any problem raises :class:`ScenarioError`, one line naming the file and the dott
 ``scenarios/x.yaml: chaser.thruster.thrust_n: must be > 0, got -0.006``.
 
 Input limits (hostile or broken files give one line, never a traceback): at most
-``MAX_BYTES``; UTF-8; nesting at most ``MAX_DEPTH`` deep; a key given twice in one mapping is
-an error (PyYAML would let the last one win silently).
+``MAX_BYTES``; UTF-8; nesting at most ``MAX_DEPTH`` deep, lists and mappings of at most
+``scenario_config.MAX_LIST`` entries, ``MAX_NODES`` values in all (checked on the event
+stream, before anything is built); a key given twice in one mapping is an error (PyYAML would
+let the last one win silently).
 
 Inheritance: ``base: NAME`` loads the scenario NAME (a name, not a path: from the directory
 of the file, else the shipped ``scenarios/``) and deep-merges this file over it: mappings
@@ -39,6 +41,7 @@ __all__ = ["CaseConfig", "Invalid", "MissionConfig", "Scenario", "ScenarioError"
 MAX_BYTES = 1 << 20      # 1 MiB: the default scenario is 5 KB
 MAX_DEPTH = 20           # mappings/lists inside each other (the schema needs 4)
 MAX_BASES = 8            # length of a base: chain
+MAX_NODES = 20_000       # values in one file (ep_gemini.yaml has ~250)
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
@@ -66,19 +69,44 @@ def register_section(name: str, validator: Callable[[Any, str], Any], kind: str 
 
 
 # ---------------------------------------------------------------------- reading YAML safely
-def _depth_ok(text: str, path: str) -> None:
-    """Refuse nesting deeper than MAX_DEPTH before composing (libyaml's composer recurses)."""
-    depth = 0
-    starts = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
-    ends = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+def _scan(text: str, path: str) -> None:
+    """Refuse, before anything is built, nesting deeper than MAX_DEPTH (libyaml's composer
+    recurses in C: 50,000 levels crash it), lists or mappings longer than MAX_LIST and more
+    than MAX_NODES values in all: a few kilobytes of bad input cost microseconds, not seconds."""
+    stack: list[list] = []   # open collections: [is_mapping, dotted path, entries, next is a key, key]
+    nodes = 0
+    value_events = (yaml.ScalarEvent, yaml.AliasEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)
     for ev in yaml.parse(text, Loader=_Loader):
-        if isinstance(ev, starts):
-            depth += 1
-            if depth > MAX_DEPTH:
-                line = ev.start_mark.line + 1 if ev.start_mark else "?"
-                raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels (line {line})")
-        elif isinstance(ev, ends):
-            depth -= 1
+        if isinstance(ev, value_events):
+            nodes += 1
+            if nodes > MAX_NODES:
+                raise ScenarioError(f"{path}: more than {MAX_NODES} values (a scenario has a few hundred)")
+            where = ""
+            if stack:
+                top = stack[-1]
+                if top[0] and top[3]:  # a mapping key
+                    top[3] = False
+                    top[2] += 1
+                    top[4] = one_line(ev.value, 40) if isinstance(ev, yaml.ScalarEvent) else "?"
+                    if top[2] > sc.MAX_LIST:
+                        raise ScenarioError(f"{path}: {top[1] or 'top level'}: more than {sc.MAX_LIST} keys")
+                    where = f"{top[1]}.{top[4]}" if top[1] else top[4]
+                elif top[0]:           # a mapping value
+                    top[3] = True
+                    where = f"{top[1]}.{top[4]}" if top[1] else top[4]
+                else:                  # a list entry
+                    where = f"{top[1]}[{top[2]}]"
+                    top[2] += 1
+                    if top[2] > sc.MAX_LIST:
+                        raise ScenarioError(f"{path}: {top[1] or 'top level'}: must have at most {sc.MAX_LIST} "
+                                            f"entries")
+            if isinstance(ev, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                if len(stack) >= MAX_DEPTH:
+                    line = ev.start_mark.line + 1 if ev.start_mark else "?"
+                    raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels (line {line})")
+                stack.append([isinstance(ev, yaml.MappingStartEvent), where, 0, True, None])
+        elif isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            stack.pop()
 
 
 def _no_duplicate_keys(root: yaml.Node, path: str) -> None:
@@ -114,7 +142,7 @@ def _yaml(text: str, path: str) -> Any:
     if len(text) > MAX_BYTES or len(text.encode("utf-8", "surrogatepass")) > MAX_BYTES:
         raise ScenarioError(f"{path}: larger than {MAX_BYTES // 1024} KiB (a scenario is a few KB)")
     try:
-        _depth_ok(text, path)
+        _scan(text, path)
         loader = _Loader(text)
         try:
             node = loader.get_single_node()
@@ -124,6 +152,8 @@ def _yaml(text: str, path: str) -> Any:
             return loader.construct_document(node)
         finally:
             loader.dispose()
+    except ScenarioError:
+        raise
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = getattr(mark, "line", None)
@@ -327,7 +357,7 @@ def load(path: str | pathlib.Path, kind: str | None = None) -> Scenario:
             kp = pathlib.Path(key_file).expanduser()
             if not kp.is_file():
                 why = "is a directory" if kp.is_dir() else "not a regular file" if kp.exists() else "no such file"
-                raise ScenarioError(f"{path}: ground.uplink.key_file: {why}: {show(key_file)}")
+                raise ScenarioError(f"{path}: ground.uplink.key_file: {why}: {one_line(key_file, 300)}")
     return s
 
 

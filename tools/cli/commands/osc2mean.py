@@ -32,7 +32,7 @@ def register(sub) -> None:
 def read_states(path: str):
     """(t_s, r_m, v_m_s) from a states CSV; raises tools.cli.InputError on bad input."""
     try:
-        with open(path, newline="") as fh:
+        with open(path, newline="", encoding="utf-8") as fh:
             reader = csv.reader(fh)
             header = next(reader, None)
             if header is None:
@@ -55,6 +55,10 @@ def read_states(path: str):
                 rows.append(vals)
     except OSError as exc:
         raise InputError(f"{path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start} of a block)") from None
+    except csv.Error as exc:
+        raise InputError(f"{path}: not a CSV file ({exc})") from None
     if not rows:
         raise InputError(f"{path}: no states")
     data = np.array(rows)
@@ -65,10 +69,14 @@ def _run(args) -> int:
     from ground import mean_elements as me
     t, r, v = read_states(args.input)
     try:
-        mean = me.osculating_to_mean(r, v)
+        with np.errstate(all="ignore"):  # absurd states: judged by the result below, not by warnings
+            mean = me.osculating_to_mean(r, v)
     except (ValueError, RuntimeError) as exc:
         raise InputError(f"{args.input}: {exc}") from None
     d = mean.as_dict()
+    bad = [k for k, x in d.items() if not np.all(np.isfinite(x))]
+    if bad:
+        raise InputError(f"{args.input}: no mean elements for these states (non-finite {', '.join(bad)})")
     deg = np.degrees
     cols = [t, d["a_m"], d["e"], deg(d["i_rad"]), deg(d["raan_rad"]), deg(d["argp_rad"]), deg(d["M_rad"]),
             deg(d["u_rad"]), d["ex"], d["ey"]]
