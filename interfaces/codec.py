@@ -36,15 +36,21 @@ def encode(msg, seq: int, pub_ns: int) -> bytes:
     return _dumps(d).encode()
 
 
+def _refuse_constant(name: str):
+    raise TypeError(f"non-finite number {name}")
+
+
 def decode(topic: str, payload: bytes):
     """JSON bytes on ``topic`` -> (message, seq, pub_ns). Raises ValueError on a bad payload."""
     cls = registry.type_for_topic(topic)
     try:
-        d = json.loads(payload)
+        d = json.loads(payload, parse_constant=_refuse_constant)
+        if not isinstance(d, dict):
+            raise TypeError(f"a JSON object is expected, got {type(d).__name__}")
         seq = d.pop("seq")
         pub_ns = d.pop("pub_ns")
         for name in _tuple_fields(cls):
             d[name] = tuple(d[name])
         return cls(**d), seq, pub_ns
-    except (KeyError, TypeError, json.JSONDecodeError) as exc:
+    except (KeyError, TypeError, RecursionError, json.JSONDecodeError) as exc:
         raise ValueError(f"bad payload on {topic}: {exc}") from exc
