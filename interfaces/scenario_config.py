@@ -637,6 +637,7 @@ class KeepingSection(Section):
     guard_min_range_km: float | None = number(ge=0.0, le=1000.0, default=None)
     guard_horizon_days: float | None = number(gt=0.0, le=10.0, default=None)
     avoid_drift_km_per_day: float | None = number(gt=0.0, le=1000.0, default=None)
+    reset_vector: str | None = choice("i", "e", default=None)
 
 
 @sect

@@ -17,3 +17,4 @@ force_model:
 
 flight:
   commissioning_days: 0.3
+  keeping: null                 # no ellipse keeping here, whatever the default does (short_keeping tests it)
