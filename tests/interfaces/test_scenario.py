@@ -291,7 +291,7 @@ def test_override_files_resolve_to_the_default_with_exactly_their_changes():
              scenario=r(base.scenario, name="short_setup", duration_days=3.0),
              chaser=r(base.chaser, separation=scc.Separation(delta_a_km=0.0, delta_e=0.0)),
              force_model=r(base.force_model, gravity=scc.Egm96Gravity(model="egm96", degree=8, order=8)),
-             flight=r(base.flight, commissioning_days=0.3))
+             flight=r(base.flight, commissioning_days=0.3, keeping=None))
     assert short == want
     stations = sc.load(SCENARIOS / "ep_gemini_stations.yaml").config
     want = r(base, scenario=r(base.scenario, name="ep_gemini_stations"),
