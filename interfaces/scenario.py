@@ -228,6 +228,7 @@ class Scenario:
     config: MissionConfig | CaseConfig
     kind: str  # "mission" | "case"
     _raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
+    _notes: tuple = dataclasses.field(repr=False, compare=False, default=())  # how text was resolved
 
     @property
     def data(self) -> dict:
@@ -271,12 +272,8 @@ class Scenario:
             if days is not None and "scenario.duration_days" in str(exc):
                 raise ScenarioError(f"--days: {str(exc).split('scenario.duration_days: ', 1)[1]}") from None
             raise
-        text = _dump(raw, self.path, self._header_notes() + notes)
-        return Scenario(self.path, text, cfg, self.kind, raw)
-
-    def _header_notes(self) -> list[str]:
-        first = self.text.split("\n", 1)[0]
-        return [first[len(_HEADER):]] if first.startswith(_HEADER) else []
+        notes = [*self._notes, *notes]
+        return Scenario(self.path, _dump(raw, self.path, notes), cfg, self.kind, raw, tuple(notes))
 
 
 _HEADER = "# resolved scenario: "
@@ -344,7 +341,7 @@ def parse(text: str, path: str = "<string>", kind: str | None = None, *,
         raise ScenarioError(f"{path}: this is {what[found]}, not {what[kind].split(' (')[0]}")
     cfg = _build(data, path, kind)
     out_text = _dump(data, path, notes) if notes else text
-    return Scenario(path=str(path), text=out_text, config=cfg, kind=kind, _raw=data)
+    return Scenario(path=str(path), text=out_text, config=cfg, kind=kind, _raw=data, _notes=tuple(notes))
 
 
 def load(path: str | pathlib.Path, kind: str | None = None) -> Scenario:

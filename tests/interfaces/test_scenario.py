@@ -353,6 +353,10 @@ def test_days_and_seed_overrides_are_named_and_kept_in_the_text():
         with pytest.raises(sc.ScenarioError) as err:
             base.with_overrides(**kw)
         assert str(err.value).startswith(expect)
+    short = sc.load(SCENARIOS / "short_setup.yaml").with_overrides(days=1.0)
+    assert short.text.splitlines()[0] == "# resolved scenario: " + str(SCENARIOS / "short_setup.yaml") + \
+        ", base ep_gemini, --days 1.0"
+    assert sc.parse(short.text).config == short.config and short.config.scenario.duration_days == 1.0
     late = sc.parse(DEFAULT.replace("2024-06-01T00:00:00Z", "2028-06-01T00:00:00Z"))
     with pytest.raises(sc.ScenarioError, match="^--days: the run must end inside the time-scale tables"):
         late.with_overrides(days=300.0)
