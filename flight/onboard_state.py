@@ -23,7 +23,7 @@ import numpy as np
 from flight.orbit import TWO_PI, MeanState, apply_burn, mean_motion, propagate, secular_rates
 from flight.targets import Relative, relative
 from interfaces.astro.constants import MU_EARTH_M3_S2
-from interfaces.astro.elements import argument_of_latitude
+from interfaces.astro.elements import argument_of_latitude, wrap_pi_one
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,14 +69,10 @@ def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanSt
     return s, sigma
 
 
-def _wrap_if_angle(j: int, x: float) -> float:
-    return (x + math.pi) % TWO_PI - math.pi if j in (4, 5) else x
-
-
 def _diff(c: MeanState, t: MeanState) -> tuple:
     """Chaser minus target elements (a, ex, ey, i, raan, u), angles wrapped."""
     return (c.a_m - t.a_m, c.ex - t.ex, c.ey - t.ey, c.i_rad - t.i_rad,
-            _wrap_if_angle(4, c.raan_rad - t.raan_rad), _wrap_if_angle(5, c.u_rad - t.u_rad))
+            wrap_pi_one(c.raan_rad - t.raan_rad), wrap_pi_one(c.u_rad - t.u_rad))
 
 
 def _add(t: MeanState, d: tuple) -> MeanState:
@@ -143,7 +139,7 @@ class OnboardState:
             meas = _diff(c, tc)
             m = 0 if burned else self.clean_since_burn
             k = max(1.0 / (m + 1), self.k_min)
-            rel = tuple(p + k * _wrap_if_angle(j, q - p) for j, (p, q) in enumerate(zip(pred, meas)))
+            rel = tuple(p + k * (wrap_pi_one(q - p) if j in (4, 5) else q - p) for j, (p, q) in enumerate(zip(pred, meas)))
             self.clean_since_burn = m + 1
             self.last_update_skipped = False
             self.sigma_chaser = sc

@@ -22,13 +22,11 @@ import math
 from dataclasses import dataclass, replace
 
 from interfaces.astro.constants import J2_EGM96, MU_EARTH_M3_S2, R_EARTH_EGM96_M
+from interfaces.astro.elements import wrap_pi_one
 
 TWO_PI = 2.0 * math.pi
-
-
-def wrap_pi(x: float) -> float:
-    """Angle wrapped to [-pi, pi) (rad)."""
-    return (x + math.pi) % TWO_PI - math.pi
+#: Angle wrapped to [-pi, pi) (rad): the shared definition, named here for ``flight.targets``.
+wrap_pi = wrap_pi_one
 
 
 @dataclass(frozen=True, slots=True)

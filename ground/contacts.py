@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from interfaces.astro import frames
+from interfaces.timeutil import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 
 __all__ = ["Contact", "GroundStation", "cadence_contacts", "elevation_rad", "station_contacts",
            "contacts_from_config"]

@@ -238,54 +238,15 @@ def _check_domain(a, e, i, rref):
 # ------------------------------------------------------------------ numba kernels
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _norm_angle(x):
-    """Wrap to [-pi, pi)."""
-    return x - TWO_PI * math.floor((x + math.pi) / TWO_PI)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _circ_from_rv(rx, ry, rz, vx, vy, vz, mu):
-    """Two-body circular elements (a, ex, ey, i, raan, alpha_M) of one state."""
-    r = math.sqrt(rx * rx + ry * ry + rz * rz)
-    v2 = vx * vx + vy * vy + vz * vz
-    rv = rx * vx + ry * vy + rz * vz
-    hx = ry * vz - rz * vy
-    hy = rz * vx - rx * vz
-    hz = rx * vy - ry * vx
-    h = math.sqrt(hx * hx + hy * hy + hz * hz)
-    a = 1.0 / (2.0 / r - v2 / mu)
-    inc = math.acos(min(1.0, max(-1.0, hz / h)))
-    raan = math.atan2(hx, -hy)
-    co = math.cos(raan)
-    so = math.sin(raan)
-    ux, uy, uz = hx / h, hy / h, hz / h
-    # q = h_hat x p, p = (co, so, 0)
-    qx = -uz * so
-    qy = uz * co
-    qz = ux * so - uy * co
-    # eccentricity vector
-    c1 = (v2 - mu / r) / mu
-    c2 = rv / mu
-    evx = c1 * rx - c2 * vx
-    evy = c1 * ry - c2 * vy
-    evz = c1 * rz - c2 * vz
-    ex = evx * co + evy * so
-    ey = evx * qx + evy * qy + evz * qz
-    u = math.atan2(rx * qx + ry * qy + rz * qz, rx * co + ry * so)
-    e = math.sqrt(ex * ex + ey * ey)
-    argp = math.atan2(ey, ex) if e > 0.0 else 0.0
-    nu = u - argp
-    beta = e / (1.0 + math.sqrt(1.0 - e * e))
-    ecc = nu - 2.0 * math.atan2(beta * math.sin(nu), 1.0 + beta * math.cos(nu))
-    m = ecc - e * math.sin(ecc)
-    return a, ex, ey, inc, raan, argp + m
+#: One state's wrap to [-pi, pi) and two-body elements, compiled from the shared scalar kernels.
+_norm_angle = numba.njit(cache=True, error_model="numpy")(_el.wrap_pi_one)
+_circ_from_rv = numba.njit(cache=True, error_model="numpy")(_el.circular_elements_one)
 
 
 def _osc_to_mean_loop(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
     n = r.shape[0]
     for k in numba.prange(n):
-        oa, oex, oey, oi, oraan, oal = _circ_from_rv(r[k, 0], r[k, 1], r[k, 2], v[k, 0], v[k, 1], v[k, 2], mu)
+        oa, oex, oey, oi, oraan, _, oal = _circ_from_rv(r[k, 0], r[k, 1], r[k, 2], v[k, 0], v[k, 1], v[k, 2], mu)
         ma, mex, mey, mi, mraan, mal = oa, oex, oey, oi, oraan, oal
         th_a = tol * (1.0 + abs(oa))
         th_e = tol * (1.0 + math.sqrt(oex * oex + oey * oey))

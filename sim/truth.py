@@ -25,12 +25,12 @@ import math
 
 import numpy as np
 
-from interfaces.astro.constants import G0_M_S2, NS_PER_S
+from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
                                  ThrusterEventMsg, TruthStateMsg)
-from interfaces.timeutil import NS_PER_DAY
+from interfaces.timeutil import NS_PER_DAY, NS_PER_S
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
 
 AXES = {"R": 0, "S": 1, "W": 2}

@@ -37,6 +37,5 @@ MU_MOON_M3_S2 = 4.9028001184575496e12
 #: Sun and Moon mean radii (m) for the conical shadow (IAU 2015 B3; Moon: IAU WG).
 R_SUN_M = 695700000.0
 R_MOON_M = 1737400.0
-#: Seconds per day, nanoseconds per second.
+#: Seconds per day (time units in nanoseconds: ``interfaces.timeutil``).
 DAY_S = 86400.0
-NS_PER_S = 1_000_000_000

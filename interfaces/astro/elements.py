@@ -32,7 +32,7 @@ __all__ = [
     "mean_to_true", "true_to_mean",
     "keplerian_to_cartesian", "cartesian_to_keplerian",
     "keplerian_to_nonsingular", "nonsingular_to_keplerian",
-    "argument_of_latitude",
+    "argument_of_latitude", "circular_elements_one",
 ]
 
 
@@ -43,8 +43,19 @@ def wrap_2pi(angle_rad):
     return np.where(out >= TWO_PI, 0.0, out)
 
 
+def wrap_pi_one(x: float) -> float:
+    """Wrap one angle (rad) to ``[-pi, pi)``: plain ``math``, for per-sample callers (flight)
+    and for compiled kernels (``numba.njit(wrap_pi_one)`` in ``ground.mean_elements``)."""
+    return (x + math.pi) % TWO_PI - math.pi
+
+
 def wrap_pi(angle_rad):
-    """Wrap angles (rad) to ``[-pi, pi)``."""
+    """Wrap angles (rad) to ``[-pi, pi)``: a Python float stays a float, anything else is an array.
+
+    Both paths compute ``(x + pi) mod 2 pi - pi`` (``%`` and ``np.mod`` round the same way).
+    """
+    if isinstance(angle_rad, float):
+        return wrap_pi_one(angle_rad)
     return np.mod(np.asarray(angle_rad) + np.pi, TWO_PI) - np.pi
 
 
@@ -151,6 +162,27 @@ def keplerian_to_cartesian(a_m, e, i_rad, raan_rad, argp_rad, nu_rad, mu=MU_EART
     return r_m, v_m_s
 
 
+def _node_frame(r, v):
+    """Angular momentum ``h``, ``|h|``, the node ``raan`` (0 for an equatorial orbit), its
+    ``(cos, sin)``, the in-plane unit vector ``q = h_hat x p`` (``p`` along the node line) and
+    the argument of latitude ``u = atan2(r.q, r.p)`` (unwrapped) of states ``(..., 3)``."""
+    h = np.cross(r, v)
+    hn = np.linalg.norm(h, axis=-1)
+    # node vector n = z x h
+    nx, ny = -h[..., 1], h[..., 0]
+    nn = np.hypot(nx, ny)
+    equatorial = nn < 1e-12 * hn
+    raan = np.where(equatorial, 0.0, np.arctan2(ny, nx))
+    cO, sO = np.cos(raan), np.sin(raan)
+    # in-plane basis: p along the node line, q = (h/|h|) x p
+    hx, hy, hz = (h[..., k] / hn for k in range(3))
+    qx = hy * 0.0 - hz * sO
+    qy = hz * cO - hx * 0.0
+    qz = hx * sO - hy * cO
+    u = np.arctan2(r[..., 0] * qx + r[..., 1] * qy + r[..., 2] * qz, r[..., 0] * cO + r[..., 1] * sO)
+    return h, hn, raan, (cO, sO), (qx, qy, qz), u
+
+
 def cartesian_to_keplerian(r_m, v_m_s, mu=MU_EARTH_M3_S2):
     """Classical elements from position and velocity (Vallado algorithm 9, RV2COE).
 
@@ -173,26 +205,12 @@ def cartesian_to_keplerian(r_m, v_m_s, mu=MU_EARTH_M3_S2):
     rn = np.linalg.norm(r, axis=-1)
     v2 = np.einsum("...k,...k->...", v, v)
     rv = np.einsum("...k,...k->...", r, v)
-    h = np.cross(r, v)
-    hn = np.linalg.norm(h, axis=-1)
+    h, hn, raan, (cO, sO), (qx, qy, qz), u = _node_frame(r, v)
     a = 1.0 / (2.0 / rn - v2 / mu)
     # eccentricity vector
     e_vec = ((v2 - mu / rn)[..., None] * r - rv[..., None] * v) / mu
     e = np.linalg.norm(e_vec, axis=-1)
     i = np.arccos(np.clip(h[..., 2] / hn, -1.0, 1.0))
-    # node vector n = z x h
-    nx, ny = -h[..., 1], h[..., 0]
-    nn = np.hypot(nx, ny)
-    equatorial = nn < 1e-12 * hn
-    raan = np.where(equatorial, 0.0, np.arctan2(ny, nx))
-    cO, sO = np.cos(raan), np.sin(raan)
-    # in-plane basis: p along the node line, q = (h/|h|) x p
-    hx, hy, hz = (h[..., k] / hn for k in range(3))
-    qx = hy * 0.0 - hz * sO
-    qy = hz * cO - hx * 0.0
-    qz = hx * sO - hy * cO
-    # argument of latitude of r
-    u = np.arctan2(r[..., 0] * qx + r[..., 1] * qy + r[..., 2] * qz, r[..., 0] * cO + r[..., 1] * sO)
     # argument of perigee from e-vector components in the (p, q) basis
     ecx = e_vec[..., 0] * cO + e_vec[..., 1] * sO
     ecy = e_vec[..., 0] * qx + e_vec[..., 1] * qy + e_vec[..., 2] * qz
@@ -208,32 +226,65 @@ def cartesian_to_keplerian(r_m, v_m_s, mu=MU_EARTH_M3_S2):
     }
 
 
-def _argument_of_latitude_one(r, v) -> float:
-    """Scalar path of :func:`argument_of_latitude` (called per GNSS fix on board: numpy's
-    small-array overhead was ~140 us a call)."""
-    hx, hy, hz = r[1] * v[2] - r[2] * v[1], r[2] * v[0] - r[0] * v[2], r[0] * v[1] - r[1] * v[0]
-    hn = math.sqrt(hx * hx + hy * hy + hz * hz)
-    nx, ny = -hy, hx
-    nn = math.hypot(nx, ny)
-    nx, ny = (nx / nn, ny / nn) if nn > 0 else (1.0, 0.0)
-    hx, hy, hz = hx / hn, hy / hn, hz / hn
-    qx, qy, qz = -hz * ny, hz * nx, hx * ny - hy * nx  # h x n with n_z = 0
-    u = math.atan2(r[0] * qx + r[1] * qy + r[2] * qz, r[0] * nx + r[1] * ny)
-    return u % (2.0 * math.pi)
+def circular_elements_one(rx, ry, rz, vx, vy, vz, mu):
+    """Two-body elements of one state: ``(a_m, ex, ey, i_rad, raan_rad, u_rad, alpha_m_rad)``.
+
+    The scalar twin of :func:`cartesian_to_keplerian` (same construction: node from
+    ``atan2(h_x, -h_y)``, in-plane basis ``p`` along the node line and ``q = h_hat x p``,
+    ``u`` the true and ``alpha_M = argp + M`` the mean argument of latitude, both unwrapped
+    within ``(-pi, 2 pi)``; ``argp = 0`` when ``e == 0``). Plain ``math`` on floats: used per
+    GNSS fix on board (numpy's small-array overhead was ~140 us a call) and compiled with
+    numba by ``ground.mean_elements`` (it must stay numba-compilable).
+
+    Parameters: position (m) and velocity (m/s) components in an inertial frame (GCRF), ``mu``
+    (m^3/s^2); equatorial orbits (h_x = h_y = 0) are not supported.
+    """
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    v2 = vx * vx + vy * vy + vz * vz
+    rv = rx * vx + ry * vy + rz * vz
+    hx = ry * vz - rz * vy
+    hy = rz * vx - rx * vz
+    hz = rx * vy - ry * vx
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    a = 1.0 / (2.0 / r - v2 / mu)
+    inc = math.acos(min(1.0, max(-1.0, hz / h)))
+    raan = math.atan2(hx, -hy)
+    co = math.cos(raan)
+    so = math.sin(raan)
+    ux, uy, uz = hx / h, hy / h, hz / h
+    # q = h_hat x p, p = (co, so, 0)
+    qx = -uz * so
+    qy = uz * co
+    qz = ux * so - uy * co
+    # eccentricity vector
+    c1 = (v2 - mu / r) / mu
+    c2 = rv / mu
+    evx = c1 * rx - c2 * vx
+    evy = c1 * ry - c2 * vy
+    evz = c1 * rz - c2 * vz
+    ex = evx * co + evy * so
+    ey = evx * qx + evy * qy + evz * qz
+    u = math.atan2(rx * qx + ry * qy + rz * qz, rx * co + ry * so)
+    e = math.sqrt(ex * ex + ey * ey)
+    argp = math.atan2(ey, ex) if e > 0.0 else 0.0
+    nu = u - argp
+    beta = e / (1.0 + math.sqrt(max(0.0, 1.0 - e * e)))  # max: no exception for e >= 1 (garbage in)
+    ecc = nu - 2.0 * math.atan2(beta * math.sin(nu), 1.0 + beta * math.cos(nu))
+    m = ecc - e * math.sin(ecc)
+    return a, ex, ey, inc, raan, u, argp + m
 
 
 def argument_of_latitude(r_m, v_m_s):
-    """True argument of latitude u (rad) of a state: angle from the ascending node to r."""
+    """True argument of latitude u (rad, ``[0, 2 pi)``) of a state: angle from the ascending node to r.
+
+    One state goes through :func:`circular_elements_one`, arrays through the node frame of
+    :func:`cartesian_to_keplerian` (the same construction).
+    """
     if np.shape(r_m) == (3,) and np.shape(v_m_s) == (3,):
-        return _argument_of_latitude_one([float(x) for x in r_m], [float(x) for x in v_m_s])
-    r = np.asarray(r_m, dtype=float)
-    h = np.cross(r, np.asarray(v_m_s, dtype=float))
-    n = np.stack([-h[..., 1], h[..., 0], np.zeros_like(h[..., 0])], axis=-1)
-    nn = np.linalg.norm(n, axis=-1)
-    n = np.where((nn > 0)[..., None], n / np.where(nn > 0, nn, 1.0)[..., None], [1.0, 0.0, 0.0])
-    hn = h / np.linalg.norm(h, axis=-1)[..., None]
-    q = np.cross(hn, n)
-    return wrap_2pi(np.arctan2(np.einsum("...k,...k->...", r, q), np.einsum("...k,...k->...", r, n)))
+        rx, ry, rz = (float(x) for x in r_m)
+        vx, vy, vz = (float(x) for x in v_m_s)
+        return circular_elements_one(rx, ry, rz, vx, vy, vz, MU_EARTH_M3_S2)[5] % TWO_PI
+    return wrap_2pi(_node_frame(np.asarray(r_m, dtype=float), np.asarray(v_m_s, dtype=float))[5])
 
 
 # ---------------------------------------------------------------- non-singular

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import erfa
 import numpy as np
 
+from interfaces.timeutil import NS_PER_DAY
+
 #: JD of the POSIX epoch 1970-01-01T00:00:00 (UTC).
 JD_POSIX_EPOCH = 2440587.5
 #: JD of J2000.0 (TT).
@@ -31,7 +33,6 @@ MJD_ZERO = 2400000.5
 #: Arcseconds to radians.
 ARCSEC_RAD = np.pi / (180.0 * 3600.0)
 
-_NS_PER_DAY = 86_400 * 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -102,9 +103,9 @@ def utc_jd(t_utc_ns):
     ``jd1`` is the JD of the preceding midnight (x.5), ``jd2`` the day fraction.
     """
     t = np.asarray(t_utc_ns, dtype=np.int64)
-    days, rem_ns = np.divmod(t, _NS_PER_DAY)
+    days, rem_ns = np.divmod(t, NS_PER_DAY)
     jd1 = JD_POSIX_EPOCH + days.astype(float)
-    jd2 = rem_ns.astype(float) / _NS_PER_DAY
+    jd2 = rem_ns.astype(float) / NS_PER_DAY
     return jd1, jd2
 
 
@@ -145,26 +146,3 @@ def polar_motion_rad(t_utc_ns, eop: EarthOrientationTable | None = None):
         return z, z
     _, xp, yp = eop.at(utc_mjd(t_utc_ns))
     return xp, yp
-
-
-def parse_utc_iso(text: str) -> int:
-    """``"2024-06-01T00:00:00Z"`` (or with fractional seconds) -> POSIX UTC nanoseconds."""
-    s = text.strip().rstrip("Z").replace(" ", "T")
-    date, _, clock = s.partition("T")
-    y, mo, d = (int(p) for p in date.split("-"))
-    hh, mm, ss = 0, 0, "0"
-    if clock:
-        parts = clock.split(":")
-        hh, mm = int(parts[0]), int(parts[1])
-        ss = parts[2] if len(parts) > 2 else "0"
-    whole, _, frac = ss.partition(".")
-    frac_ns = int((frac + "000000000")[:9]) if frac else 0
-    # days from civil (proleptic Gregorian), H. Hinnant's algorithm
-    yy = y - (mo <= 2)
-    era = yy // 400
-    yoe = yy - era * 400
-    doy = (153 * (mo + (-3 if mo > 2 else 9)) + 2) // 5 + d - 1
-    doe = yoe * 365 + yoe // 4 - yoe // 100 + doy
-    days = era * 146097 + doe - 719468
-    sec = days * 86400 + hh * 3600 + mm * 60 + int(whole)
-    return sec * 1_000_000_000 + frac_ns

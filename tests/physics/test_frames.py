@@ -4,13 +4,9 @@ import numpy as np
 
 from interfaces.astro import frames
 from interfaces.astro import timescales as ts
+from interfaces.timeutil import iso_to_ns
 
-T0_NS = ts.parse_utc_iso("2024-06-01T00:00:00Z")
-
-
-def test_parse_utc_iso():
-    assert T0_NS == 1717200000 * 10**9
-    assert ts.parse_utc_iso("1970-01-01T00:00:00.5Z") == 500_000_000
+T0_NS = iso_to_ns("2024-06-01T00:00:00Z")
 
 
 def test_time_scales_2024():

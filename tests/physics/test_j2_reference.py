@@ -10,14 +10,14 @@ import yaml
 from scipy.integrate import solve_ivp
 
 from interfaces.astro.constants import G0_M_S2
-from interfaces.astro.timescales import parse_utc_iso
+from interfaces.timeutil import iso_to_ns
 from sim.dynamics.propagator import Propagator, SpacecraftPhysical, ThrustSpec
 
 CASE = yaml.safe_load(Path(__file__).resolve().parents[2].joinpath("scenarios/validation_j2.yaml").read_text(encoding="utf-8"))
 SC = CASE["spacecraft"]
 Y0 = np.r_[SC["r_gcrf_m"], SC["v_gcrf_m_s"], SC["mass_kg"]]
 PHYS = SpacecraftPhysical(SC["mass_kg"], SC["drag_area_m2"], SC["cd"], SC["srp_area_m2"], SC["cr"])
-EPOCH_NS = parse_utc_iso(CASE["case"]["epoch_utc"])
+EPOCH_NS = iso_to_ns(CASE["case"]["epoch_utc"])
 G = CASE["force_model"]["gravity"]
 MU, J2, RE = G["mu_m3_s2"], G["j2"], G["re_m"]
 

@@ -8,6 +8,7 @@ import pytest
 
 from interfaces.astro import frames
 from interfaces.astro import timescales as ts
+from interfaces.timeutil import iso_to_ns
 from sim.environment.context import EnvironmentContext
 from sim.environment.earth_orientation import gcrf_to_itrf
 from sim.environment.shadow import sunlit_fraction
@@ -15,7 +16,7 @@ from sim.environment.shadow import sunlit_fraction
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "physics"))
 from satkit_oracle import oracle  # noqa: E402
 
-EPOCH = ts.parse_utc_iso("2024-06-01T00:00:00Z")
+EPOCH = iso_to_ns("2024-06-01T00:00:00Z")
 
 
 def test_compiled_rotation_matches_c2t06a():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from interfaces.astro.timescales import parse_utc_iso
+from interfaces.timeutil import iso_to_ns
 from sim.dynamics.propagator import Propagator, SpacecraftPhysical, ThrustSpec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -13,7 +13,7 @@ CASE = yaml.safe_load((ROOT / "scenarios" / "validation_full.yaml").read_text(en
 SC = CASE["spacecraft"]
 Y0 = np.r_[SC["r_gcrf_m"], SC["v_gcrf_m_s"], SC["mass_kg"]]
 PHYS = SpacecraftPhysical(SC["mass_kg"], SC["drag_area_m2"], SC["cd"], SC["srp_area_m2"], SC["cr"])
-EPOCH = parse_utc_iso(CASE["case"]["epoch_utc"])
+EPOCH = iso_to_ns(CASE["case"]["epoch_utc"])
 
 
 def make(fm=None, integ=None):
