@@ -3,7 +3,7 @@ restarts at the discontinuities of the force model.
 
 Method: Hairer, Nørsett & Wanner, *Solving ODEs I*, Sec. II.10 (DOP853); the tableau, error
 estimator (3rd/5th-order embedded pair) and 7th-order dense-output coefficients are scipy's
-(``scipy.integrate._ivp.dop853_coefficients``), so one step here equals one scipy DOP853 step.
+(copied into :mod:`sim.dynamics.dop853_tableau`), so one step here equals one scipy DOP853 step.
 Step control: factor = 0.9 err^(-1/8) clipped to [0.2, 10] (no growth right after a rejection).
 Error norm: RMS over components of err / (atol + rtol max(|y_old|, |y_new|)).
 
@@ -20,8 +20,8 @@ import math
 
 import numba as nb
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dc
 
+from sim.dynamics import dop853_tableau as _dc
 from sim.forces.composite import derivative, has_switches, regime, switch_g
 
 N_STAGES = _dc.N_STAGES                # 12
@@ -37,9 +37,10 @@ EVENT_TOL_S = 1e-6
 
 
 @nb.njit(cache=True)
-def _rk_step(t, y, h, K, y_new, ystage, env):
+def _stages(t, y, h, K, ystage, env, first, end):
+    """Stages ``first .. end-1`` of the tableau: ``K[s] = f(t + C[s] h, y + h sum_j A[s, j] K[j])``."""
     codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
-    for s in range(1, N_STAGES):
+    for s in range(first, end):
         for i in range(NY):
             acc = 0.0
             for j in range(s):
@@ -47,6 +48,12 @@ def _rk_step(t, y, h, K, y_new, ystage, env):
             ystage[i] = y[i] + h * acc
         derivative(t + C[s] * h, ystage, K[s], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
                    fn, buf, out, nbuf)
+
+
+@nb.njit(cache=True)
+def _rk_step(t, y, h, K, y_new, ystage, env):
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    _stages(t, y, h, K, ystage, env, 1, N_STAGES)
     for i in range(NY):
         acc = 0.0
         for j in range(N_STAGES):
@@ -77,15 +84,7 @@ def _error_norm(K, h, y, y_new, rtol, atol):
 @nb.njit(cache=True)
 def _dense(t, y, h, y_new, K, F, ystage, env):
     """Fill F (7, NY) with the dense-output coefficients of the step [t, t+h] (3 extra evals)."""
-    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
-    for s in range(N_STAGES + 1, 16):
-        for i in range(NY):
-            acc = 0.0
-            for j in range(s):
-                acc += A[s, j] * K[j, i]
-            ystage[i] = y[i] + h * acc
-        derivative(t + C[s] * h, ystage, K[s], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
-                   fn, buf, out, nbuf)
+    _stages(t, y, h, K, ystage, env, N_STAGES + 1, 16)
     for i in range(NY):
         dyi = y_new[i] - y[i]
         F[0, i] = dyi

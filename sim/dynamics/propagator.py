@@ -266,9 +266,7 @@ class Propagator:
             return y, samples
         self.env.ensure(t1)
         atm = self.atmosphere
-        env = (self.codes, fp, self._cnm, self._snm, self._vv, self._ww,
-               self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
-               atm.fn, atm.buf, atm.out, atm.n)
+        env = self.kernel_env(fp)
         # segments: UTC days when drag is on (integer day of year in NRLMSISE-00), else one
         bounds = [t0]
         if self.drag_enabled:
@@ -298,6 +296,16 @@ class Propagator:
         self.n_steps += int(nsteps)
         self.n_events += int(nev)
         return y1, samples
+
+    def kernel_env(self, fp: np.ndarray | None = None) -> tuple:
+        """The argument tuple of the compiled force function (``sim.forces.composite.derivative``)
+        and of the integrator: models, parameters ``fp`` (default: this propagator's, no
+        thrust), gravity coefficients and scratch, Earth-orientation and ephemeris node tables
+        (as far as :meth:`EnvironmentContext.ensure` has extended them), atmosphere buffers."""
+        atm = self.atmosphere
+        return (self.codes, self._fp if fp is None else fp, self._cnm, self._snm, self._vv, self._ww,
+                self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
+                atm.fn, atm.buf, atm.out, atm.n)
 
     def _first_step(self, y: np.ndarray) -> float:
         """First trial step (s): DOP853's local error scales as (h n)^9 r, so
