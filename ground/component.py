@@ -152,16 +152,21 @@ class GroundSegment:
         self.plan_until_ns = from_ns + int(PassPredictor.HORIZON_S * NS_PER_S) // 2
         self.next_contact_ns = self.passes[0][0] if self.passes else self.plan_until_ns
 
+    def _downlink(self, t_ns: int, sc: str, out: list) -> None:
+        """Contact at ``t_ns`` with spacecraft ``sc``: the fixes stored up to then come down
+        (one DownlinkMsg) and are fitted (``self.latest[sc]`` holds the estimate, if any)."""
+        fixes = [f for f in self.store[sc] if f.t_ns <= t_ns]
+        self.store[sc] = [f for f in self.store[sc] if f.t_ns > t_ns]
+        if fixes:
+            out.append(DownlinkMsg(t_ns, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
+        self.latest.pop(sc, None)
+        self._estimate(t_ns, sc, fixes, out)
+
     def _station_pass(self, t_ns: int, out: list) -> None:
         start, end, station, sc = self.passes.pop(0)
         self.last_pass_end[sc] = end
         out.append(ContactMsg(start, end, station, sc))
-        fixes = [f for f in self.store[sc] if f.t_ns <= start]
-        self.store[sc] = [f for f in self.store[sc] if f.t_ns > start]
-        if fixes:
-            out.append(DownlinkMsg(start, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
-        self.latest.pop(sc, None)
-        self._estimate(start, sc, fixes, out)
+        self._downlink(start, sc, out)
         if sc in self.latest:
             est = self.latest[sc]
             self.known[sc] = (est.mean, start)
@@ -199,12 +204,7 @@ class GroundSegment:
             out.append(ContactMsg(t_c, contact.end_ns, contact.station, "both"))
             got = {}
             for sc in SPACECRAFT:
-                fixes = [f for f in self.store[sc] if f.t_ns <= t_c]
-                self.store[sc] = [f for f in self.store[sc] if f.t_ns > t_c]
-                if fixes:
-                    out.append(DownlinkMsg(t_c, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
-                self.latest.pop(sc, None)
-                self._estimate(t_c, sc, fixes, out)
+                self._downlink(t_c, sc, out)
                 got[sc] = sc in self.latest
             if all(got.values()):
                 self.pending_uplink = (t_c + self.latency_ns, {sc: self.latest[sc] for sc in SPACECRAFT})

@@ -16,6 +16,20 @@ import numpy as np
 TWO_PI = 2.0 * np.pi
 
 
+@nb.njit(cache=True)
+def node_interval(t_s, step_s, n_nodes):
+    """Node table interval of ``t_s`` (nodes every ``step_s`` from 0): ``(k, f)`` with
+    ``t_s = (k + f) step_s`` and ``0 <= k <= n_nodes - 2`` (``f`` outside [0, 1) past the ends:
+    linear extrapolation from the first or last interval)."""
+    x = t_s / step_s
+    k = int(np.floor(x))
+    if k > n_nodes - 2:
+        k = n_nodes - 2
+    if k < 0:
+        k = 0
+    return k, x - k
+
+
 @nb.njit(cache=True, fastmath=False)
 def era_rad(d1, d2):
     """Earth rotation angle (rad) for UT1 JD = 2451545.0 + d1 + d2 (IAU 2000, as erfa.era00)."""
@@ -30,15 +44,7 @@ def era_rad(d1, d2):
 @nb.njit(cache=True)
 def gcrf_to_itrf(t_s, c2i, w, dut1, eo_s, m_out):
     """Fill ``m_out`` (3, 3) with the GCRF->ITRF matrix at ``t_s`` seconds since the epoch."""
-    step = eo_s[0]
-    x = t_s / step
-    k = int(np.floor(x))
-    n = dut1.shape[0]
-    if k > n - 2:
-        k = n - 2
-    if k < 0:
-        k = 0
-    f = x - k
+    k, f = node_interval(t_s, eo_s[0], dut1.shape[0])
     g = 1.0 - f
     dut = g * dut1[k] + f * dut1[k + 1]
     era = era_rad(eo_s[1], eo_s[2] + (t_s + dut) / 86400.0)

@@ -22,6 +22,7 @@ import numpy as np
 
 from interfaces.astro import timescales as ts
 from interfaces.astro.constants import AU_M, DAY_S
+from sim.environment.earth_orientation import node_interval
 
 
 def sun_moon_nodes(epoch_utc_ns: int, k_start: int, k_end: int, step_s: float) -> np.ndarray:
@@ -42,14 +43,7 @@ def sun_moon_nodes(epoch_utc_ns: int, k_start: int, k_end: int, step_s: float) -
 @nb.njit(cache=True)
 def body_position(t_s, eph, step_s, col, out):
     """Hermite-interpolated position (m) of the body at column ``col`` (0 Sun, 6 Moon) into out."""
-    x = t_s / step_s
-    k = int(np.floor(x))
-    n = eph.shape[0]
-    if k > n - 2:
-        k = n - 2
-    if k < 0:
-        k = 0
-    u = x - k
+    k, u = node_interval(t_s, step_s, eph.shape[0])
     u2 = u * u
     u3 = u2 * u
     h00 = 2.0 * u3 - 3.0 * u2 + 1.0

@@ -32,12 +32,23 @@ def _angles(r, r_sun, r_earth_m, r_sun_m):
 
 
 @nb.njit(cache=True)
+def _regime_of(a, b, c):
+    """0 sunlit (discs apart: c >= a + b), 2 umbra (Sun disc hidden: c <= b - a), else 1."""
+    if c >= a + b:
+        return 0
+    if c <= b - a:
+        return 2
+    return 1
+
+
+@nb.njit(cache=True)
 def sunlit_fraction(r, r_sun, r_earth_m, r_sun_m):
     """Fraction of the Sun's disc visible from ``r`` (GCRF, m): 1 full sunlight, 0 umbra."""
     a, b, c = _angles(r, r_sun, r_earth_m, r_sun_m)
-    if c >= a + b:
+    reg = _regime_of(a, b, c)
+    if reg == 0:
         return 1.0
-    if c <= b - a:
+    if reg == 2:
         return 0.0
     if c <= a - b:  # annular (Earth disc inside Sun disc: not reached in LEO)
         return 1.0 - (b * b) / (a * a)
@@ -52,11 +63,7 @@ def sunlit_fraction(r, r_sun, r_earth_m, r_sun_m):
 def regime(r, r_sun, r_earth_m, r_sun_m):
     """0 sunlit, 1 penumbra, 2 umbra."""
     a, b, c = _angles(r, r_sun, r_earth_m, r_sun_m)
-    if c >= a + b:
-        return 0
-    if c <= b - a:
-        return 2
-    return 1
+    return _regime_of(a, b, c)
 
 
 @nb.njit(cache=True)

@@ -16,14 +16,19 @@ def j2_acceleration(r, mu, r_ref, j2):
     return -mu * r / rn ** 3 + k * np.array([x * (1 - f), y * (1 - f), z * (3 - f)])
 
 
-def propagate_j2(r0, v0, t_s, mu, r_ref, j2):
-    """States (N, 3), (N, 3) at times t_s (s from the initial state)."""
+def _propagate(acceleration, r0, v0, t_s):
+    """States (N, 3), (N, 3) at times t_s (s from the initial state) under ``acceleration(r)``."""
     def rhs(_t, y):
-        return np.concatenate([y[3:], j2_acceleration(y[:3], mu, r_ref, j2)])
+        return np.concatenate([y[3:], acceleration(y[:3])])
     sol = solve_ivp(rhs, (0.0, float(t_s[-1])), np.concatenate([r0, v0]), method="DOP853",
                     t_eval=t_s, rtol=1e-12, atol=1e-6)
     assert sol.success
     return sol.y[:3].T, sol.y[3:].T
+
+
+def propagate_j2(r0, v0, t_s, mu, r_ref, j2):
+    """States (N, 3), (N, 3) at times t_s (s from the initial state), point mass + J2."""
+    return _propagate(lambda r: j2_acceleration(r, mu, r_ref, j2), r0, v0, t_s)
 
 
 def zonal_acceleration(r, mu, r_ref, j):
@@ -48,9 +53,4 @@ def zonal_acceleration(r, mu, r_ref, j):
 
 def propagate_zonal(r0, v0, t_s, mu, r_ref, j):
     """Like propagate_j2 with zonal harmonics J_n (dict n -> J_n)."""
-    def rhs(_t, y):
-        return np.concatenate([y[3:], zonal_acceleration(y[:3], mu, r_ref, j)])
-    sol = solve_ivp(rhs, (0.0, float(t_s[-1])), np.concatenate([r0, v0]), method="DOP853",
-                    t_eval=t_s, rtol=1e-12, atol=1e-6)
-    assert sol.success
-    return sol.y[:3].T, sol.y[3:].T
+    return _propagate(lambda r: zonal_acceleration(r, mu, r_ref, j), r0, v0, t_s)
