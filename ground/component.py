@@ -31,7 +31,6 @@ from ground.contacts import GroundStation, cadence_contacts, station_contacts
 from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
 from interfaces.deployment import deployment_states
-from interfaces.keys import load_uplink_key
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
 from interfaces.timeutil import NS_PER_DAY, NS_PER_S
@@ -75,7 +74,7 @@ class GroundSegment:
     inputs = (GnssFixMsg,)
     outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
 
-    def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes | None = None) -> None:
+    def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes) -> None:
         g = data["ground"]
         c = g["contacts"]
         self.mode = c["mode"]
@@ -89,10 +88,8 @@ class GroundSegment:
             epoch_ns, end_ns, 60.0 * c["mean_interval_min"], 60.0 * c.get("jitter_min", 0.0),
             60.0 * c["duration_min"], rng)
         self.latency_ns = round(g["processing_latency_s"] * NS_PER_S)
-        up = g["uplink"]
-        if key is None:
-            key = load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))
-        self.builder = UplinkBuilder(key, up["key_id"])
+        # the uplink key comes as bytes from the composition (which reads the env / key file)
+        self.builder = UplinkBuilder(key, g["uplink"]["key_id"])
         self.reset(epoch_ns)
 
     def reset(self, t_ns: int) -> None:

@@ -14,6 +14,21 @@ Messages a component publishes at grant ``t`` reach other participants at the ne
 grant, which the time master issues at the same ``t`` when anything was sent (a delta
 cycle), so a reply never waits for somebody else's wake-up. In a delta cycle a component
 with no new input is not called again (it already acted at that time).
+
+The truth simulator (``sim/truth.py``) is a component with the same methods, driven by the
+time master's node (``SimNode``) instead of a participant node: ``update(t_ns)`` at each grant
+returns the truth data stamped in (previous grant, ``t_ns``] (GNSS fixes, states,
+illumination), ``next_wakeup_ns()`` its own next event (``None``: its events are internal).
+
+Optional work-ahead hook (:class:`WorksAhead`): a component may offer
+``precompute(limit_ns)``; its node calls it right after publishing the messages of a grant,
+so the work overlaps the other participants' (the truth integrates its next segment there).
+It must not change what any ``update`` returns: messages stay held until granted, so a run
+with and without the hook gives the same messages (``tests/sim/test_truth.py`` checks it).
+
+What a component needs (configuration, uplink key bytes, random generator, environment
+data) is handed to its constructor by the composition root (``tools/runtime/composition.py``);
+a component never reads the process environment or a key file itself.
 """
 from __future__ import annotations
 
@@ -36,3 +51,10 @@ class Component(Protocol):
     def update(self, t_ns: int) -> list: ...
 
     def next_wakeup_ns(self) -> int | None: ...
+
+
+@runtime_checkable
+class WorksAhead(Protocol):
+    """Optional: work ahead of the granted time (see the module docstring)."""
+
+    def precompute(self, limit_ns: int) -> None: ...

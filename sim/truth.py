@@ -1,15 +1,15 @@
 """The truth simulator component: both spacecraft, the chaser's thrust, GNSS, illumination.
 
-Plain object driven by the time protocol (see ``interfaces/component.py``): the node calls
-``on_message`` with thrust commands and ``advance_to(t_ns)`` with each grant; it returns
-every message stamped in (previous grant, t_ns], in time order. Integration stops exactly
+A :class:`interfaces.component.Component` (the time master's): the node calls ``on_message``
+with thrust commands and ``update(t_ns)`` with each grant; it returns every message stamped
+in (previous grant, t_ns], in time order. GNSS fixes come from :mod:`sim.sensors.gnss`. Integration stops exactly
 at every commanded thrust switch (no step quantisation); samples (GNSS fixes, truth log,
 illumination) come from the propagator at their exact times.
 
 Integration segments are fixed by the truth alone: hour boundaries from the epoch and the
 thrust switches, never the grant times, so the trajectory does not depend on when the
-participants wake up. That lets the simulator integrate ahead (``precompute``, called by
-the node right after it publishes a grant, so over zenoh it overlaps the participants'
+participants wake up. That lets the simulator integrate ahead (``precompute``, the
+protocol's optional work-ahead hook, called by the node right after it publishes a grant, so over zenoh it overlaps the participants'
 work) and hold the messages until they are granted. A thrust command for a time already
 integrated rolls the truth back to the start of the segment that holds its start and
 integrates again (messages already released are not sent twice).
@@ -30,8 +30,9 @@ from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
                                  ThrusterEventMsg, TruthStateMsg)
-from interfaces.timeutil import NS_PER_DAY, NS_PER_S
+from interfaces.timeutil import NS_PER_S
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
+from sim.sensors.gnss import GnssReceivers
 
 AXES = {"R": 0, "S": 1, "W": 2}
 SPACECRAFT = ("target", "chaser")
@@ -79,13 +80,9 @@ class TruthSimulator:
     def __init__(self, data: dict, epoch_ns: int, rngs: dict[str, np.random.Generator], propagators: dict) -> None:
         self.data = data
         self.epoch_ns = epoch_ns
-        self.rng = rngs
         self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
-        g = data["gnss"]
-        self.gnss_step_ns = round(g["rate_s"] * NS_PER_S)
-        self.sigma_r, self.sigma_v = g["sigma_pos_m"], g["sigma_vel_m_s"]
-        self.outages = [(epoch_ns + round(o["start_days"] * NS_PER_DAY), epoch_ns + round(o["end_days"] * NS_PER_DAY),
-                         o["spacecraft"]) for o in g.get("outages", [])]
+        self.gnss = GnssReceivers.from_scenario(data["gnss"], epoch_ns, rngs)
+        self.gnss_step_ns = self.gnss.step_ns
         self.truth_step_ns = round(data["truth_log"]["rate_s"] * NS_PER_S)
         th = data["chaser"]["thruster"]
         self.max_thrust_n = th["thrust_n"]
@@ -110,10 +107,10 @@ class TruthSimulator:
         if isinstance(msg, ThrustCommandMsg):
             self._accept_or_refuse(msg)
 
-    def next_event_ns(self) -> int | None:
+    def next_wakeup_ns(self) -> int | None:
         return None  # thrust switches are internal events; nobody else needs a grant for them
 
-    def advance_to(self, t_ns: int) -> list:
+    def update(self, t_ns: int) -> list:
         out = self._events
         self._events = []
         if not self._started:
@@ -177,9 +174,6 @@ class TruthSimulator:
         k1 = (t1 - self.epoch_ns) // step
         return [self.epoch_ns + k * step for k in range(k0, k1 + 1)]
 
-    def _in_outage(self, t: int, name: str) -> bool:
-        return any(a <= t < b and who in (name, "both") for a, b, who in self.outages)
-
     def _next_break(self, t0: int) -> int:
         """End of the segment starting at t0: the next hour boundary or thrust switch."""
         nxt = self.epoch_ns + ((t0 - self.epoch_ns) // SEGMENT_NS + 1) * SEGMENT_NS
@@ -193,7 +187,7 @@ class TruthSimulator:
         t0 = self.t_end
         self._snapshots.append(_Snapshot(t0, {n: self.y[n].copy() for n in SPACECRAFT},
                                          tuple(dataclasses.replace(b) for b in self.burns),
-                                         {n: self.rng[n].bit_generator.state for n in SPACECRAFT}))
+                                         self.gnss.rng_states()))
         t1 = self._next_break(t0)
         msgs = self._segment(t0, t1)
         self.t_end = t1
@@ -207,8 +201,7 @@ class TruthSimulator:
         self.t_end = sn.t_ns
         self.y = {n: v.copy() for n, v in sn.y.items()}
         self.burns = [dataclasses.replace(b) for b in sn.burns]
-        for n in SPACECRAFT:
-            self.rng[n].bit_generator.state = sn.rng_states[n]
+        self.gnss.restore_rng_states(sn.rng_states)
         self._pending = [m for m in self._pending if m.t_ns <= sn.t_ns]
 
     def _active_burn(self, t0: int, t1: int) -> _Burn | None:
@@ -250,9 +243,8 @@ class TruthSimulator:
     def _batch_messages(self, times: list[int], ys: dict) -> list:
         """GNSS fixes, illumination, truth and relative states at sample times (vectorised per batch).
 
-        ``ys[name]`` has shape (len(times), 7). Noise is drawn per spacecraft in one call,
-        six normals per fix in time order, so the numbers depend only on the seed and the
-        fix grid, never on how the run was split into grants.
+        ``ys[name]`` has shape (len(times), 7). GNSS noise: :class:`sim.sensors.gnss.GnssReceivers`
+        (one draw per spacecraft and batch, target first).
         """
         if not times:
             return []
@@ -263,16 +255,10 @@ class TruthSimulator:
         rows: list[list] = [[] for _ in times]
         gidx = np.flatnonzero(gnss)
         if gidx.size:
+            gtimes = [times[k] for k in gidx]
             for name in SPACECRAFT:
-                keep = [k for k in gidx if not self._in_outage(times[k], name)]
-                if not keep:
-                    continue
-                y = ys[name][keep]
-                nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
-                r = (y[:, :3] + self.sigma_r * nr[:, :3]).tolist()
-                v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
-                for j, k in enumerate(keep):
-                    rows[k].append(GnssFixMsg(times[k], name, tuple(r[j]), tuple(v[j]), self.sigma_r, self.sigma_v))
+                for j, fix in self.gnss.measure(name, gtimes, ys[name][gidx]):
+                    rows[gidx[j]].append(fix)
             yc = ys["chaser"][gidx]
             m = rsw_matrix(yc[:, :3], yc[:, 3:6])
             for j, k in enumerate(gidx):

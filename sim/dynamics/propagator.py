@@ -95,18 +95,28 @@ class Propagator:
     physical : SpacecraftPhysical
     eop : EarthOrientationTable, optional
         UT1-UTC and polar motion (e.g. ``EarthOrientationTable.from_finals2000a(path)``);
-        default none: UT1 = UTC, no polar motion.
+        default none: UT1 = UTC, no polar motion. Only without ``env``.
+    env : EnvironmentContext, optional
+        A shared environment context of the same epoch (the composition builds one per run
+        for both spacecraft); default: this propagator builds its own from ``eop``.
     """
 
     def __init__(self, force_model: dict, integrator: dict, epoch_utc_ns: int,
-                 physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None):
+                 physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None,
+                 env: EnvironmentContext | None = None):
         if not isinstance(force_model, dict):
             raise ValueError("force_model: must be a mapping")
         if not isinstance(integrator, dict):
             raise ValueError("integrator: must be a mapping")
         self.physical = physical
         self.epoch_utc_ns = int(epoch_utc_ns)
-        self.env = EnvironmentContext(self.epoch_utc_ns, eop)
+        if env is None:
+            env = EnvironmentContext(self.epoch_utc_ns, eop)
+        elif eop is not None:
+            raise ValueError("Propagator: give the Earth-orientation table to the environment context, not both")
+        elif env.epoch_utc_ns != self.epoch_utc_ns:
+            raise ValueError("Propagator: the environment context has another epoch")
+        self.env = env
         _no_unknown(force_model, {"gravity", "drag", "srp", "third_body"}, "force_model")
         _no_unknown(integrator, {"rtol", "atol_m"}, "integrator")
         self.rtol = _number(integrator, "rtol", "integrator", lo=1e-15, hi=1e-3)

@@ -20,7 +20,7 @@ def _fly(sc, grants, command=None, command_at=None, precompute=True):
     for t in grants:
         if command is not None and t == command_at:
             sim.on_message(command)
-        out += sim.advance_to(t)
+        out += sim.update(t)
         if precompute:
             sim.precompute(grants[-1])
     return out
@@ -64,13 +64,13 @@ def test_the_thruster_refuses_commands_outside_its_limits_with_an_event(sc, chan
 
     e = sc.epoch_ns
     sim = composition.build_sim(sc)
-    sim.advance_to(e)
-    sim.advance_to(e + HOUR)
+    sim.update(e)
+    sim.update(e + HOUR)
     cmd = _burn(sc, e + HOUR, e + 2 * HOUR)
     fields = {k: (e + HOUR - 10**9 if k == "start_ns" else cmd.start_ns + v if k == "stop_ns" else v)
               for k, v in change.items()}
     sim.on_message(dataclasses.replace(cmd, **fields))
-    out = sim.advance_to(e + 3 * HOUR)
+    out = sim.update(e + 3 * HOUR)
     refused = [m for m in out if type(m).__name__ == "ThrusterEventMsg"]
     events = [m for m in out if type(m).__name__ == "EventMsg"]
     assert [m.kind for m in refused] == ["refused"] and reason in refused[0].reason
@@ -80,7 +80,7 @@ def test_the_thruster_refuses_commands_outside_its_limits_with_an_event(sc, chan
 def test_the_thruster_refuses_what_the_tank_cannot_give_and_overlapping_firings(sc):
     e = sc.epoch_ns
     sim = composition.build_sim(sc)
-    sim.advance_to(e)
+    sim.update(e)
     th = sc.data["chaser"]["thruster"]
     # 270 N s at 6 mN is 45,000 s of firing: 50 full 900-s firings empty the tank, the 51st is refused
     n_ok = int(th["total_impulse_n_s"] / th["thrust_n"] // th["max_firing_s"])
@@ -88,8 +88,16 @@ def test_the_thruster_refuses_what_the_tank_cannot_give_and_overlapping_firings(
         start = e + HOUR + k * 1000 * 10**9
         sim.on_message(ThrustCommandMsg(e, k + 1, start, start + 900 * 10**9, "S", 1, 0.006, "u_cor"))
     sim.on_message(ThrustCommandMsg(e, 999, e + HOUR + 10 * 10**9, e + HOUR + 20 * 10**9, "W", 1, 0.006, "i_cor"))
-    out = sim.advance_to(e + 1)
+    out = sim.update(e + 1)
     kinds = {m.burn_id: (m.kind, m.reason) for m in out if type(m).__name__ == "ThrusterEventMsg"}
     assert all(kinds[k + 1][0] == "accepted" for k in range(n_ok))
     assert kinds[n_ok + 1][0] == "refused" and "propellant" in kinds[n_ok + 1][1]
     assert kinds[999][0] == "refused" and "overlaps" in kinds[999][1]
+
+
+def test_the_truth_is_a_component_with_the_work_ahead_hook(sc):
+    from interfaces.component import Component, WorksAhead
+
+    sim = composition.build_sim(sc)
+    assert isinstance(sim, Component) and isinstance(sim, WorksAhead)
+    assert sim.prop["target"].env is sim.prop["chaser"].env   # one environment per run

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from interfaces.scenario import Scenario
+from interfaces.timeutil import NS_PER_S
 
 PARTICIPANTS = ("flight", "ground")
 #: Fixed spawn keys: never renumber (it would change every seeded run).
@@ -21,22 +22,42 @@ def rng_for(seed: int, consumer: str) -> np.random.Generator:
 
 
 def build_sim(scenario: Scenario):
+    """The truth simulator: both propagators share one environment context (Earth orientation,
+    Sun/Moon tables: built once per run, extended as the run goes)."""
     from sim.truth import TruthSimulator, physical
 
     from sim.dynamics.propagator import Propagator
+    from sim.environment.context import EnvironmentContext
     d = scenario.data
-    props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n))
+    env = EnvironmentContext(scenario.epoch_ns)
+    props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n), env=env)
              for n in ("target", "chaser")}
     rngs = {n: rng_for(scenario.seed, f"gnss_{n}") for n in ("target", "chaser")}
     return TruthSimulator(d, scenario.epoch_ns, rngs, props)
 
 
-def build_participant(name: str, scenario: Scenario):
+def uplink_key(scenario: Scenario) -> bytes:
+    """The uplink key of the run, from the environment variable or key file the scenario's
+    ``ground.uplink`` names (``interfaces.keys``): read here, handed to the components as bytes."""
+    from interfaces.keys import load_uplink_key
+
+    up = scenario.data["ground"]["uplink"]
+    return load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))
+
+
+def build_participant(name: str, scenario: Scenario, key: bytes | None = None):
+    """Flight or ground with its generator and the uplink key (default: :func:`uplink_key`)."""
     d = scenario.data
     cls = participant_class(name)
+    key = uplink_key(scenario) if key is None else key
     if name == "ground":
-        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
-    return cls(d, rng_for(scenario.seed, "flight"))
+        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"), key=key)
+    from flight.telecommand import UplinkVerifier
+
+    up = d["ground"]["uplink"]
+    max_age_s = up.get("max_age_s", d["flight"]["stale_data_limit_min"] * 60.0)
+    verifier = UplinkVerifier(key, up.get("window", 64), int(max_age_s * NS_PER_S), key_id=up["key_id"])
+    return cls(d, rng_for(scenario.seed, "flight"), verifier=verifier)
 
 
 def participant_class(name: str) -> type:

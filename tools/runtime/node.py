@@ -18,6 +18,7 @@ from collections import deque
 from typing import Callable
 
 from interfaces import codec, registry, topics
+from interfaces.component import WorksAhead
 from interfaces.messages import ClockGrantMsg, RunEndMsg, TimeRequestMsg
 
 
@@ -255,7 +256,7 @@ class SimNode:
     def _own_next(self) -> int:
         now = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
         beat = self.epoch_ns + ((now - self.epoch_ns) // self.heartbeat_ns + 1) * self.heartbeat_ns
-        ev = self.sim.next_event_ns()
+        ev = self.sim.next_wakeup_ns()
         return beat if ev is None else min(beat, ev)
 
     def collect(self) -> None:
@@ -285,7 +286,7 @@ class SimNode:
                 self.finish("completed", "reached the scenario end")
                 return None
         t = self.master.next_time(list(self.requests.values()), self._own_next(), self.delta)
-        for msg in self.sim.advance_to(t):
+        for msg in self.sim.update(t):
             self.out.publish(msg, t)
         clock_topic = topics.CLOCK
         published = self._published()
@@ -294,8 +295,9 @@ class SimNode:
         self.out.publish(g, t)
         self.step_no += 1
         # Integrate ahead while the participants work on this grant (the same in every
-        # transport, so the truth is too).
-        self.sim.precompute(self.end_ns)
+        # transport, so the truth is too): the protocol's optional work-ahead hook.
+        if isinstance(self.sim, WorksAhead):
+            self.sim.precompute(self.end_ns)
         return g
 
     def finish(self, status: str, reason: str) -> RunEndMsg:

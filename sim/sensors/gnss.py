@@ -1,0 +1,76 @@
+"""GNSS receivers of the two spacecraft: navigation fixes from the truth.
+
+Measurement model: a fix at ``t`` is the truth state plus independent white Gaussian noise,
+``r_meas = r + sigma_pos_m n_r``, ``v_meas = v + sigma_vel_m_s n_v`` with ``n_r, n_v ~ N(0, I3)``
+per axis, in GCRF (m, m/s), no bias, no correlation in time; the message carries the two
+sigmas. Fixes come on the grid ``epoch + k rate_s``; inside an outage window of a spacecraft
+(``[start, end)``, ``spacecraft: target | chaser | both``) it gives none.
+
+Randomness: one generator per spacecraft (spawned from the run seed by the composition); the
+noise of a batch is drawn in one call, six normals per fix in time order (3 position, then 3
+velocity), so the numbers depend only on the seed and the fix grid, never on how the run was
+split into grants. The truth simulator saves and restores :meth:`GnssReceivers.rng_states`
+at its rollback points, so a re-integrated segment draws the same noise for the same fix.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from interfaces.messages import GnssFixMsg
+from interfaces.timeutil import NS_PER_DAY, NS_PER_S
+
+
+class GnssReceivers:
+    """Fixes of every spacecraft with a generator in ``rngs``.
+
+    Parameters
+    ----------
+    rate_s : float
+        Fix interval (s), grid from ``epoch_ns``.
+    sigma_pos_m, sigma_vel_m_s : float
+        1-sigma noise per axis (m, m/s).
+    outages : list of (start_ns, end_ns, spacecraft)
+        No fix for ``start_ns <= t < end_ns`` (UTC ns); spacecraft ``"both"`` means either.
+    rngs : dict of numpy.random.Generator
+        One generator per spacecraft name.
+    """
+
+    def __init__(self, rate_s: float, sigma_pos_m: float, sigma_vel_m_s: float,
+                 outages: list[tuple[int, int, str]], rngs: dict[str, np.random.Generator]) -> None:
+        self.step_ns = round(rate_s * NS_PER_S)
+        self.sigma_r, self.sigma_v = sigma_pos_m, sigma_vel_m_s
+        self.outages = list(outages)
+        self.rng = rngs
+
+    @classmethod
+    def from_scenario(cls, gnss: dict, epoch_ns: int, rngs: dict[str, np.random.Generator]) -> "GnssReceivers":
+        """From the scenario's ``gnss`` section (``rate_s``, ``sigma_pos_m``, ``sigma_vel_m_s``,
+        ``outages: [{start_days, end_days, spacecraft}]``, days from ``epoch_ns``)."""
+        outages = [(epoch_ns + round(o["start_days"] * NS_PER_DAY), epoch_ns + round(o["end_days"] * NS_PER_DAY),
+                    o["spacecraft"]) for o in gnss.get("outages", [])]
+        return cls(gnss["rate_s"], gnss["sigma_pos_m"], gnss["sigma_vel_m_s"], outages, rngs)
+
+    def in_outage(self, t_ns: int, name: str) -> bool:
+        return any(a <= t_ns < b and who in (name, "both") for a, b, who in self.outages)
+
+    def measure(self, name: str, times: list[int], states: np.ndarray) -> list[tuple[int, GnssFixMsg]]:
+        """Fixes of ``name`` at ``times`` (UTC ns, on the fix grid) from truth ``states``
+        (shape (len(times), >= 6): r (m), v (m/s), GCRF): ``(index into times, fix)`` for each
+        time outside an outage, in time order."""
+        keep = [j for j, t in enumerate(times) if not self.in_outage(t, name)]
+        if not keep:
+            return []
+        y = states[keep]
+        nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
+        r = (y[:, :3] + self.sigma_r * nr[:, :3]).tolist()
+        v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
+        return [(j, GnssFixMsg(times[j], name, tuple(r[i]), tuple(v[i]), self.sigma_r, self.sigma_v))
+                for i, j in enumerate(keep)]
+
+    def rng_states(self) -> dict:
+        """The generators' states (a rollback point)."""
+        return {n: g.bit_generator.state for n, g in self.rng.items()}
+
+    def restore_rng_states(self, states: dict) -> None:
+        for n, s in states.items():
+            self.rng[n].bit_generator.state = s
