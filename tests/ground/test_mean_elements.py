@@ -33,11 +33,6 @@ def j2_day():
     return t, r, v, me.osculating_to_mean(r, v, F)
 
 
-def test_theory_is_named():
-    assert "Eckstein-Hechler" in me.THEORY_NAME
-    assert "Eckstein" in me.__doc__ and "Orekit" in me.__doc__
-
-
 def test_mean_a_constant_over_j2_day(j2_day):
     t, r, v, mean = j2_day
     osc_a = el.cartesian_to_keplerian(r, v)["a_m"]

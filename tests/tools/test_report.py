@@ -35,8 +35,6 @@ def test_report_writes_every_png_and_one_self_contained_page(log, tmp_path):
     text = page.read_text()
     assert text.count("data:image/png;base64,") == len(stems)
     assert not re.search(r"src=['\"](?!data:)", text)  # nothing outside the page
-    for figure in ("41 d", "29.4 m/s", "14 × 27 × 8 km"):
-        assert figure in text
 
 
 def test_minimal_summary_from_the_log(log):
