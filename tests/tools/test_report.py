@@ -1,5 +1,4 @@
 """tools.analysis.report and `epg report`: plots, HTML page, missing data, Foxglove copy."""
-import json
 import re
 
 import pytest
@@ -8,7 +7,7 @@ from interfaces import topics
 from interfaces.scenario import default_path, load
 from tools.analysis import report
 from tools.cli import main
-from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_metadata, summary_counts
+from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_messages, read_metadata, summary_counts
 
 PNGS = {"trajectory_3d", "trajectory_planes", "range", "delta_oe", "thrust", "delta_v", "soc"}
 
@@ -80,7 +79,25 @@ def test_phase_lookup_applies_each_change_from_its_time():
         "commissioning", "commissioning", "raan", "raan", "approach", "approach"]
 
 
+def _protobuf_class(mcap_path: str, topic: str):
+    """The protobuf message class of a channel, built from its MCAP schema (a FileDescriptorSet)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from mcap.reader import make_reader
+
+    with open(mcap_path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    ch = next(c for c in summary.channels.values() if c.topic == topic)
+    schema = summary.schemas[ch.schema_id]
+    assert (schema.encoding, ch.message_encoding) == ("protobuf", "protobuf")
+    pool = descriptor_pool.DescriptorPool()
+    for f in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
 def test_cli_report_and_foxglove_copy(log, tmp_path):
+    pytest.importorskip("foxglove", reason="optional extra [foxglove] (foxglove-sdk) not installed")
+    pytest.importorskip("google.protobuf", reason="protobuf (test extra) not installed")
     fox = tmp_path / "fox.mcap"
     assert main(["report", log, "--out", str(tmp_path / "r"), "--foxglove", str(fox)]) == 0
     assert (tmp_path / "r" / "report.html").is_file()
@@ -89,9 +106,15 @@ def test_cli_report_and_foxglove_copy(log, tmp_path):
     assert {k: v for k, v in counts.items() if not k.startswith("/foxglove/")} == original
     assert counts[report.FOXGLOVE_POSE_TOPIC] == original[topics.RELATIVE]
     assert 0 < counts[report.FOXGLOVE_PATH_TOPIC] <= original[topics.RELATIVE]
-    first = next(p for t, p, _, _ in iter_raw(str(fox), [report.FOXGLOVE_PATH_TOPIC]))
-    d = json.loads(first)
-    assert d["frame_id"] == "target_rsw" and set(d["timestamp"]) == {"sec", "nsec"}
-    assert set(d["poses"][0]) == {"position", "orientation"} and d["poses"][0]["orientation"]["w"] == 1.0
+    # decode with protobuf itself, from the schema stored in the copy (what Foxglove does)
+    pose_cls, path_cls = (_protobuf_class(str(fox), t) for t in (report.FOXGLOVE_POSE_TOPIC, report.FOXGLOVE_PATH_TOPIC))
+    rel = [m for _, m, _ in read_messages(log, [topics.RELATIVE])]
+    poses = [pose_cls.FromString(p) for _, p, _, _ in iter_raw(str(fox), [report.FOXGLOVE_POSE_TOPIC])]
+    for m, p in zip(rel, poses):
+        assert p.frame_id == "target_rsw" and p.timestamp.seconds * 10**9 + p.timestamp.nanos == m.t_ns
+        assert (p.pose.position.x, p.pose.position.y, p.pose.position.z) == m.r_chaser_target_rsw_m
+        assert p.pose.orientation.w == 1.0
+    path = path_cls.FromString(next(p for _, p, _, _ in iter_raw(str(fox), [report.FOXGLOVE_PATH_TOPIC])))
+    assert path.frame_id == "target_rsw" and path.poses[0].position.x == rel[0].r_chaser_target_rsw_m[0]
     assert read_metadata(str(fox))["manifest"] == read_metadata(log)["manifest"]
     assert main(["report", log, "--no-plots", "--foxglove", log]) == 2  # never overwrites the log

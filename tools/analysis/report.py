@@ -19,8 +19,9 @@ of failing. matplotlib is an optional dependency (``pip install -e '.[report]'``
 it the page holds the tables and says so.
 
 :func:`write_foxglove` writes a copy of the log with Foxglove-friendly channels for the
-relative trajectory (``foxglove.PoseInFrame`` and ``foxglove.PosesInFrame`` JSON in frame
-``target_rsw``, metres).
+relative trajectory (``foxglove.PoseInFrame`` and ``foxglove.PosesInFrame`` in frame
+``target_rsw``, metres), schemas and encoding from the Foxglove SDK (optional extra
+``[foxglove]``).
 """
 from __future__ import annotations
 
@@ -558,22 +559,17 @@ def write_report(log_path: str, out_dir) -> pathlib.Path:
 FOXGLOVE_POSE_TOPIC = "/foxglove/relative_pose"
 FOXGLOVE_PATH_TOPIC = "/foxglove/relative_trajectory"
 FOXGLOVE_FRAME = "target_rsw"
-_TS_SCHEMA = {"type": "object", "properties": {"sec": {"type": "integer", "minimum": 0},
-                                               "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}
-_VEC = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
-_POSE = {"type": "object", "properties": {"position": _VEC, "orientation": _QUAT}}
-FOXGLOVE_SCHEMAS = {
-    "foxglove.PoseInFrame": {"title": "foxglove.PoseInFrame", "type": "object", "properties": {
-        "timestamp": _TS_SCHEMA, "frame_id": {"type": "string"}, "pose": _POSE}},
-    "foxglove.PosesInFrame": {"title": "foxglove.PosesInFrame", "type": "object", "properties": {
-        "timestamp": _TS_SCHEMA, "frame_id": {"type": "string"}, "poses": {"type": "array", "items": _POSE}}},
-}
 
 
-def _pose(r) -> dict:
-    return {"position": {"x": round(float(r[0]), 3), "y": round(float(r[1]), 3), "z": round(float(r[2]), 3)},
-            "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+def _foxglove_messages_module():
+    """The Foxglove SDK's well-known message types. The SDK serves their schemas as protobuf
+    only (``PoseInFrame.get_schema()``: encoding ``protobuf``, a FileDescriptorSet; no JSON
+    Schema), so the two channels are protobuf, schema and encoding both from the SDK."""
+    try:
+        from foxglove import messages
+    except ImportError:
+        raise ValueError("the Foxglove copy needs the Foxglove SDK: pip install -e '.[foxglove]'") from None
+    return messages
 
 
 TRAIL_NS = NS_PER_DAY // 2
@@ -581,38 +577,41 @@ PATH_EVERY_NS = 3600 * 10**9
 
 
 def foxglove_messages(log_path: str, trail_ns: int = TRAIL_NS, path_every_ns: int = PATH_EVERY_NS):
-    """(topic, log_ns, JSON bytes) of the Foxglove channels: per RelativeStateMsg the chaser's
-    pose (position = chaser - target in the target RSW frame, metres, mm resolution: x = R,
-    y = S, z = W; identity orientation), and every ``path_every_ns`` the trajectory over the
-    last ``trail_ns`` (a trail, so the copy stays a few times the size of the log)."""
+    """(topic, log_ns, protobuf bytes) of the Foxglove channels: per RelativeStateMsg the
+    chaser's pose (position = chaser - target in the target RSW frame, metres: x = R, y = S,
+    z = W; identity orientation), and every ``path_every_ns`` the trajectory over the last
+    ``trail_ns`` (a trail, so the copy stays a few times the size of the log). Messages are
+    built and encoded by the Foxglove SDK (``foxglove.messages``)."""
     from collections import deque
 
     from interfaces import codec
     from tools.runtime.mcap_io import iter_raw
 
+    fm = _foxglove_messages_module()
+    identity = fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
     trail: deque = deque()
     last_path = None
     for topic, payload, log_ns, _ in iter_raw(log_path, [topics.RELATIVE]):
         msg, _, _ = codec.decode(topic, payload)
-        ts = {"sec": msg.t_ns // 10**9, "nsec": msg.t_ns % 10**9}
-        trail.append((msg.t_ns, _pose(msg.r_chaser_target_rsw_m)))
+        ts = fm.Timestamp(sec=msg.t_ns // 10**9, nsec=msg.t_ns % 10**9)
+        r = msg.r_chaser_target_rsw_m
+        trail.append((msg.t_ns, fm.Pose(position=fm.Vector3(x=r[0], y=r[1], z=r[2]), orientation=identity)))
         while trail[0][0] < msg.t_ns - trail_ns:
             trail.popleft()
-        yield FOXGLOVE_POSE_TOPIC, log_ns, json.dumps(
-            {"timestamp": ts, "frame_id": FOXGLOVE_FRAME, "pose": trail[-1][1]}, separators=(",", ":")).encode()
+        yield FOXGLOVE_POSE_TOPIC, log_ns, fm.PoseInFrame(timestamp=ts, frame_id=FOXGLOVE_FRAME,
+                                                          pose=trail[-1][1]).encode()
         if last_path is not None and msg.t_ns - last_path < path_every_ns:
             continue
         last_path = msg.t_ns
-        yield FOXGLOVE_PATH_TOPIC, log_ns, json.dumps(
-            {"timestamp": ts, "frame_id": FOXGLOVE_FRAME, "poses": [p for _, p in trail]},
-            separators=(",", ":")).encode()
+        yield FOXGLOVE_PATH_TOPIC, log_ns, fm.PosesInFrame(timestamp=ts, frame_id=FOXGLOVE_FRAME,
+                                                           poses=[p for _, p in trail]).encode()
 
 
 def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> dict:
     """Copy of the log (every channel, manifest) plus the Foxglove channels; returns counts.
 
     MCAP writing goes through :class:`tools.runtime.mcap_io.McapLogWriter` (the one MCAP module);
-    the Foxglove channels are JSON with the ``foxglove.*`` JSON Schemas.
+    the Foxglove channels are protobuf with the SDK's ``foxglove.*`` schemas.
     """
     import heapq
 
@@ -627,9 +626,11 @@ def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> di
     for name, data in meta.items():
         if name != "manifest":
             w.add_metadata(name, data)
+    fm = _foxglove_messages_module()
     fox_ids = {}
-    for topic, schema in ((FOXGLOVE_POSE_TOPIC, "foxglove.PoseInFrame"), (FOXGLOVE_PATH_TOPIC, "foxglove.PosesInFrame")):
-        fox_ids[topic] = w.add_json_channel(topic, schema, json.dumps(FOXGLOVE_SCHEMAS[schema]))
+    for topic, cls in ((FOXGLOVE_POSE_TOPIC, fm.PoseInFrame), (FOXGLOVE_PATH_TOPIC, fm.PosesInFrame)):
+        schema = cls.get_schema()
+        fox_ids[topic] = w.add_channel(topic, schema.name, schema.encoding, bytes(schema.data), "protobuf")
     n_fox = 0
     base = ((log_ns, 0, topic, payload) for topic, payload, log_ns, _ in iter_raw(log_path))
     fox = ((log_ns, 1, topic, payload) for topic, log_ns, payload in foxglove_messages(log_path, trail_ns))

@@ -72,11 +72,18 @@ class McapLogWriter:
 
     def add_json_channel(self, topic: str, schema_name: str, schema_text: str) -> int:
         """A channel outside the registry (e.g. Foxglove's own schemas); returns its id."""
-        sid = self._w.register_schema(schema_name, "jsonschema", schema_text.encode())
-        return self._w.register_channel(topic, "json", sid)
+        return self.add_channel(topic, schema_name, "jsonschema", schema_text.encode(), "json")
+
+    def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
+                    message_encoding: str) -> int:
+        """A channel outside the registry in any MCAP encoding (e.g. ``protobuf`` with a
+        FileDescriptorSet, as the Foxglove SDK gives its schemas); returns its id."""
+        sid = self._w.register_schema(schema_name, schema_encoding, schema_data)
+        return self._w.register_channel(topic, message_encoding, sid)
 
     def write_json(self, channel_id: int, log_ns: int, payload: bytes, seq: int = 0) -> None:
-        """A message on a channel from :meth:`add_json_channel` (log and publish time = ``log_ns``)."""
+        """A message on a channel from :meth:`add_json_channel` or :meth:`add_channel`
+        (log and publish time = ``log_ns``; the payload in that channel's encoding)."""
         self._w.add_message(channel_id, log_time=log_ns, data=payload, publish_time=log_ns, sequence=seq)
 
     def add_metadata(self, name: str, data: dict) -> None:
