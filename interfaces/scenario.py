@@ -82,6 +82,8 @@ FORCE_MODEL = {
     },
     "srp?": {"p_1au_n_m2": NONNEG, "shadow": enum("conical", "cylindrical", "none")},
     "third_body": {"sun": BOOL, "moon": BOOL},
+    # none: UT1 = UTC, no polar motion (default); iers: IERS finals2000A (astropy-iers-data)
+    "earth_orientation?": {"source": enum("none", "iers")},
 }
 
 INTEGRATOR = {"rtol": num(1e-15, 1e-6), "atol_m": num(0.0, 10.0, lo_open=True)}

@@ -12,10 +12,13 @@ integrator settings from ``integrator``:
 - ``drag``: ``null`` or ``{model: nrlmsise00, f107_sfu, f107a_sfu, ap, ap_mode: three_hourly|daily}``;
 - ``srp``: ``null`` or ``{p_1au_n_m2, shadow: conical}``;
 - ``third_body``: ``{sun: bool, moon: bool}``;
+- ``earth_orientation``: absent or ``{source: none}`` (UT1 = UTC, no polar motion) or
+  ``{source: iers}`` (IERS finals2000A, :func:`sim.environment.context.earth_orientation_table`);
 - ``integrator``: ``{rtol, atol_m}``; the velocity tolerance is ``atol_m / 1000 s`` and the mass
   tolerance 1e-9 kg (the mass rate is piecewise constant, so it never limits the step).
 
-Earth orientation: IAU 2006/2000A, UT1 = UTC and no polar motion (``interfaces.astro.frames``).
+Earth orientation: IAU 2006/2000A (``interfaces.astro.frames``); UT1 = UTC and no polar motion
+unless ``earth_orientation`` or an ``eop`` table says otherwise.
 """
 from __future__ import annotations
 
@@ -98,7 +101,8 @@ class Propagator:
         default none: UT1 = UTC, no polar motion. Only without ``env``.
     env : EnvironmentContext, optional
         A shared environment context of the same epoch (the composition builds one per run
-        for both spacecraft); default: this propagator builds its own from ``eop``.
+        for both spacecraft); default: this propagator builds its own from ``eop``, else from
+        ``force_model.earth_orientation``.
     """
 
     def __init__(self, force_model: dict, integrator: dict, epoch_utc_ns: int,
@@ -110,14 +114,15 @@ class Propagator:
             raise ValueError("integrator: must be a mapping")
         self.physical = physical
         self.epoch_utc_ns = int(epoch_utc_ns)
+        _no_unknown(force_model, {"gravity", "drag", "srp", "third_body", "earth_orientation"}, "force_model")
         if env is None:
-            env = EnvironmentContext(self.epoch_utc_ns, eop)
+            env = (EnvironmentContext(self.epoch_utc_ns, eop) if eop is not None
+                   else EnvironmentContext.from_force_model(self.epoch_utc_ns, force_model))
         elif eop is not None:
             raise ValueError("Propagator: give the Earth-orientation table to the environment context, not both")
         elif env.epoch_utc_ns != self.epoch_utc_ns:
             raise ValueError("Propagator: the environment context has another epoch")
         self.env = env
-        _no_unknown(force_model, {"gravity", "drag", "srp", "third_body"}, "force_model")
         _no_unknown(integrator, {"rtol", "atol_m"}, "integrator")
         self.rtol = _number(integrator, "rtol", "integrator", lo=1e-15, hi=1e-3)
         atol_m = _number(integrator, "atol_m", "integrator", positive=True)

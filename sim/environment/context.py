@@ -16,6 +16,35 @@ NODE_STEP_S = 3600.0
 _BLOCK_NODES = 48
 
 
+EARTH_ORIENTATION_SOURCES = ("none", "iers")
+
+
+def earth_orientation_table(section: dict | None) -> ts.EarthOrientationTable | None:
+    """The Earth-orientation table a scenario's ``force_model.earth_orientation`` names.
+
+    ``{source: none}`` or absent: ``None`` (UT1 = UTC, no polar motion). ``{source: iers}``:
+    the IERS ``finals2000A.all`` (Bulletin A: UT1-UTC and polar motion, daily, observed and
+    predicted) that the ``astropy-iers-data`` package ships (optional extra ``[iers]``); the
+    celestial-pole offsets dX/dY are not applied (~0.3 mas). ValueError with the key path
+    for anything else.
+    """
+    if section is None:
+        return None
+    if not isinstance(section, dict) or set(section) - {"source"}:
+        raise ValueError("force_model.earth_orientation: must be {source: none|iers}")
+    source = section.get("source", "none")
+    if source not in EARTH_ORIENTATION_SOURCES:
+        raise ValueError(f"force_model.earth_orientation.source: {source!r} is not one of none, iers")
+    if source == "none":
+        return None
+    try:
+        import astropy_iers_data
+    except ImportError:
+        raise ValueError("force_model.earth_orientation.source: iers needs the astropy-iers-data package "
+                         "(pip install -e '.[iers]')") from None
+    return ts.EarthOrientationTable.from_finals2000a(astropy_iers_data.IERS_A_FILE)
+
+
 class EnvironmentContext:
     """Time-dependent environment data for one run epoch.
 
@@ -46,6 +75,11 @@ class EnvironmentContext:
         self.epoch_doy = float((d64 - year_start).astype(int) + 1)
         self.epoch_sod_s = float(sod)
         self.year_days = float((next_year - year_start).astype(int))
+
+    @classmethod
+    def from_force_model(cls, epoch_utc_ns: int, force_model: dict) -> "EnvironmentContext":
+        """The context of a scenario's ``force_model`` (its ``earth_orientation`` option)."""
+        return cls(epoch_utc_ns, earth_orientation_table(force_model.get("earth_orientation")))
 
     def ensure(self, t_end_s: float) -> None:
         """Extend node tables to cover [0, t_end_s]."""

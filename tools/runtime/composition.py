@@ -22,14 +22,15 @@ def rng_for(seed: int, consumer: str) -> np.random.Generator:
 
 
 def build_sim(scenario: Scenario):
-    """The truth simulator: both propagators share one environment context (Earth orientation,
-    Sun/Moon tables: built once per run, extended as the run goes)."""
+    """The truth simulator: both propagators share one environment context (Earth orientation
+    from ``force_model.earth_orientation``, Sun/Moon tables: built once per run, extended as
+    the run goes)."""
     from sim.truth import TruthSimulator, physical
 
     from sim.dynamics.propagator import Propagator
     from sim.environment.context import EnvironmentContext
     d = scenario.data
-    env = EnvironmentContext(scenario.epoch_ns)
+    env = EnvironmentContext.from_force_model(scenario.epoch_ns, d["force_model"])
     props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n), env=env)
              for n in ("target", "chaser")}
     rngs = {n: rng_for(scenario.seed, f"gnss_{n}") for n in ("target", "chaser")}
