@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from interfaces import topics
-from interfaces.scenario import default_path, load
 from tools.cli import main
 from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_messages, read_metadata
 
@@ -11,14 +10,8 @@ nd = pytest.importorskip("ccsds_ndm", reason="optional extra [ccsds] (ccsds-ndm-
 
 
 @pytest.fixture(scope="module")
-def log(tmp_path_factory) -> str:
-    from tools.runtime.inprocess import run_in_process
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("EPG_UPLINK_KEY", "7c" * 32)
-        out = tmp_path_factory.mktemp("oem")
-        run_in_process(load(default_path()).with_overrides(days=0.5), out, ["pytest"])
-    return str(out / "log.mcap")
+def log(default_run) -> str:
+    return default_run(0.5, "oem")
 
 
 @pytest.mark.parametrize("spacecraft", ["chaser", "target"])

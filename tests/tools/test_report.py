@@ -4,7 +4,6 @@ import re
 import pytest
 
 from interfaces import topics
-from interfaces.scenario import default_path, load
 from tools.analysis import report
 from tools.cli import main
 from tools.runtime.mcap_io import McapLogWriter, iter_raw, read_messages, read_metadata, summary_counts
@@ -13,14 +12,8 @@ PNGS = {"trajectory_3d", "trajectory_planes", "range", "delta_oe", "thrust", "de
 
 
 @pytest.fixture(scope="module")
-def log(tmp_path_factory) -> str:
-    from tools.runtime.inprocess import run_in_process
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("EPG_UPLINK_KEY", "7c" * 32)
-        out = tmp_path_factory.mktemp("report")
-        run_in_process(load(default_path()).with_overrides(days=1.0), out, ["pytest"])
-    return str(out / "log.mcap")
+def log(default_run) -> str:
+    return default_run(1.0, "report")
 
 
 def test_report_writes_every_png_and_one_self_contained_page(log, tmp_path):
