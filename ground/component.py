@@ -31,7 +31,6 @@ from ground.contacts import GroundStation, cadence_contacts, station_contacts
 from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
 from interfaces.deployment import deployment_states
-from interfaces.keys import load_uplink_key
 from interfaces.scenario_config import MissionConfig
 from interfaces.messages import (ContactMsg, DownlinkMsg, EventMsg, GnssFixMsg, MeanElementsEstimateMsg,
                                  UplinkFrameMsg)
@@ -77,7 +76,7 @@ class GroundSegment:
     outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rng: np.random.Generator,
-                 key: bytes | None = None) -> None:
+                 key: bytes) -> None:
         g = config.ground
         c = g.contacts
         self.mode = c.mode
@@ -91,8 +90,7 @@ class GroundSegment:
             epoch_ns, end_ns, 60.0 * c.mean_interval_min, 60.0 * c.jitter_min, 60.0 * c.duration_min, rng)
         self.latency_ns = round(g.processing_latency_s * NS_PER_S)
         up = g.uplink
-        if key is None:
-            key = load_uplink_key(env_var=up.key_env, key_file=up.key_file)
+        # the uplink key comes as bytes from the composition (which reads the env / key file)
         self.builder = UplinkBuilder(key, up.key_id)
         self.reset(epoch_ns)
 
@@ -153,16 +151,21 @@ class GroundSegment:
         self.plan_until_ns = from_ns + int(PassPredictor.HORIZON_S * NS_PER_S) // 2
         self.next_contact_ns = self.passes[0][0] if self.passes else self.plan_until_ns
 
+    def _downlink(self, t_ns: int, sc: str, out: list) -> None:
+        """Contact at ``t_ns`` with spacecraft ``sc``: the fixes stored up to then come down
+        (one DownlinkMsg) and are fitted (``self.latest[sc]`` holds the estimate, if any)."""
+        fixes = [f for f in self.store[sc] if f.t_ns <= t_ns]
+        self.store[sc] = [f for f in self.store[sc] if f.t_ns > t_ns]
+        if fixes:
+            out.append(DownlinkMsg(t_ns, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
+        self.latest.pop(sc, None)
+        self._estimate(t_ns, sc, fixes, out)
+
     def _station_pass(self, t_ns: int, out: list) -> None:
         start, end, station, sc = self.passes.pop(0)
         self.last_pass_end[sc] = end
         out.append(ContactMsg(start, end, station, sc))
-        fixes = [f for f in self.store[sc] if f.t_ns <= start]
-        self.store[sc] = [f for f in self.store[sc] if f.t_ns > start]
-        if fixes:
-            out.append(DownlinkMsg(start, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
-        self.latest.pop(sc, None)
-        self._estimate(start, sc, fixes, out)
+        self._downlink(start, sc, out)
         if sc in self.latest:
             est = self.latest[sc]
             self.known[sc] = (est.mean, start)
@@ -200,12 +203,7 @@ class GroundSegment:
             out.append(ContactMsg(t_c, contact.end_ns, contact.station, "both"))
             got = {}
             for sc in SPACECRAFT:
-                fixes = [f for f in self.store[sc] if f.t_ns <= t_c]
-                self.store[sc] = [f for f in self.store[sc] if f.t_ns > t_c]
-                if fixes:
-                    out.append(DownlinkMsg(t_c, sc, len(fixes), fixes[0].t_ns, fixes[-1].t_ns))
-                self.latest.pop(sc, None)
-                self._estimate(t_c, sc, fixes, out)
+                self._downlink(t_c, sc, out)
                 got[sc] = sc in self.latest
             if all(got.values()):
                 self.pending_uplink = (t_c + self.latency_ns, {sc: self.latest[sc] for sc in SPACECRAFT})

@@ -492,11 +492,20 @@ class ThirdBody(Section):
 
 
 @sect
+class EarthOrientation(Section):
+    """Earth orientation data: ``none`` (UT1 = UTC, no polar motion; ~0.85 m/day along-track
+    on this orbit) or ``iers`` (IERS finals2000A from the astropy-iers-data package)."""
+
+    source: str = choice("none", "iers", default="none")
+
+
+@sect
 class ForceModel(Section):
     gravity: Egm96Gravity | J2Gravity = tagged("model", egm96=Egm96Gravity, j2=J2Gravity)
     drag: Drag | None = section(Drag, optional=True)
     srp: Srp | None = section(Srp, optional=True)
     third_body: ThirdBody = section(ThirdBody)
+    earth_orientation: EarthOrientation | None = section(EarthOrientation, optional=True)
 
 
 @sect

@@ -13,10 +13,13 @@ integrator settings from ``integrator``, both as the typed, validated sections o
 - ``drag``: ``null`` or ``{model: nrlmsise00, f107_sfu, f107a_sfu, ap, ap_mode: three_hourly|daily}``;
 - ``srp``: ``null`` or ``{p_1au_n_m2, shadow: conical}``;
 - ``third_body``: ``{sun: bool, moon: bool}``;
+- ``earth_orientation``: absent or ``{source: none}`` (UT1 = UTC, no polar motion) or
+  ``{source: iers}`` (IERS finals2000A, :func:`sim.environment.context.earth_orientation_table`);
 - ``integrator``: ``{rtol, atol_m}``; the velocity tolerance is ``atol_m / 1000 s`` and the mass
   tolerance 1e-9 kg (the mass rate is piecewise constant, so it never limits the step).
 
-Earth orientation: IAU 2006/2000A, UT1 = UTC and no polar motion (``interfaces.astro.frames``).
+Earth orientation: IAU 2006/2000A (``interfaces.astro.frames``); UT1 = UTC and no polar motion
+unless ``earth_orientation`` or an ``eop`` table says otherwise.
 """
 from __future__ import annotations
 
@@ -73,14 +76,26 @@ class Propagator:
     physical : SpacecraftPhysical
     eop : EarthOrientationTable, optional
         UT1-UTC and polar motion (e.g. ``EarthOrientationTable.from_finals2000a(path)``);
-        default none: UT1 = UTC, no polar motion.
+        default none: UT1 = UTC, no polar motion. Only without ``env``.
+    env : EnvironmentContext, optional
+        A shared environment context of the same epoch (the composition builds one per run
+        for both spacecraft); default: this propagator builds its own from ``eop``, else from
+        ``force_model.earth_orientation``.
     """
 
     def __init__(self, force_model: ForceModel, integrator: Integrator, epoch_utc_ns: int,
-                 physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None):
+                 physical: SpacecraftPhysical, eop: EarthOrientationTable | None = None,
+                 env: EnvironmentContext | None = None):
         self.physical = physical
         self.epoch_utc_ns = int(epoch_utc_ns)
-        self.env = EnvironmentContext(self.epoch_utc_ns, eop)
+        if env is None:
+            env = (EnvironmentContext(self.epoch_utc_ns, eop) if eop is not None
+                   else EnvironmentContext.from_force_model(self.epoch_utc_ns, force_model))
+        elif eop is not None:
+            raise ValueError("Propagator: give the Earth-orientation table to the environment context, not both")
+        elif env.epoch_utc_ns != self.epoch_utc_ns:
+            raise ValueError("Propagator: the environment context has another epoch")
+        self.env = env
         self.rtol = integrator.rtol
         atol_m = integrator.atol_m
         self.atol = np.array([atol_m] * 3 + [atol_m * 1e-2] * 3 + [1e-9])
@@ -200,9 +215,7 @@ class Propagator:
             return y, samples
         self.env.ensure(t1)
         atm = self.atmosphere
-        env = (self.codes, fp, self._cnm, self._snm, self._vv, self._ww,
-               self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
-               atm.fn, atm.buf, atm.out, atm.n)
+        env = self.kernel_env(fp)
         # segments: UTC days when drag is on (integer day of year in NRLMSISE-00), else one
         bounds = [t0]
         if self.drag_enabled:
@@ -232,6 +245,16 @@ class Propagator:
         self.n_steps += int(nsteps)
         self.n_events += int(nev)
         return y1, samples
+
+    def kernel_env(self, fp: np.ndarray | None = None) -> tuple:
+        """The argument tuple of the compiled force function (``sim.forces.composite.derivative``)
+        and of the integrator: models, parameters ``fp`` (default: this propagator's, no
+        thrust), gravity coefficients and scratch, Earth-orientation and ephemeris node tables
+        (as far as :meth:`EnvironmentContext.ensure` has extended them), atmosphere buffers."""
+        atm = self.atmosphere
+        return (self.codes, self._fp if fp is None else fp, self._cnm, self._snm, self._vv, self._ww,
+                self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
+                atm.fn, atm.buf, atm.out, atm.n)
 
     def _first_step(self, y: np.ndarray) -> float:
         """First trial step (s): DOP853's local error scales as (h n)^9 r, so

@@ -6,14 +6,44 @@ across propagate calls, so repeated short calls cost no re-initialisation.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from interfaces.astro import frames
 from interfaces.astro import timescales as ts
 from sim.environment.ephemeris import sun_moon_nodes
 
+if TYPE_CHECKING:
+    from interfaces.scenario_config import ForceModel
+
 NODE_STEP_S = 3600.0
 _BLOCK_NODES = 48
+
+
+EARTH_ORIENTATION_SOURCES = ("none", "iers")
+
+
+def earth_orientation_table(source: str | None) -> ts.EarthOrientationTable | None:
+    """The Earth-orientation table a scenario's ``force_model.earth_orientation.source`` names.
+
+    ``none`` or absent (None): ``None`` (UT1 = UTC, no polar motion). ``iers``: the IERS
+    ``finals2000A.all`` (Bulletin A: UT1-UTC and polar motion, daily, observed and predicted)
+    that the ``astropy-iers-data`` package ships (optional extra ``[iers]``); the
+    celestial-pole offsets dX/dY are not applied (~0.3 mas). The scenario loader has
+    validated the source (``interfaces.scenario_config.EarthOrientation``); ValueError for
+    anything else, or when the package is missing.
+    """
+    if source is None or source == "none":
+        return None
+    if source not in EARTH_ORIENTATION_SOURCES:
+        raise ValueError(f"force_model.earth_orientation.source: {source!r} is not one of none, iers")
+    try:
+        import astropy_iers_data
+    except ImportError:
+        raise ValueError("force_model.earth_orientation.source: iers needs the astropy-iers-data package "
+                         "(pip install -e '.[iers]')") from None
+    return ts.EarthOrientationTable.from_finals2000a(astropy_iers_data.IERS_A_FILE)
 
 
 class EnvironmentContext:
@@ -46,6 +76,12 @@ class EnvironmentContext:
         self.epoch_doy = float((d64 - year_start).astype(int) + 1)
         self.epoch_sod_s = float(sod)
         self.year_days = float((next_year - year_start).astype(int))
+
+    @classmethod
+    def from_force_model(cls, epoch_utc_ns: int, force_model: "ForceModel") -> "EnvironmentContext":
+        """The context of a scenario's typed ``force_model`` (its ``earth_orientation`` option)."""
+        eo = force_model.earth_orientation
+        return cls(epoch_utc_ns, earth_orientation_table(None if eo is None else eo.source))
 
     def ensure(self, t_end_s: float) -> None:
         """Extend node tables to cover [0, t_end_s]."""

@@ -380,7 +380,9 @@ def test_load_time_of_the_typed_scenario():
         sc.load(SCENARIOS / "short_setup.yaml")
     per_load_ms = (time.perf_counter() - t0) / 20 * 1e3
     print(f"typed scenario load (with base): {per_load_ms:.2f} ms")
-    assert per_load_ms < 50.0  # measured ~3.5 ms on the 2-core CI machine (two files, YAML and validation)
+    # measured ~3.5 ms idle, ~60 ms at load 15 on 2 cores: this guards against a pathological
+    # loader (seconds), not a benchmark (speed figures come from `epg bench`)
+    assert per_load_ms < 1000.0
 
 
 def test_key_id_bound_is_the_frame_field():

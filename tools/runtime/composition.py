@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from interfaces.scenario import Scenario
+from interfaces.timeutil import NS_PER_S
 
 PARTICIPANTS = ("flight", "ground")
 #: Fixed spawn keys: never renumber (it would change every seeded run).
@@ -21,23 +22,44 @@ def rng_for(seed: int, consumer: str) -> np.random.Generator:
 
 
 def build_sim(scenario: Scenario):
+    """The truth simulator: both propagators share one environment context (Earth orientation
+    from ``force_model.earth_orientation``, Sun/Moon tables: built once per run, extended as
+    the run goes)."""
     from sim.truth import TruthSimulator, physical
 
     from sim.dynamics.propagator import Propagator
+    from sim.environment.context import EnvironmentContext
     cfg = scenario.config
-    props = {n: Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, physical(cfg, n))
+    env = EnvironmentContext.from_force_model(cfg.epoch_ns, cfg.force_model)
+    props = {n: Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, physical(cfg, n), env=env)
              for n in ("target", "chaser")}
     rngs = {n: rng_for(cfg.seed, f"gnss_{n}") for n in ("target", "chaser")}
     return TruthSimulator(cfg, cfg.epoch_ns, rngs, props)
 
 
-def build_participant(name: str, scenario: Scenario):
-    """Flight or ground, built from the typed, validated config (``interfaces.scenario_config``)."""
+def uplink_key(scenario: Scenario) -> bytes:
+    """The uplink key of the run, from the environment variable or key file the scenario's
+    ``ground.uplink`` names (``interfaces.keys``): read here, handed to the components as bytes."""
+    from interfaces.keys import load_uplink_key
+
+    up = scenario.config.ground.uplink
+    return load_uplink_key(env_var=up.key_env, key_file=up.key_file)
+
+
+def build_participant(name: str, scenario: Scenario, key: bytes | None = None):
+    """Flight or ground, built from the typed, validated config (``interfaces.scenario_config``),
+    with its generator and the uplink key (default: :func:`uplink_key`)."""
     cfg = scenario.config
     cls = participant_class(name)
+    key = uplink_key(scenario) if key is None else key
     if name == "ground":
-        return cls(cfg, cfg.epoch_ns, rng_for(cfg.seed, "ground"))
-    return cls(cfg, rng_for(cfg.seed, "flight"))
+        return cls(cfg, cfg.epoch_ns, rng_for(cfg.seed, "ground"), key=key)
+    from flight.telecommand import UplinkVerifier
+
+    up = cfg.ground.uplink
+    max_age_s = up.max_age_s if up.max_age_s is not None else cfg.flight.stale_data_limit_min * 60.0
+    verifier = UplinkVerifier(key, up.window, int(max_age_s * NS_PER_S), key_id=up.key_id)
+    return cls(cfg, rng_for(cfg.seed, "flight"), verifier=verifier)
 
 
 def participant_class(name: str) -> type:
