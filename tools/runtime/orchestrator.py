@@ -19,6 +19,8 @@ from interfaces import codec, topics
 from tools.cli.progress import ProgressBar
 
 ORDER = ("recorder", "flight", "ground", "sim")
+#: Wall seconds the simulator may take to exit once the run has ended (its RunEnd was seen).
+SIM_EXIT_AFTER_END_S = 60.0
 
 
 def _describe_exit(code: int) -> str:
@@ -76,7 +78,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                     state.setdefault("first_grant_wall", now)
                     state["last_grant_wall"] = now
 
+            def on_run_end(topic: str, payload: bytes) -> None:
+                with lock:
+                    state["run_end_wall"] = time.monotonic()
+
             mon.subscribe(topics.CLOCK, on_clock)
+            mon.subscribe(topics.RUN_END, on_run_end)
             while True:
                 codes = {n: p.poll() for n, p in procs.items()}
                 bad = [n for n, c in codes.items() if c not in (None, 0)]
@@ -89,11 +96,23 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 early = [n for n, c in codes.items() if c == 0 and n in ("flight", "ground", "recorder")
                          and codes["sim"] is None]
                 if early and time.monotonic() - wall0 > 1 and codes["sim"] is None:
-                    # A participant that ends before the simulator did not see a completed run.
-                    time.sleep(1.0)
+                    # A participant that ends before the simulator did not see a completed run;
+                    # after the RunEnd, the simulator still waits for the recorder and closes
+                    # its session (seconds on a loaded machine): give it time.
+                    grace, ended = 1.0, False
+                    deadline = time.monotonic() + grace
+                    while procs["sim"].poll() is None and time.monotonic() < deadline:
+                        with lock:
+                            ended = "run_end_wall" in state
+                        if ended and grace < SIM_EXIT_AFTER_END_S:
+                            grace = SIM_EXIT_AFTER_END_S
+                            deadline = time.monotonic() + grace
+                        time.sleep(0.05)
                     if procs["sim"].poll() is None:
-                        failure = f"the {early[0]} process exited before the end of the run"
+                        failure = (f"the sim process did not exit {grace:.0f} s after the end of the run" if ended
+                                   else f"the {early[0]} process exited before the end of the run")
                         break
+                    continue
                 if timeout_s is not None and time.monotonic() - wall0 > timeout_s:
                     failure = f"timed out after {timeout_s:.0f} s"
                     break

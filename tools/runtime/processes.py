@@ -20,6 +20,8 @@ from tools.runtime.zenoh_bus import ZenohBus
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
+#: How long the recorder waits after RunEnd for the messages RunEnd counts (wall seconds).
+DRAIN_TIMEOUT_S = 60.0
 
 
 class PeerDied(RuntimeError):
@@ -136,10 +138,12 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
                     _say("recorder", "the sim process is gone before the end of the run")
                     rec.close()
                     return 1
-        # Everything published before RunEnd must be in the queue now (FIFO per link);
-        # wait for the writer to catch up, then check the counts.
-        deadline = time.monotonic() + 60
-        while rec.pending() and time.monotonic() < deadline:
+        # RunEnd carries every publisher's totals, but only the simulator's own messages are
+        # ordered before it on this link: a participant's last messages, forwarded by the
+        # router, may arrive after it (the router can hand them to the simulator first, which
+        # then ends the run). So wait until the log holds the announced totals (or a bound).
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        while (rec.pending() or not rec.counts_match()) and time.monotonic() < deadline:
             time.sleep(0.02)
     check = rec.close()
     if not check["ok"]:

@@ -4,10 +4,20 @@ Topology: the simulator's session is a router listening on tcp/127.0.0.1:PORT; e
 process is a client connecting to it (a client's connect timeout of -1 blocks until the
 router is up: a natural start barrier). Multicast and gossip scouting are off and the
 endpoint is pinned to loopback, so parallel runs never find each other. Publications are
-RELIABLE with congestion control BLOCK (DROP, zenoh's default, loses messages under load),
-and the time a blocked put may wait before the link is closed is raised far above
-anything this system produces: the recorder only enqueues in its callback, so it never
-holds a put back for long.
+RELIABLE (zenoh's default) with congestion control BLOCK (DROP, zenoh's default, loses
+messages under load), and the time a blocked put may wait before the link is closed is
+raised far above anything this system produces: the recorder only enqueues in its
+callback, so it never holds a put back for long.
+
+No writer-side filtering: every message goes out through ``Session.put``, never through a
+declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
+which routes it by the subscriptions it knows; a declared publisher instead filters its
+writes by what it has heard of matching subscribers, and a publisher declared just before
+its first put dropped that sample under load (``epg/flight/burn_plan`` seq 0 was lost that
+way). Sending through the router is sound here because every process declares its
+subscriptions before its liveliness token on the same link (declarations are FIFO), and
+the simulator starts the run only once it has seen every token: by then the router knows
+every subscriber. ``epg bench stress`` measures it.
 
 Liveliness: each process declares ``epg/alive/<name>``; a process that dies loses its
 token at once, which the others see and report by name.
@@ -48,7 +58,6 @@ class ZenohBus:
     def __init__(self, name: str, mode: str, port: int) -> None:
         self.name = name
         self._session = zenoh.open(make_config(mode, port))
-        self._pubs: dict[str, zenoh.Publisher] = {}
         self._subs: list = []
         self._token = None
         self._alive: set[str] = set()
@@ -63,11 +72,7 @@ class ZenohBus:
         self.close()
 
     def publish(self, topic: str, payload: bytes) -> None:
-        pub = self._pubs.get(topic)
-        if pub is None:
-            pub = self._pubs[topic] = self._session.declare_publisher(
-                topic, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE)
-        pub.put(payload)
+        self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
@@ -116,7 +121,5 @@ class ZenohBus:
             self._alive_sub.undeclare()
         if self._token is not None:
             self._token.undeclare()
-        for p in self._pubs.values():
-            p.undeclare()
         self._session.close()
         self._session = None

@@ -13,7 +13,8 @@ def available() -> dict:
     mods = {}
     for info in sorted(pkgutil.iter_modules(_bench.__path__), key=lambda m: m.name):
         mod = importlib.import_module(f"tools.bench.{info.name}")
-        mods[mod.NAME] = mod
+        if hasattr(mod, "NAME"):  # helpers such as satkit_setup are not benchmarks
+            mods[mod.NAME] = mod
     return mods
 
 
@@ -22,6 +23,9 @@ def register(sub) -> None:
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all); see --list")
     p.add_argument("--list", action="store_true", help="list the benchmarks")
     p.add_argument("--json", action="store_true", help="print figures as JSON")
+    p.add_argument("--runs", type=int, default=None, help="stress: number of runs (default 5)")
+    p.add_argument("--hogs", type=int, default=None, help="stress: CPU hog processes (default one per core)")
+    p.add_argument("--days", type=float, default=None, help="stress: simulated days per run (default 2)")
     p.set_defaults(func=_run)
 
 
