@@ -145,13 +145,16 @@ def test_pacing_follows_the_rate_with_an_injected_clock():
     assert sum(slept) == pytest.approx(2.0)
 
 
-def test_fast_replay_drives_a_live_zenoh_subscriber_with_every_message_in_order(log):
+def test_fast_replay_drives_a_live_zenoh_subscriber_with_every_message_in_order(log, tmp_path):
+    from tools.runtime import credentials
     from tools.runtime.zenoh_bus import ZenohBus
 
     port = free_port()
+    creds = credentials.create(tmp_path / "credentials")
     expected = [(t, p) for t, p, _, _ in iter_raw(log)]
     proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "replay", log, "--fast", "--port", str(port),
-                             "--wait-for", "pytest-sub", "--quiet"], stderr=subprocess.PIPE, text=True)
+                             "--wait-for", "pytest-sub", "--quiet", "--credentials", str(creds.directory)],
+                            stderr=subprocess.PIPE, text=True)
     got = []
     done = threading.Event()
 
@@ -161,7 +164,7 @@ def test_fast_replay_drives_a_live_zenoh_subscriber_with_every_message_in_order(
             done.set()
 
     try:
-        with ZenohBus("pytest-sub", "client", port) as bus:
+        with ZenohBus("pytest-sub", "client", port, creds) as bus:  # an observer of the replay router
             bus.subscribe("epg/**", on)
             bus.announce()
             assert done.wait(60), f"received {len(got)} of {len(expected)}"

@@ -17,6 +17,23 @@ def add_scenario_args(p, port: bool = True) -> None:
     if port:
         p.add_argument("--port", type=int, default=DEFAULT_PORT,
                        help=f"zenoh router port on 127.0.0.1 (default {DEFAULT_PORT})")
+        add_credentials_arg(p)
+
+
+def add_credentials_arg(p) -> None:
+    p.add_argument("--credentials", default=None, metavar="DIR",
+                   help="bus credentials directory (DIR/bus-users.txt, mode 0600; epg run makes one per run); "
+                        "default ~/.config/epg/bus/, created on first use")
+
+
+def load_credentials(args):
+    """The bus credentials of ``--credentials`` (or the per-user default); InputError (exit 2) on problems."""
+    from tools.runtime import credentials
+
+    try:
+        return credentials.resolve(getattr(args, "credentials", None))
+    except credentials.CredentialsError as exc:
+        raise InputError(str(exc)) from None
 
 
 def load_scenario(args):

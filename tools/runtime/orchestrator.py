@@ -40,7 +40,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     from interfaces.keys import load_uplink_key
 
     load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))  # create the default key once, not racing
-    common = [scenario_arg, "--port", str(port)]
+    creds_dir = out_dir / "credentials"
+    from tools.runtime import credentials
+
+    (creds_dir / credentials.USERS_FILE).unlink(missing_ok=True)  # a previous run's, in the same folder
+    creds = credentials.create(creds_dir)  # fresh passwords per run; children get the path
+    common = [scenario_arg, "--port", str(port), "--credentials", str(creds_dir)]
     if days is not None:
         common += ["--days", repr(float(days))]
     if seed is not None:
@@ -67,7 +72,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     try:
         for name in ORDER:
             procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env)
-        with ZenohBus("monitor", "client", port) as mon:
+        with ZenohBus("monitor", "client", port, creds) as mon:
             lock = threading.Lock()
 
             def on_clock(topic: str, payload: bytes) -> None:

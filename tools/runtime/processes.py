@@ -15,7 +15,7 @@ from interfaces.scenario import Scenario
 from tools.runtime import composition
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.recorder import Recorder, describe_mismatch
-from tools.runtime.zenoh_bus import ZenohBus
+from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
@@ -57,8 +57,23 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
     return wait, check
 
 
-def run_sim(scenario: Scenario, port: int) -> int:
-    with ZenohBus("sim", "router", port) as bus:
+def _refused_is_one_line(name: str):
+    """A session that cannot open (no router, credentials refused): one line, exit 1."""
+    def wrap(fn):
+        def run(*args, **kwargs) -> int:
+            try:
+                return fn(*args, **kwargs)
+            except BusRefused as exc:
+                _say(name(args), f"{exc} (no router there, or it refused this process's bus credentials)")
+                return 1
+        run.__doc__, run.__name__ = fn.__doc__, fn.__name__
+        return run
+    return wrap
+
+
+@_refused_is_one_line(lambda a: "sim")
+def run_sim(scenario: Scenario, port: int, credentials=None) -> int:
+    with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
         missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
         if missing:
@@ -84,8 +99,9 @@ def run_sim(scenario: Scenario, port: int) -> int:
         return 0
 
 
-def run_participant(name: str, scenario: Scenario, port: int) -> int:
-    with ZenohBus(name, "client", port) as bus:
+@_refused_is_one_line(lambda a: a[0])
+def run_participant(name: str, scenario: Scenario, port: int, credentials=None) -> int:
+    with ZenohBus(name, "client", port, credentials) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
@@ -114,7 +130,8 @@ def run_participant(name: str, scenario: Scenario, port: int) -> int:
         return 0
 
 
-def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str]) -> int:
+@_refused_is_one_line(lambda a: "recorder")
+def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None) -> int:
     rec = Recorder(path, manifest, threaded=True)
     ended = threading.Event()
 
@@ -123,7 +140,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         if topic == topics.RUN_END:
             ended.set()
 
-    with ZenohBus("recorder", "client", port) as bus:
+    with ZenohBus("recorder", "client", port, credentials) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
         bus.announce()

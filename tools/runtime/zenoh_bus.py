@@ -1,13 +1,14 @@
 """The zenoh transport: the Bus protocol over an Eclipse Zenoh session (the only zenoh import).
 
 Topology: the simulator's session is a router listening on tcp/127.0.0.1:PORT; every other
-process is a client connecting to it (a client's connect timeout of -1 blocks until the
-router is up: a natural start barrier). Multicast and gossip scouting are off and the
-endpoint is pinned to loopback, so parallel runs never find each other. Publications are
-RELIABLE (zenoh's default) with congestion control BLOCK (DROP, zenoh's default, loses
-messages under load), and the time a blocked put may wait before the link is closed is
-raised far above anything this system produces: the recorder only enqueues in its
-callback, so it never holds a put back for long.
+process is a client connecting to it (a client waits up to CONNECT_TIMEOUT_S until the
+router is up: a natural start barrier). With credentials (tools/runtime/credentials.py)
+the router authenticates each client and lets it put only on the topics it owns.
+Multicast and gossip scouting are off and the endpoint is pinned to loopback, so parallel
+runs never find each other. Publications are RELIABLE (zenoh's default) with congestion
+control BLOCK (DROP, zenoh's default, loses messages under load), and the time a blocked
+put may wait before the link is closed is raised far above anything this system
+produces: the recorder only enqueues in its callback, so it never holds a put back long.
 
 No writer-side filtering: every message goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
@@ -33,10 +34,17 @@ import zenoh
 from interfaces.bus import Callback
 from interfaces.topics import ALIVE
 
+#: A client waits this long for its router (started in any order), or for the router to
+#: accept its credentials: a refused client fails after it, naming the port and its name.
+CONNECT_TIMEOUT_S = 120.0
 BLOCK_WAIT_BEFORE_CLOSE_US = 600_000_000  # 10 min: a put is never dropped by a closing link in practice
 
 
-def make_config(mode: str, port: int) -> zenoh.Config:
+def make_config(mode: str, port: int, credentials=None, role: str | None = None,
+                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> zenoh.Config:
+    """Router or client on loopback ``port``; with ``credentials`` (tools.runtime.credentials),
+    a router authenticates its clients and applies the access-control list, and a client
+    logs in as ``role``."""
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     endpoint = [f"tcp/127.0.0.1:{int(port)}"]
@@ -44,20 +52,40 @@ def make_config(mode: str, port: int) -> zenoh.Config:
         conf.insert_json5("listen/endpoints", json.dumps(endpoint))
     else:
         conf.insert_json5("connect/endpoints", json.dumps(endpoint))
-        conf.insert_json5("connect/timeout_ms", "-1")
+        conf.insert_json5("connect/timeout_ms", str(int(connect_timeout_s * 1000)))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
                       str(BLOCK_WAIT_BEFORE_CLOSE_US))
+    if credentials is not None:
+        from tools.runtime import credentials as cred
+
+        if mode == "router":
+            cred.secure_router(conf, credentials)
+        else:
+            cred.secure_client(conf, credentials, role)
     return conf
+
+
+class BusRefused(RuntimeError):
+    """The session could not open: no router, or the router refused our credentials."""
 
 
 class ZenohBus:
     """Bus over one zenoh session. Use as a context manager: sessions must be closed."""
 
-    def __init__(self, name: str, mode: str, port: int) -> None:
+    def __init__(self, name: str, mode: str, port: int, credentials=None,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+        """``credentials``: the run's bus credentials (None: an open bus, for benchmarks); a
+        client logs in with the role its name implies (a component's own, else observer)."""
+        from tools.runtime.credentials import role_of
+
         self.name = name
-        self._session = zenoh.open(make_config(mode, port))
+        try:
+            self._session = zenoh.open(make_config(mode, port, credentials, role_of(name), connect_timeout_s))
+        except zenoh.ZError as exc:
+            raise BusRefused(f"cannot open a zenoh {mode} session on port {port} as {name!r}: "
+                             f"{str(exc).split(' at ')[0]}") from None
         self._subs: list = []
         self._token = None
         self._alive: set[str] = set()

@@ -2,7 +2,7 @@
 import json
 import pathlib
 
-from tools.cli.runargs import add_scenario_args, load_scenario
+from tools.cli.runargs import add_scenario_args, load_credentials, load_scenario
 
 
 def register(sub) -> None:
@@ -24,6 +24,7 @@ def _run(args) -> int:
     from tools.runtime.processes import run_recorder
 
     sc = load_scenario(args)
+    creds = load_credentials(args)
     cmd = json.loads(args.cmdline) if args.cmdline else None
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    return run_recorder(sc, args.port, args.out, manifest.build(sc, cmd, mode="zenoh"))
+    return run_recorder(sc, args.port, args.out, manifest.build(sc, cmd, mode="zenoh"), creds)

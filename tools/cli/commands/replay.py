@@ -5,7 +5,7 @@ import pathlib
 import sys
 import threading
 
-from tools.cli.runargs import DEFAULT_PORT
+from tools.cli.runargs import DEFAULT_PORT, add_credentials_arg
 from tools.errors import InputError
 
 
@@ -31,6 +31,7 @@ def register(sub) -> None:
                    help="liveliness name announced (default sim: the replay stands in for the simulator, so a "
                         "live epg flight / epg ground starts on it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_credentials_arg(p)
     p.add_argument("--verify", action="store_true",
                    help="re-fly a fresh component against the recorded inputs and compare every output")
     p.add_argument("--component", choices=("flight", "ground"), action="append", default=None,
@@ -89,6 +90,9 @@ def _replay(args, path: pathlib.Path) -> int:
 
     if args.rate is not None and not args.rate > 0:
         raise InputError(f"--rate: must be > 0, got {args.rate}")
+    from tools.cli.runargs import load_credentials
+
+    creds = load_credentials(args)
     man = read_metadata(str(path)).get("manifest", {})
     epoch = log_epoch_ns(man, None)
     try:
@@ -104,7 +108,7 @@ def _replay(args, path: pathlib.Path) -> int:
     where = f"tcp/127.0.0.1:{args.port}"
     print(f"epg replay: {path} ({total} messages) as zenoh {mode} on {where}, "
           f"{'x' + format(args.rate, 'g') + ' real time' if args.rate else 'as fast as possible'}", file=sys.stderr)
-    with ZenohBus(args.name, mode, args.port) as bus:
+    with ZenohBus(args.name, mode, args.port, creds) as bus:
         bus.announce()
         names = set(args.wait_for or ())
         gone = threading.Event()

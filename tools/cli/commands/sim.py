@@ -1,5 +1,5 @@
 """`epg sim`: the truth simulator process (zenoh router, master of simulated time)."""
-from tools.cli.runargs import add_scenario_args, load_scenario
+from tools.cli.runargs import add_scenario_args, load_credentials, load_scenario
 
 
 def register(sub) -> None:
@@ -11,4 +11,4 @@ def register(sub) -> None:
 def _run(args) -> int:
     from tools.runtime.processes import run_sim
 
-    return run_sim(load_scenario(args), args.port)
+    return run_sim(load_scenario(args), args.port, load_credentials(args))

@@ -1,0 +1,160 @@
+"""Only the owner publishes: a rogue zenoh client against a real run (four processes, faked time).
+
+While a SIL run of `short_setup` goes on over zenoh (`epg sim/flight/ground/record` sharing
+one `--credentials` directory), a rogue tries to connect without credentials
+and with a wrong password (refused: the session does not open), then logs in with every
+*other* process's credentials (as a same-user attacker could read them)
+and sends valid, well-formed forgeries: a thrust command (burn 999, 900 s), a chaser GNSS
+fix, a clock grant at the end time, and a run end, before the first grant and during the
+run; as an observer it declares the components' liveliness tokens. The router must deliver none of them (a witness subscribed to ``epg/**`` sees none,
+the log holds none), and the run must finish exactly as the same run in one process.
+"""
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from interfaces import codec, topics
+from interfaces.messages import ClockGrantMsg, GnssFixMsg, RunEndMsg, ThrustCommandMsg
+from interfaces.scenario import load, resolve
+from tools.cli.runargs import free_port
+from tools.runtime import credentials
+from tools.runtime.mcap_io import iter_raw, read_metadata
+from tools.runtime.zenoh_bus import BusRefused, ZenohBus
+
+DAYS = 1.0
+MARK = 999_999
+
+
+def _forgeries(t_ns: int, end_ns: int) -> dict[str, bytes]:
+    thrust = ThrustCommandMsg(t_ns=t_ns, burn_id=MARK, start_ns=t_ns, stop_ns=t_ns + 900 * 10**9, axis="R", sign=1,
+                              thrust_n=0.006, block="u_cor")
+    fix = GnssFixMsg(t_ns=t_ns, spacecraft="chaser", r_gcrf_m=(7.0e6, 1.0, 2.0), v_gcrf_m_s=(0.0, 7.5e3, 1.0),
+                     sigma_pos_m=float(MARK), sigma_vel_m_s=0.05)
+    grant = ClockGrantMsg(t_ns=end_ns, step=MARK, epoch_ns=t_ns, end_ns=end_ns, published={})
+    end = RunEndMsg(t_ns=t_ns, status="completed", reason=f"forged {MARK}", published={}, steps=MARK)
+    return {topics.THRUST: codec.encode(thrust, 0, t_ns), topics.GNSS["chaser"]: codec.encode(fix, 10**6, t_ns),
+            topics.CLOCK: codec.encode(grant, 0, t_ns), topics.RUN_END: codec.encode(end, 0, t_ns)}
+
+
+def _connect(name, port, creds, timeout_s=20.0):
+    return ZenohBus(name, "client", port, creds, connect_timeout_s=timeout_s)
+
+
+@pytest.fixture(scope="module")
+def attacked_run(tmp_path_factory):
+    """The standalone processes of a SIL run sharing one credentials directory (--credentials)."""
+    base = tmp_path_factory.mktemp("rogue")
+    port = free_port()
+    sc = load(resolve("short_setup")).with_overrides(days=DAYS)
+    creds = credentials.create(base / "credentials")
+    common = ["short_setup", "--days", repr(DAYS), "--port", str(port), "--credentials", str(creds.directory)]
+    exe = [sys.executable, "-m", "tools.cli"]
+    procs = {"sim": subprocess.Popen(exe + ["sim", *common], stderr=subprocess.PIPE, text=True, cwd=base)}
+    tried: dict[str, int] = {}
+    forged_alive: set[str] = set()
+    genuine_alive: set[str] = set()
+    refused: dict[str, bool] = {}
+    seen_forged: list[tuple[str, bytes]] = []
+    errs = {}
+    try:
+        first_grant = threading.Event()
+        with _connect("rogue-witness", port, creds, timeout_s=120.0) as witness:
+            def on(topic, payload):
+                if str(MARK).encode() in payload:
+                    seen_forged.append((topic, payload))
+                if topic == topics.CLOCK:
+                    first_grant.set()
+
+            witness.subscribe(topics.ROOT, on)
+            # No credentials, a wrong password, a password of another role: the session does not open.
+            for label, who, c in (("no credentials", "flight", None),
+                                  ("wrong password", "flight", credentials.Credentials(creds.directory,
+                                                                                      {"flight": "00" * 32})),
+                                  ("ground's password as flight", "flight", credentials.Credentials(
+                                      creds.directory, {"flight": creds.password("ground")}))):
+                try:
+                    _connect(who, port, c, timeout_s=5.0).close()
+                    refused[label] = False
+                except BusRefused:
+                    refused[label] = True
+            forged = _forgeries(sc.epoch_ns, sc.end_ns)
+            # Every identity but the owner's, for every forged topic (sim is the router: no client has it).
+            sessions = {name: _connect(name, port, creds) for name in ("flight", "ground", "recorder", "rogue")}
+            witness.watch_alive()
+            tokens = [sessions["rogue"]._session.liveliness().declare_token(f"epg/alive/{n}")
+                      for n in ("sim", "flight", "ground", "recorder")]
+            time.sleep(1.0)
+            forged_alive = witness.alive()
+            for tok in tokens:
+                tok.undeclare()
+            try:
+                for round_ in ("before the run", "during the run"):
+                    if round_ == "during the run":
+                        procs["recorder"] = subprocess.Popen(exe + ["record", *common, "--out", str(base / "log.mcap")],
+                                                             stderr=subprocess.PIPE, text=True, cwd=base)
+                        for name in ("flight", "ground"):
+                            procs[name] = subprocess.Popen(exe + [name, *common], stderr=subprocess.PIPE, text=True,
+                                                           cwd=base)
+                        assert first_grant.wait(180), "the run never started"
+                        genuine_alive = witness.alive()
+                    for name, bus in sessions.items():
+                        for topic, payload in forged.items():
+                            if topic == topics.THRUST and name == "flight":
+                                continue  # flight owns it: not a forgery
+                            for _ in range(5):
+                                bus.publish(topic, payload)
+                                tried[topic] = tried.get(topic, 0) + 1
+                    time.sleep(0.5)
+            finally:
+                for bus in sessions.values():
+                    bus.close()
+            for name, p in procs.items():
+                errs[name] = p.communicate(timeout=600)[1]
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    return {"codes": {n: p.returncode for n, p in procs.items()}, "err": errs, "log": base / "log.mcap",
+            "tried": tried, "refused": refused, "seen": seen_forged, "scenario": sc, "forged_alive": forged_alive,
+            "genuine_alive": genuine_alive}
+
+
+def test_a_client_without_the_right_credentials_cannot_open_a_session(attacked_run):
+    assert attacked_run["refused"] == {"no credentials": True, "wrong password": True,
+                                       "ground's password as flight": True}
+
+
+def test_an_observer_cannot_pass_for_a_component_on_the_liveliness_keys(attacked_run):
+    assert attacked_run["forged_alive"] == set()
+    assert {"sim", "flight", "ground", "recorder"} <= attacked_run["genuine_alive"]  # the watch works
+
+
+def test_no_forged_message_reaches_any_subscriber_and_the_run_completes(attacked_run):
+    r = attacked_run
+    print("\nforged messages tried per topic:", json.dumps(r["tried"]), "accepted:", len(r["seen"]))
+    assert r["codes"] == {"sim": 0, "recorder": 0, "flight": 0, "ground": 0}, r["err"]
+    assert set(r["tried"]) == {topics.THRUST, topics.GNSS["chaser"], topics.CLOCK, topics.RUN_END}
+    assert r["seen"] == []
+    logged = [t for t, p, _, _ in iter_raw(str(r["log"])) if str(MARK).encode() in p]
+    assert logged == []
+    check = {k: json.loads(v) for k, v in read_metadata(str(r["log"]))["count_check"].items()}
+    assert check["ok"] is True
+
+
+def test_the_attacked_run_equals_the_same_run_in_one_process(attacked_run, tmp_path):
+    from tools.runtime.inprocess import run_in_process
+
+    run_in_process(attacked_run["scenario"], tmp_path)
+
+    def ordered(path):
+        msgs = [(log, topic, json.loads(data)["seq"], data) for topic, data, log, _ in iter_raw(str(path))]
+        return sorted(msgs, key=lambda m: m[:3])
+
+    z, i = ordered(attacked_run["log"]), ordered(tmp_path / "log.mcap")
+    assert len(z) == len(i) > 100
+    assert z == i
