@@ -134,3 +134,131 @@ def test_only_messages_another_component_consumes_call_for_a_delta_cycle():
     assert registry.topics_of(UplinkFrameMsg)[0] in consumed  # the flight reacts to uplinks at once
     assert registry.topics_of(FlightTelemetryMsg)[0] not in consumed  # only the log reads telemetry
     assert "epg/flight/thrust" in consumed and "epg/sim/gnss/chaser" in consumed
+
+
+# ----------------------------------------------------------------- defence in depth
+def _events(bus_log, source="flight"):
+    out = []
+    for topic, payload in bus_log:
+        if topic == f"epg/{source}/event":
+            out.append(codec.decode(topic, payload)[0].event_id)
+    return out
+
+
+def _logged_bus():
+    bus = InMemoryBus()
+    seen = []
+    bus.subscribe("epg/**", lambda t, p: seen.append((t, p)))
+    return bus, seen
+
+
+def _grant(node, bus, step, t, counts):
+    bus.publish("epg/sim/clock", codec.encode(ClockGrantMsg(t, step, E, E + 100, counts), step, t))
+    node.handle_grant(node.grants.popleft())
+
+
+def test_undecodable_unknown_and_duplicate_inputs_are_refused_with_events_never_raised():
+    bus, seen = _logged_bus()
+    comp = Echo()
+    node = ParticipantNode(comp, bus)
+    fix = codec.encode(_fix(E, "chaser"), 0, E)
+    for junk in (b"\x00\xffjunk", b"[1, 2]", b'{"seq": 0}', b'{"seq":"a","pub_ns":0,"t_ns":0}'):
+        node.inbox.put("epg/sim/gnss/chaser", junk)
+    node.inbox.put("epg/evil/topic", fix)
+    node.inbox.put("epg/sim/gnss/chaser", fix)
+    node.inbox.put("epg/sim/gnss/chaser", fix)  # the same seq again
+    _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 1})
+    assert comp.seen == [(E, "chaser")]
+    counts = node.inbox.anomalies.counts
+    assert counts == {"input_undecodable": 4, "input_unknown_topic": 1, "input_duplicate": 1}
+    assert sorted(_events(seen)) == sorted(["input_undecodable"] * 4 + ["input_unknown_topic", "input_duplicate"])
+
+
+def test_a_seq_far_ahead_is_refused_and_cannot_stand_in_for_a_missing_one():
+    bus, seen = _logged_bus()
+    comp = Echo()
+    node = ParticipantNode(comp, bus)
+    node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E, "chaser"), 10**6, E))
+    node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E, "chaser"), 3, E))  # ahead, kept for later
+    with pytest.raises(ProtocolError, match="gnss/chaser: 0/1"):
+        node.handle_grant(ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": 1}))
+    for seq in range(3):
+        node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E + seq, "chaser"), seq, E))
+    node.handle_grant(ClockGrantMsg(E + 10, 0, E, E + 100, {"epg/sim/gnss/chaser": 4}))
+    assert [t for t, _ in comp.seen] == [E, E, E + 1, E + 2]
+    assert node.inbox.anomalies.counts == {"input_seq_far_ahead": 1}
+
+
+def test_grants_out_of_sequence_and_messages_from_after_the_grant_are_refused():
+    bus, seen = _logged_bus()
+    comp = Echo()
+    node = ParticipantNode(comp, bus)
+    forged = [ClockGrantMsg(E + 100, 0, E, E + 100, {}),  # first grant not at the epoch ("end time before the run")
+              ClockGrantMsg(E, 7, E, E + 100, {}),  # a step that was not granted
+              ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": "x"})]
+    for g in forged:
+        node._on_clock("epg/sim/clock", codec.encode(g, 0, E))
+    assert not node.grants
+    node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E + 50, "chaser"), 0, E))  # stamped after the grant
+    _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 1})
+    node._on_clock("epg/sim/clock", codec.encode(ClockGrantMsg(E, 0, E, E + 100, {}), 1, E))  # step 0 again
+    assert comp.seen == [] and not node.grants
+    _grant(node, bus, 1, E + 10, {"epg/sim/gnss/chaser": 1})
+    assert node.inbox.anomalies.counts == {"grant_refused": 4, "input_from_the_future": 1}
+    assert _events(seen).count("grant_refused") == 4
+
+
+def test_a_run_end_that_does_not_close_the_grants_received_is_refused():
+    from interfaces.messages import RunEndMsg
+
+    bus, _ = _logged_bus()
+    node = ParticipantNode(Echo(), bus)
+    _grant(node, bus, 0, E, {})
+    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "forged", {}, 5), 0, E))
+    assert node.run_end is None and node.inbox.anomalies.counts == {"run_end_refused": 1}
+    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "end", {}, 1), 0, E))
+    assert node.run_end is not None and node.run_end.reason == "end"
+
+
+class Quiet:
+    name = "sim"
+    inputs = (__import__("interfaces.messages", fromlist=["ThrustCommandMsg"]).ThrustCommandMsg,)
+    outputs = ()
+
+    def reset(self, t):
+        pass
+
+    def on_message(self, m):
+        pass
+
+    def advance_to(self, t):
+        return []
+
+    def precompute(self, t):
+        pass
+
+    def next_event_ns(self):
+        return None
+
+
+def test_the_simulator_refuses_requests_for_other_grants_topics_or_owners():
+    from tools.runtime.node import SimNode
+
+    bus, seen = _logged_bus()
+    sim = SimNode(Quiet(), bus, ["flight", "ground"], E, E + 100, 50)
+    sim.grant()
+    bad = [("epg/time/request/flight", TimeRequestMsg(E, "flight", 3, -1, 0, {})),  # a grant not issued
+           ("epg/time/request/flight", TimeRequestMsg(E, "ground", 0, -1, 0, {})),  # ground's on flight's topic
+           ("epg/time/request/ground", TimeRequestMsg(E, "ground", 0, -1, 0, {"epg/sim/clock": 9}))]  # not its own
+    for topic, r in bad:
+        bus.publish(topic, codec.encode(r, 0, E))
+    assert sim._pending_requests == {}
+    good = {"flight": {"epg/time/request/flight": 1}, "ground": {"epg/time/request/ground": 1}}
+    for p, tot in good.items():
+        bus.publish(f"epg/time/request/{p}", codec.encode(TimeRequestMsg(E, p, 0, -1, 0, tot), 0, E))
+    bus.publish("epg/time/request/flight",
+                codec.encode(TimeRequestMsg(E, "flight", 0, -1, 0, good["flight"]), 1, E))  # a second answer
+    g = sim.grant()
+    assert g.step == 1
+    assert sim.inbox.anomalies.counts == {"request_refused": 4}
+    assert _events(seen, "sim").count("request_refused") == 4

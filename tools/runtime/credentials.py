@@ -136,6 +136,14 @@ def owned_topics(role: str) -> list[str]:
     return []
 
 
+def owner_of(topic: str) -> str:
+    """The one role allowed to publish on a topic (what the router enforces), or '?'."""
+    parts = topic.split("/")
+    if len(parts) >= 4 and parts[:3] == ["epg", "time", "request"]:
+        return parts[3] if parts[3] in ("flight", "ground") else "?"
+    return parts[1] if len(parts) >= 2 and parts[0] == "epg" and parts[1] in ("sim", "flight", "ground") else "?"
+
+
 def consumed_topics(role: str) -> list[str]:
     """Key expressions a role may subscribe to (and be sent)."""
     if role in ("flight", "ground"):

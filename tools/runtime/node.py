@@ -18,7 +18,7 @@ from collections import deque
 from typing import Callable
 
 from interfaces import codec, registry, topics
-from interfaces.messages import ClockGrantMsg, RunEndMsg, TimeRequestMsg
+from interfaces.messages import ClockGrantMsg, EventMsg, RunEndMsg, TimeRequestMsg
 
 
 class ProtocolError(RuntimeError):
@@ -49,8 +49,75 @@ class _Counter:
         return topic
 
 
+#: Seqs accepted ahead of the next one expected on a topic (a far-ahead seq is refused).
+MAX_SEQ_AHEAD = 100_000
+#: Anomaly events published per step at most (the rest are counted in one summary event).
+MAX_EVENTS_PER_STEP = 20
+
+
+class Anomalies:
+    """Bad input a node refused (undecodable, unknown topic, duplicate, out of protocol).
+
+    Counted per event id and queued as (event id, text); the node publishes them as
+    events at its next step, in simulated time (a transport callback never publishes).
+    """
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.counts: dict[str, int] = {}
+        self._pending: list[tuple[str, str]] = []
+        self._overflow = 0
+
+    def add(self, event_id: str, text: str) -> None:
+        with self.lock:
+            self.counts[event_id] = self.counts.get(event_id, 0) + 1
+            if len(self._pending) < MAX_EVENTS_PER_STEP:
+                self._pending.append((event_id, text[:300]))
+            else:
+                self._overflow += 1
+
+    def events(self, t_ns: int, source: str) -> list[EventMsg]:
+        """The queued anomalies as warning events stamped ``t_ns`` (and clears the queue)."""
+        with self.lock:
+            pending, overflow = self._pending, self._overflow
+            self._pending, self._overflow = [], 0
+        out = [EventMsg(t_ns=t_ns, source=source, severity="warning", event_id=e, text=txt) for e, txt in pending]
+        if overflow:
+            out.append(EventMsg(t_ns=t_ns, source=source, severity="warning", event_id="input_refused_more",
+                                text=f"{overflow} more refused inputs in this step (see the counts)"))
+        return out
+
+
+def _decode(topic: str, payload: bytes, anomalies: Anomalies, expected: type | None = None):
+    """(msg, seq, pub_ns), or None after recording why the payload was refused. Never raises."""
+    try:
+        msg, seq, pub_ns = codec.decode(topic, payload)
+    except KeyError:
+        anomalies.add("input_unknown_topic", f"message on {topic!r}, a topic the schema does not know")
+        return None
+    except Exception as exc:  # noqa: BLE001 - any undecodable payload is refused, never fatal
+        anomalies.add("input_undecodable", f"undecodable payload on {topic} ({type(exc).__name__}, "
+                                           f"{len(payload)} bytes)")
+        return None
+    if (expected is not None and type(msg) is not expected) or not (
+            type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):
+        anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
+        return None
+    return msg, seq, pub_ns
+
+
+def _counts_ok(counts) -> bool:
+    return type(counts) is dict and all(type(k) is str and type(v) is int and v >= 0 for k, v in counts.items())
+
+
 class _Inbox:
-    """Received messages per topic, delivered in count-bounded, sorted batches."""
+    """Received messages per topic, delivered in count-bounded, sorted batches.
+
+    Transport callbacks (:meth:`put`) never raise: a payload that does not decode, a seq
+    already received or delivered, or one implausibly far ahead is refused and counted
+    in :attr:`anomalies`. Completeness is "every seq below the grant's count is here"
+    (``contiguous``), so a stray far-ahead seq can never stand in for a missing one.
+    """
 
     def __init__(self) -> None:
         self.lock = threading.Condition()
@@ -58,36 +125,53 @@ class _Inbox:
         #: (waking the main thread on each of ~1,000 fixes per grant cost GIL time).
         self.watching = False
         self.pending: dict[str, dict[int, object]] = {}
-        self.received: dict[str, int] = {}
+        self.contiguous: dict[str, int] = {}
         self.delivered: dict[str, int] = {}
+        self.anomalies = Anomalies()
 
     def put(self, topic: str, payload: bytes) -> None:
-        msg, seq, _ = codec.decode(topic, payload)
+        got = _decode(topic, payload, self.anomalies)
+        if got is None:
+            return
+        msg, seq, _ = got
         with self.lock:
             box = self.pending.setdefault(topic, {})
-            if seq in box or seq < self.delivered.get(topic, 0):
-                raise ProtocolError(f"duplicate message {topic} seq {seq}")
+            nxt = self.contiguous.get(topic, 0)
+            if seq in box or seq < self.delivered.get(topic, 0) or seq < nxt:
+                self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
+                return
+            if seq >= nxt + MAX_SEQ_AHEAD:
+                self.anomalies.add("input_seq_far_ahead", f"{topic} seq {seq}, expected about {nxt} (refused)")
+                return
             box[seq] = msg
-            self.received[topic] = self.received.get(topic, 0) + 1
+            while nxt in box:
+                nxt += 1
+            self.contiguous[topic] = nxt
             if self.watching:
                 self.lock.notify_all()
 
     def complete(self, counts: dict[str, int], topics_: set[str]) -> bool:
-        return all(self.received.get(t, 0) >= counts.get(t, 0) for t in topics_)
+        return all(self.contiguous.get(t, 0) >= counts.get(t, 0) for t in topics_)
 
     def missing(self, counts: dict[str, int], topics_: set[str]) -> str:
-        gaps = [f"{t}: {self.received.get(t, 0)}/{counts[t]}" for t in sorted(topics_)
-                if self.received.get(t, 0) < counts.get(t, 0)]
+        gaps = [f"{t}: {self.contiguous.get(t, 0)}/{counts[t]}" for t in sorted(topics_)
+                if self.contiguous.get(t, 0) < counts.get(t, 0)]
         return ", ".join(gaps)
 
-    def take(self, counts: dict[str, int]) -> list:
+    def take(self, counts: dict[str, int], now_ns: int | None = None) -> list:
+        """The counted messages not yet delivered, sorted; one stamped after ``now_ns`` is refused."""
         batch = []
         with self.lock:
             for topic, box in self.pending.items():
                 start = self.delivered.get(topic, 0)
-                stop = counts.get(topic, 0)
+                stop = min(counts.get(topic, 0), self.contiguous.get(topic, 0))
                 for seq in range(start, stop):
-                    batch.append((box[seq].t_ns, topic, seq, box.pop(seq)))
+                    msg = box.pop(seq)
+                    if now_ns is not None and msg.t_ns > now_ns:
+                        self.anomalies.add("input_from_the_future",
+                                           f"{topic} seq {seq} stamped {msg.t_ns}, after the grant {now_ns} (refused)")
+                        continue
+                    batch.append((msg.t_ns, topic, seq, msg))
                 if stop > start:
                     self.delivered[topic] = stop
         batch.sort(key=lambda e: (e[0], e[1], e[2]))
@@ -115,17 +199,54 @@ class ParticipantNode:
         self._reset = False
         self._last_update_ns: int | None = None
         self._next_wakeup: int | None = None
+        self._grants_in = 0
+        self._last_grant: ClockGrantMsg | None = None
 
     def _on_clock(self, topic: str, payload: bytes) -> None:
-        msg, _, _ = codec.decode(topic, payload)
+        """Queue a grant; one out of sequence (a step or a time already granted) is refused."""
+        got = _decode(topic, payload, self.inbox.anomalies, ClockGrantMsg)
+        if got is None:
+            return
+        g = got[0]
         with self.inbox.lock:
-            self.grants.append(msg)
+            why = self._grant_refusal(g)
+            if why:
+                self.inbox.anomalies.add("grant_refused", f"grant step {g.step} at {g.t_ns}: {why} (refused)")
+                return
+            self._grants_in += 1
+            self._last_grant = g
+            self.grants.append(g)
             self.inbox.lock.notify_all()
 
+    def _grant_refusal(self, g: ClockGrantMsg) -> str:
+        if not _counts_ok(g.published):
+            return "its counts are not topic: integer"
+        if g.step != self._grants_in:
+            return f"expected step {self._grants_in}"
+        last = self._last_grant
+        if last is None:
+            return "" if g.epoch_ns == g.t_ns <= g.end_ns else "the first grant must be at the epoch"
+        if (g.epoch_ns, g.end_ns) != (last.epoch_ns, last.end_ns):
+            return "epoch or end differ from the first grant's"
+        if not last.t_ns <= g.t_ns <= g.end_ns:
+            return f"time before the last grant {last.t_ns} or after the end"
+        return ""
+
     def _on_run_end(self, topic: str, payload: bytes) -> None:
-        msg, _, _ = codec.decode(topic, payload)
+        """The run end; refused unless it closes the grants received (its steps and time)."""
+        got = _decode(topic, payload, self.inbox.anomalies, RunEndMsg)
+        if got is None:
+            return
+        end = got[0]
         with self.inbox.lock:
-            self.run_end = msg
+            last = self._last_grant
+            ok = (end.status in ("completed", "aborted") and end.steps == self._grants_in
+                  and (last.t_ns if last else end.t_ns) == end.t_ns and _counts_ok(end.published))
+            if not ok:
+                self.inbox.anomalies.add("run_end_refused", f"run end after {end.steps} steps at {end.t_ns}, but "
+                                         f"{self._grants_in} grants were received (refused)")
+                return
+            self.run_end = end
             self.inbox.lock.notify_all()
 
     def handle_grant(self, grant: ClockGrantMsg) -> None:
@@ -135,7 +256,7 @@ class ParticipantNode:
         counts = grant.published
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
                   lambda: f"{self.name}: inputs of grant {grant.step} ({self.inbox.missing(counts, self.input_topics)})")
-        batch = self.inbox.take(counts)
+        batch = self.inbox.take(counts, grant.t_ns)
         for msg in batch:
             self.component.on_message(msg)
         if batch or grant.t_ns != self._last_update_ns:
@@ -151,6 +272,8 @@ class ParticipantNode:
             if msg.t_ns > grant.t_ns:
                 raise ProtocolError(f"{self.name} stamped a {type(msg).__name__} at {msg.t_ns} > grant {grant.t_ns}")
             self.out.publish(msg, grant.t_ns)
+        for ev in self.inbox.anomalies.events(grant.t_ns, self.name):
+            self.out.publish(ev, grant.t_ns)
         nxt = self._next_wakeup
         topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
         total = dict(self.out.sent_total)
@@ -238,10 +361,32 @@ class SimNode:
         self.sim.reset(epoch_ns)
 
     def _on_request(self, topic: str, payload: bytes) -> None:
-        msg, _, _ = codec.decode(topic, payload)
+        """A participant's answer to the current grant; anything else is refused with an event:
+        a request on another's topic, for a grant already answered or not yet issued, or one
+        claiming counts on topics the participant does not own."""
+        got = _decode(topic, payload, self.inbox.anomalies, TimeRequestMsg)
+        if got is None:
+            return
+        r = got[0]
         with self.inbox.lock:
-            self._pending_requests[msg.participant] = msg
+            step = self.step_no - 1
+            why = ""
+            if self.request_topics.get(topic) != r.participant:
+                why = f"on {topic}, not {r.participant}'s request topic"
+            elif r.step != step:
+                why = f"for grant {r.step}, the current grant is {step}"
+            elif r.participant in self._pending_requests and self._pending_requests[r.participant].step == step:
+                why = "a second answer to the same grant"
+            elif not (_counts_ok(r.sent_total) and all(self._owns(r.participant, t) for t in r.sent_total)):
+                why = "its counts name topics the participant does not own"
+            if why:
+                self.inbox.anomalies.add("request_refused", f"time request from {r.participant}: {why} (refused)")
+                return
+            self._pending_requests[r.participant] = r
             self.inbox.lock.notify_all()
+
+    def _owns(self, participant: str, topic: str) -> bool:
+        return topic.startswith(f"epg/{participant}/") or self.request_topics.get(topic) == participant
 
     def _requests_in(self, step: int) -> bool:
         return all(p in self._pending_requests and self._pending_requests[p].step == step for p in self.participants)
@@ -274,7 +419,7 @@ class SimNode:
         counts = self._published()
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
                   lambda: f"sim inputs after grant {step} ({self.inbox.missing(counts, self.input_topics)})")
-        for msg in self.inbox.take(counts):
+        for msg in self.inbox.take(counts, self.master.now_ns):
             self.sim.on_message(msg)
 
     def grant(self) -> ClockGrantMsg | None:
@@ -287,18 +432,24 @@ class SimNode:
         t = self.master.next_time(list(self.requests.values()), self._own_next(), self.delta)
         for msg in self.sim.advance_to(t):
             self.out.publish(msg, t)
+        for ev in self.inbox.anomalies.events(t, "sim"):
+            self.out.publish(ev, t)
         clock_topic = topics.CLOCK
         published = self._published()
         published[clock_topic] = published.get(clock_topic, 0) + 1
         g = ClockGrantMsg(t_ns=t, step=self.step_no, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published)
+        with self.inbox.lock:
+            self.step_no += 1  # before the grant goes out: its answers may come back at once
         self.out.publish(g, t)
-        self.step_no += 1
         # Integrate ahead while the participants work on this grant (the same in every
         # transport, so the truth is too).
         self.sim.precompute(self.end_ns)
         return g
 
     def finish(self, status: str, reason: str) -> RunEndMsg:
+        t_events = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
+        for ev in self.inbox.anomalies.events(t_events, "sim"):
+            self.out.publish(ev, t_events)
         published = self._published()
         published[topics.RUN_END] = published.get(topics.RUN_END, 0) + 1
         t = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns

@@ -130,6 +130,19 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
         return 0
 
 
+def who_sent_what(check: dict) -> str:
+    """The count check's differences, each with its publisher (the topic's owner: the router
+    lets no one else publish there)."""
+    from tools.runtime.credentials import owner_of
+
+    if check["run_end_status"] == "missing" or not check["differences"]:
+        return describe_mismatch(check)
+    parts = [f"{owner_of(t)} published {d['published']} on {t}, the log has {d['recorded']}"
+             for t, d in check["differences"].items()]
+    parts += check["sequence_gaps"]
+    return "; ".join(parts[:6]) + (" ..." if len(parts) > 6 else "")
+
+
 @_refused_is_one_line(lambda a: "recorder")
 def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None) -> int:
     rec = Recorder(path, manifest, threaded=True)
@@ -164,7 +177,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
             time.sleep(0.02)
     check = rec.close()
     if not check["ok"]:
-        _say("recorder", f"MESSAGES LOST OR DUPLICATED: {describe_mismatch(check)}")
+        _say("recorder", f"MESSAGES LOST OR DUPLICATED: {who_sent_what(check)}")
         return 1
     if check["run_end_status"] != "completed":
         _say("recorder", f"run {check['run_end_status']}: {check['run_end_reason']}")

@@ -26,6 +26,7 @@ token at once, which the others see and report by name.
 from __future__ import annotations
 
 import json
+import sys
 import threading
 from typing import Callable
 
@@ -87,6 +88,7 @@ class ZenohBus:
             raise BusRefused(f"cannot open a zenoh {mode} session on port {port} as {name!r}: "
                              f"{str(exc).split(' at ')[0]}") from None
         self._subs: list = []
+        self.callback_errors: dict[str, int] = {}
         self._token = None
         self._alive: set[str] = set()
         self._alive_cv = threading.Condition()
@@ -104,7 +106,18 @@ class ZenohBus:
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
-            callback(str(sample.key_expr), sample.payload.to_bytes())
+            # A transport callback never raises (zenoh would only log it, and a dead
+            # callback loses everything after): the nodes refuse bad input themselves,
+            # this is the last guard, counted and reported once per topic.
+            topic = str(sample.key_expr)
+            try:
+                callback(topic, sample.payload.to_bytes())
+            except Exception as exc:  # noqa: BLE001
+                n = self.callback_errors.get(topic, 0) + 1
+                self.callback_errors[topic] = n
+                if n == 1:
+                    print(f"epg {self.name}: a message on {topic} raised {type(exc).__name__}: {exc} "
+                          f"(dropped; further ones on this topic are counted)", file=sys.stderr, flush=True)
 
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
 
