@@ -158,3 +158,61 @@ def test_the_attacked_run_equals_the_same_run_in_one_process(attacked_run, tmp_p
     z, i = ordered(attacked_run["log"]), ordered(tmp_path / "log.mcap")
     assert len(z) == len(i) > 100
     assert z == i
+
+
+@pytest.fixture(scope="module")
+def insider_run(tmp_path_factory):
+    """Flight's own credentials in a rogue's hands: the router lets it publish on flight's topics,
+    so the simulator itself must refuse what does not fit."""
+    base = tmp_path_factory.mktemp("insider")
+    port = free_port()
+    sc = load(resolve("short_setup")).with_overrides(days=DAYS)
+    creds = credentials.create(base / "credentials")
+    common = ["short_setup", "--days", repr(DAYS), "--port", str(port), "--credentials", str(creds.directory)]
+    exe = [sys.executable, "-m", "tools.cli"]
+    procs = {"sim": subprocess.Popen(exe + ["sim", *common], stderr=subprocess.PIPE, text=True, cwd=base)}
+    t = sc.epoch_ns
+    thrust = ThrustCommandMsg(t_ns=t, burn_id=MARK, start_ns=t, stop_ns=t + 900 * 10**9, axis="R", sign=1,
+                              thrust_n=0.006, block="u_cor")
+    from interfaces.messages import TimeRequestMsg
+
+    bad = [(topics.THRUST, b'{"seq":0,"pub_ns":%d,"t_ns":%d,"burn_id":"x"}' % (t, t)),  # does not decode
+           (topics.THRUST, codec.encode(thrust, 10**6, t)),  # seq far ahead
+           (topics.TIME_REQUEST["flight"], codec.encode(TimeRequestMsg(t, "flight", MARK, -1, 0, {}), 0, t))]
+    errs = {}
+    try:
+        with _connect("flight", port, creds, timeout_s=120.0) as rogue, \
+                _connect("rogue-witness", port, creds) as witness:
+            started = threading.Event()
+            witness.subscribe(topics.CLOCK, lambda topic, payload: started.set())
+            procs["recorder"] = subprocess.Popen(exe + ["record", *common, "--out", str(base / "log.mcap")],
+                                                 stderr=subprocess.PIPE, text=True, cwd=base)
+            for name in ("flight", "ground"):
+                procs[name] = subprocess.Popen(exe + [name, *common], stderr=subprocess.PIPE, text=True, cwd=base)
+            assert started.wait(180), "the run never started"
+            for topic, payload in bad:
+                rogue.publish(topic, payload)
+            for name, p in procs.items():
+                errs[name] = p.communicate(timeout=600)[1]
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    return {"codes": {n: p.returncode for n, p in procs.items()}, "err": errs, "log": base / "log.mcap",
+            "scenario": sc}
+
+
+def test_the_simulator_refuses_an_insiders_bad_messages_with_events_and_the_count_check_names_the_sender(
+        insider_run, tmp_path):
+    from tools.runtime.inprocess import run_in_process
+
+    r = insider_run
+    assert r["codes"] == {"sim": 0, "flight": 0, "ground": 0, "recorder": 1}, r["err"]
+    assert "flight published" in r["err"]["recorder"] and "epg/flight/thrust" in r["err"]["recorder"]
+    events = [json.loads(p)["event_id"] for t, p, _, _ in iter_raw(str(r["log"])) if t == "epg/sim/event"]
+    assert {"input_undecodable", "input_seq_far_ahead", "request_refused"} <= set(events)
+    run_in_process(r["scenario"], tmp_path)
+    firings = [[p for t, p, _, _ in iter_raw(str(path)) if t == topics.THRUSTER] for path in (r["log"],
+                                                                                              tmp_path / "log.mcap")]
+    assert firings[0] == firings[1] and len(firings[0]) > 0

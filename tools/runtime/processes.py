@@ -130,6 +130,15 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
         return 0
 
 
+def _still_missing(rec: Recorder) -> bool:
+    """Some topic has fewer messages in the log than RunEnd says were published."""
+    end = rec.run_end
+    if end is None:
+        return True
+    counts = dict(rec.writer.counts)
+    return any(counts.get(t, 0) < n for t, n in end.published.items())
+
+
 def who_sent_what(check: dict) -> str:
     """The count check's differences, each with its publisher (the topic's owner: the router
     lets no one else publish there)."""
@@ -173,7 +182,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         # router, may arrive after it (the router can hand them to the simulator first, which
         # then ends the run). So wait until the log holds the announced totals (or a bound).
         deadline = time.monotonic() + DRAIN_TIMEOUT_S
-        while (rec.pending() or not rec.counts_match()) and time.monotonic() < deadline:
+        while (rec.pending() or _still_missing(rec)) and time.monotonic() < deadline:
             time.sleep(0.02)
     check = rec.close()
     if not check["ok"]:
