@@ -76,3 +76,20 @@ def test_each_component_declares_only_its_own_liveliness_token():
             ok = _allowed(acl, role, "liveliness_token", "ingress", f"epg/alive/{comp}")
             assert ok == (role == comp), (role, comp)
     assert _allowed(acl, "observer", "liveliness_token", "ingress", "epg/alive/pytest-sub")
+
+
+def test_only_a_participant_may_ask_the_recorder_for_its_own_history():
+    acl = credentials.access_control()
+    for role in credentials.ROLES:
+        for whose in ("flight", "ground"):
+            key = credentials.HISTORY.format(role=whose)
+            assert _allowed(acl, role, "query", "ingress", key) == (role == whose), (role, whose)
+    assert _allowed(acl, "recorder", "declare_queryable", "ingress", credentials.HISTORY.format(role="flight"))
+    assert not _allowed(acl, "observer", "declare_queryable", "ingress", credentials.HISTORY.format(role="flight"))
+
+
+def test_history_framing_round_trips_any_bytes():
+    from tools.runtime.processes import pack_history, unpack_history
+
+    items = [("epg/sim/clock", b'{"seq":0}'), ("epg/ground/uplink", bytes(range(256))), ("epg/x", b"")]
+    assert unpack_history(pack_history(items)) == items

@@ -10,7 +10,9 @@ and password (zenoh ``transport/auth/usrpwd``) and applies an access-control lis
   and the run end; ground the same; the recorder and observers everything (``epg/**``);
 - each role declares only its own liveliness token ``epg/alive/<role>``; an observer (a
   follower of ``epg replay --wait-for``, the orchestrator's progress monitor) any token
-  but a component's; everyone may watch ``epg/alive/*``.
+  but a component's; everyone may watch ``epg/alive/*``;
+- the recorder answers queries on ``epg/recorder/history/<role>``, which only that role
+  (a restarted flight or ground) may ask.
 
 The router's own session (the simulator, or ``epg replay`` as router) is not subject to
 the list: it is the owner of ``epg/sim/**``. A client without credentials, or with a wrong
@@ -37,6 +39,8 @@ from pathlib import Path
 ROLES = ("sim", "flight", "ground", "recorder", "observer")
 COMPONENTS = ("sim", "flight", "ground", "recorder")
 USERS_FILE = "bus-users.txt"
+#: The recorder answers a restarted participant's query for its history here.
+HISTORY = "epg/recorder/history/{role}"
 DEFAULT_DIR = Path("~/.config/epg/bus")
 
 
@@ -196,6 +200,20 @@ def access_control() -> dict:
             rules.append({"id": f"{role}_token", "permission": "allow", "flows": ["ingress"],
                           "messages": ["liveliness_token"], "key_exprs": [ALIVE.format(name=role)]})
             ids.append(f"{role}_token")
+        if role in ("flight", "ground"):  # a restarted participant asks the recorder for its history
+            key = HISTORY.format(role=role)
+            rules.append({"id": f"{role}_history", "permission": "allow", "flows": ["ingress"],
+                          "messages": ["query"], "key_exprs": [key]})
+            rules.append({"id": f"{role}_history_reply", "permission": "allow", "flows": ["egress"],
+                          "messages": ["reply"], "key_exprs": [key]})
+            ids += [f"{role}_history", f"{role}_history_reply"]
+        if role == "recorder":
+            key = HISTORY.format(role="*")
+            rules.append({"id": "recorder_history", "permission": "allow", "flows": ["ingress"],
+                          "messages": ["declare_queryable", "reply"], "key_exprs": [key]})
+            rules.append({"id": "recorder_history_query", "permission": "allow", "flows": ["egress"],
+                          "messages": ["query"], "key_exprs": [key]})
+            ids += ["recorder_history", "recorder_history_query"]
         subjects.append({"id": role, "usernames": [role]})
         policies.append({"id": f"{role}_policy", "rules": ids, "subjects": [role]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,

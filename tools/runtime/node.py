@@ -40,12 +40,16 @@ class _Counter:
     def __init__(self, bus) -> None:
         self.bus = bus
         self.sent_total: dict[str, int] = {}
+        #: Per topic, how many messages an earlier run of this process already published
+        #: (a restarted participant re-lives its steps: those are counted, not sent again).
+        self.already_sent: dict[str, int] = {}
 
     def publish(self, msg, pub_ns: int) -> str:
         topic = registry.topic_of(msg)
         seq = self.sent_total.get(topic, 0)
         self.sent_total[topic] = seq + 1
-        self.bus.publish(topic, codec.encode(msg, seq, pub_ns))
+        if seq >= self.already_sent.get(topic, 0):
+            self.bus.publish(topic, codec.encode(msg, seq, pub_ns))
         return topic
 
 
@@ -65,14 +69,14 @@ class Anomalies:
     def __init__(self) -> None:
         self.lock = threading.Lock()
         self.counts: dict[str, int] = {}
-        self._pending: list[tuple[str, str]] = []
+        self._pending: list[tuple[str, str, str]] = []
         self._overflow = 0
 
-    def add(self, event_id: str, text: str) -> None:
+    def add(self, event_id: str, text: str, severity: str = "warning") -> None:
         with self.lock:
             self.counts[event_id] = self.counts.get(event_id, 0) + 1
             if len(self._pending) < MAX_EVENTS_PER_STEP:
-                self._pending.append((event_id, text[:300]))
+                self._pending.append((event_id, text[:300], severity))
             else:
                 self._overflow += 1
 
@@ -81,7 +85,7 @@ class Anomalies:
         with self.lock:
             pending, overflow = self._pending, self._overflow
             self._pending, self._overflow = [], 0
-        out = [EventMsg(t_ns=t_ns, source=source, severity="warning", event_id=e, text=txt) for e, txt in pending]
+        out = [EventMsg(t_ns=t_ns, source=source, severity=sev, event_id=e, text=txt) for e, txt, sev in pending]
         if overflow:
             out.append(EventMsg(t_ns=t_ns, source=source, severity="warning", event_id="input_refused_more",
                                 text=f"{overflow} more refused inputs in this step (see the counts)"))
@@ -129,7 +133,7 @@ class _Inbox:
         self.delivered: dict[str, int] = {}
         self.anomalies = Anomalies()
 
-    def put(self, topic: str, payload: bytes) -> None:
+    def put(self, topic: str, payload: bytes, quiet_duplicates: bool = False) -> None:
         got = _decode(topic, payload, self.anomalies)
         if got is None:
             return
@@ -138,7 +142,8 @@ class _Inbox:
             box = self.pending.setdefault(topic, {})
             nxt = self.contiguous.get(topic, 0)
             if seq in box or seq < self.delivered.get(topic, 0) or seq < nxt:
-                self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
+                if not quiet_duplicates:
+                    self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
                 return
             if seq >= nxt + MAX_SEQ_AHEAD:
                 self.anomalies.add("input_seq_far_ahead", f"{topic} seq {seq}, expected about {nxt} (refused)")
@@ -201,6 +206,8 @@ class ParticipantNode:
         self._next_wakeup: int | None = None
         self._grants_in = 0
         self._last_grant: ClockGrantMsg | None = None
+        self._request_topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
+        self._rejoin: tuple[int, str] | None = None
 
     def _on_clock(self, topic: str, payload: bytes) -> None:
         """Queue a grant; one out of sequence (a step or a time already granted) is refused."""
@@ -249,6 +256,37 @@ class ParticipantNode:
             self.run_end = end
             self.inbox.lock.notify_all()
 
+    def restore(self, history: list[tuple[str, bytes]]) -> dict[str, int]:
+        """Rebuild a restarted participant from the run's history (the recorder's copy).
+
+        ``history``: (topic, payload) in arrival order. Every grant issued so far is
+        queued again with the inputs it counts, so the main loop re-lives each step: the
+        component is deterministic (same inputs, same seeded generator), so it ends in the
+        state it had. What this participant published before (its outputs and time
+        requests in the history) is counted but not sent again; the first grant it had not
+        answered is answered normally: the participant rejoins there. Returns what was
+        restored (grants, inputs, own messages).
+        """
+        own = {}
+        n_inputs = 0
+        grants = []
+        for topic, payload in history:
+            if topic in self.input_topics:
+                self.inbox.put(topic, payload, quiet_duplicates=True)
+                n_inputs += 1
+            elif topic == topics.CLOCK:
+                grants.append(payload)
+            elif topic.startswith(f"epg/{self.name}/") or topic == self._request_topic:
+                own[topic] = own.get(topic, 0) + 1
+        self.out.already_sent = own
+        for payload in grants:
+            self._on_clock(topics.CLOCK, payload)
+        answered = own.get(self._request_topic, 0)
+        if grants:
+            self._rejoin = (answered, f"{self.name} restarted: re-lived {answered} answered grants from "
+                                      f"{n_inputs} recorded inputs; rejoined at grant {answered}")
+        return {"grants": len(grants), "answered": answered, "inputs": n_inputs, "own": sum(own.values())}
+
     def handle_grant(self, grant: ClockGrantMsg) -> None:
         if not self._reset:
             self.component.reset(grant.epoch_ns)
@@ -272,8 +310,14 @@ class ParticipantNode:
             if msg.t_ns > grant.t_ns:
                 raise ProtocolError(f"{self.name} stamped a {type(msg).__name__} at {msg.t_ns} > grant {grant.t_ns}")
             self.out.publish(msg, grant.t_ns)
-        for ev in self.inbox.anomalies.events(grant.t_ns, self.name):
-            self.out.publish(ev, grant.t_ns)
+        if self._rejoin is not None and grant.step >= self._rejoin[0]:
+            # Told once, at the first step this process answers itself.
+            self.out.publish(EventMsg(t_ns=grant.t_ns, source=self.name, severity="info", event_id="restarted",
+                                      text=self._rejoin[1]), grant.t_ns)
+            self._rejoin = None
+        if self._rejoin is None:  # (not while re-living answered steps: those publish nothing new)
+            for ev in self.inbox.anomalies.events(grant.t_ns, self.name):
+                self.out.publish(ev, grant.t_ns)
         nxt = self._next_wakeup
         topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
         total = dict(self.out.sent_total)

@@ -6,6 +6,7 @@ never in any component's logic.
 """
 from __future__ import annotations
 
+import struct
 import sys
 import threading
 import time
@@ -32,13 +33,33 @@ def _say(name: str, text: str) -> None:
     print(f"epg {name}: {text}", file=sys.stderr, flush=True)
 
 
-def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float):
+def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float, hold_s: float = 0.0,
+                 restartable: tuple[str, ...] = ()):
+    """(wait, check) for a node over zenoh. ``check`` raises PeerDied when a watched process
+    is gone; a ``restartable`` one may be gone up to ``hold_s`` (the clock is held for it
+    meanwhile: nobody gets a grant), reported as events in the log."""
     cv = inbox.lock
+    gone_since: dict[str, float] = {}
 
     def check() -> None:
-        gone = [n for n in watch if n not in bus.alive()]
-        if gone:
-            raise PeerDied(f"the {gone[0]} process is gone (its zenoh liveliness token disappeared)")
+        alive = bus.alive()
+        now = time.monotonic()
+        for n in watch:
+            if n in alive:
+                if n in gone_since:
+                    away = now - gone_since.pop(n)
+                    _say(bus.name, f"the {n} process is back after {away:.1f} s: the run goes on")
+                    inbox.anomalies.add("participant_back", f"{n} rejoined after {away:.1f} s", severity="info")
+                continue
+            if n not in restartable or hold_s <= 0:
+                raise PeerDied(f"the {n} process is gone (its zenoh liveliness token disappeared)")
+            if n not in gone_since:
+                gone_since[n] = now
+                _say(bus.name, f"the {n} process is gone: holding the clock up to {hold_s:.0f} s for it to restart")
+                inbox.anomalies.add("participant_gone", f"{n} lost its liveliness token; clock held up to "
+                                    f"{hold_s:.0f} s")
+            elif now - gone_since[n] > hold_s:
+                raise PeerDied(f"the {n} process is gone and did not restart within {hold_s:.0f} s")
 
     def wait(predicate, what: str) -> None:
         deadline = time.monotonic() + timeout_s
@@ -50,11 +71,62 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
                 while not predicate():
                     if not cv.wait(0.25):  # timed out: is everybody still there?
                         check()
+                        if gone_since:
+                            deadline = time.monotonic() + timeout_s  # held: the step timeout restarts
                         if time.monotonic() > deadline:
                             raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {what()}")
+                if gone_since:
+                    check()  # whoever was held for answered: report them back
             finally:
                 inbox.watching = False
     return wait, check
+
+
+#: How long a starting participant waits for the recorder's answer about a run in progress.
+HISTORY_TIMEOUT_S = 30.0
+
+
+class History:
+    """The recorder's copy of what a restarted participant needs (tools.runtime.node restore):
+    every grant, the participant's inputs and what it published itself, in arrival order.
+
+    Memory: about the log's size without the truth (a 101-day run: ~300,000 fixes, ~80 MB).
+    """
+
+    def __init__(self) -> None:
+        from tools.runtime.credentials import consumed_topics, owner_of
+
+        self._owner_of = owner_of
+        self._wanted = {r: set(consumed_topics(r)) for r in composition.PARTICIPANTS}
+        self._items: list[tuple[str, bytes]] = []
+
+    def _for(self, role: str, topic: str) -> bool:
+        return topic in self._wanted[role] or self._owner_of(topic) == role
+
+    def add(self, topic: str, payload: bytes) -> None:
+        if any(self._for(r, topic) for r in self._wanted):
+            self._items.append((topic, payload))  # list.append is atomic: no lock in the callback
+
+    def answer(self, key: str) -> bytes:
+        role = key.rsplit("/", 1)[-1]
+        if role not in self._wanted:
+            return b""
+        n = len(self._items)
+        return pack_history([(t, p) for t, p in self._items[:n] if self._for(role, t)])
+
+
+def pack_history(items: list[tuple[str, bytes]]) -> bytes:
+    return b"".join(struct.pack(">HI", len(t.encode()), len(p)) + t.encode() + p for t, p in items)
+
+
+def unpack_history(blob: bytes) -> list[tuple[str, bytes]]:
+    out, i = [], 0
+    while i + 6 <= len(blob):
+        nt, np_ = struct.unpack_from(">HI", blob, i)
+        i += 6
+        out.append((blob[i:i + nt].decode(), blob[i + nt:i + nt + np_]))
+        i += nt + np_
+    return out
 
 
 def _refused_is_one_line(name: str):
@@ -72,7 +144,9 @@ def _refused_is_one_line(name: str):
 
 
 @_refused_is_one_line(lambda a: "sim")
-def run_sim(scenario: Scenario, port: int, credentials=None) -> int:
+def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: float = 0.0) -> int:
+    """The simulator process; ``rejoin_timeout_s`` > 0: hold the clock that long for a lost
+    flight or ground process to be started again (0: a lost participant ends the run)."""
     with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
         missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
@@ -82,7 +156,8 @@ def run_sim(scenario: Scenario, port: int, credentials=None) -> int:
         node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
-        node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
+        node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
+                                        composition.PARTICIPANTS)
         bus.announce()
         try:
             while node.grant() is not None:
@@ -105,6 +180,16 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
+        # A run in progress (this process was restarted): re-live it from the recorder's
+        # history before announcing, so the simulator, which holds the clock, sees us back
+        # only once we can answer. At a fresh start the history has no grant.
+        from tools.runtime.credentials import HISTORY
+
+        for blob in bus.query(HISTORY.format(role=name), HISTORY_TIMEOUT_S):
+            done = node.restore(unpack_history(blob))
+            if done["grants"]:
+                _say(name, f"rejoining a run in progress: {done['grants']} grants, {done['inputs']} inputs and "
+                           f"{done['own']} own messages from the recorder; answering from grant {done['answered']}")
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
@@ -157,14 +242,20 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
     rec = Recorder(path, manifest, threaded=True)
     ended = threading.Event()
 
+    history = History()
+
     def on_payload(topic: str, payload: bytes) -> None:
         rec.on_payload(topic, payload)
+        history.add(topic, payload)
         if topic == topics.RUN_END:
             ended.set()
+
+    from tools.runtime.credentials import HISTORY
 
     with ZenohBus("recorder", "client", port, credentials) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
+        bus.serve(HISTORY.format(role="*"), history.answer)
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")

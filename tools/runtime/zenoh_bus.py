@@ -121,6 +121,27 @@ class ZenohBus:
 
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
 
+    # ---------------------------------------------------------------- queries
+    def serve(self, key_expr: str, answer: Callable[[str], bytes]) -> None:
+        """Answer zenoh queries on ``key_expr`` with ``answer(key)`` (a failure is reported, never raised)."""
+        def on_query(query) -> None:
+            key = str(query.key_expr)
+            try:
+                query.reply(query.key_expr, answer(key), congestion_control=zenoh.CongestionControl.BLOCK)
+            except Exception as exc:  # noqa: BLE001 - a transport callback never raises
+                print(f"epg {self.name}: query on {key} failed: {type(exc).__name__}: {exc}", file=sys.stderr,
+                      flush=True)
+
+        self._subs.append(self._session.declare_queryable(key_expr, on_query))
+
+    def query(self, key_expr: str, timeout_s: float) -> list[bytes]:
+        """The payloads of every reply to a query on ``key_expr`` (none if nobody answers)."""
+        out = []
+        for reply in self._session.get(key_expr, timeout=timeout_s):
+            if reply.ok is not None:
+                out.append(reply.ok.payload.to_bytes())
+        return out
+
     # ---------------------------------------------------------------- liveliness
     def announce(self) -> None:
         self._token = self._session.liveliness().declare_token(ALIVE.format(name=self.name))
