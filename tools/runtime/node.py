@@ -10,6 +10,13 @@ step ``k`` wait for grant ``k + 1``, whatever the transport's timing), sorted by
 ``(t_ns, topic, seq)``. A node waits until it has *received* every counted message
 before delivering: the counts turn "delivers every message stamped up to that time"
 into a check, and a missing message into a loud error instead of a silent difference.
+
+Bad input is refused, never fatal (behind the router's access control, which already keeps
+everyone but a topic's owner off it): a payload that does not decode or names an unknown
+topic, a seq received twice or implausibly far ahead, a message stamped after the grant
+that delivers it, a grant out of sequence, a run end that does not close the grants
+received, a time request for another grant or from another participant are counted and
+published as events (``epg/<node>/event``) at the node's next step, in simulated time.
 """
 from __future__ import annotations
 
@@ -81,7 +88,7 @@ class Anomalies:
                 self._overflow += 1
 
     def events(self, t_ns: int, source: str) -> list[EventMsg]:
-        """The queued anomalies as warning events stamped ``t_ns`` (and clears the queue)."""
+        """The queued anomalies as events stamped ``t_ns`` (and clears the queue)."""
         with self.lock:
             pending, overflow = self._pending, self._overflow
             self._pending, self._overflow = [], 0
