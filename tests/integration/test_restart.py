@@ -34,7 +34,7 @@ def _restarted_run(base, victim):
     exe = [sys.executable, "-m", "tools.cli"]
 
     def start(name, *extra):
-        cmd = exe + (["record", *common, "--out", str(base / "log.mcap")] if name == "recorder" else [name, *common])
+        cmd = exe + (["record", *common, "--out", str(base / "log.mcap"), "--history"] if name == "recorder" else [name, *common])
         return subprocess.Popen(cmd + list(extra), stderr=subprocess.PIPE, text=True, cwd=base)
 
     procs = {"sim": start("sim", "--rejoin-timeout", "120")}

@@ -55,7 +55,8 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
                 raise PeerDied(f"the {n} process is gone (its zenoh liveliness token disappeared)")
             if n not in gone_since:
                 gone_since[n] = now
-                _say(bus.name, f"the {n} process is gone: holding the clock up to {hold_s:.0f} s for it to restart")
+                _say(bus.name, f"the {n} process is gone: holding the clock up to {hold_s:.0f} s for it to restart "
+                               f"(it rebuilds itself from a recorder started with --history)")
                 inbox.anomalies.add("participant_gone", f"{n} lost its liveliness token; clock held up to "
                                     f"{hold_s:.0f} s")
             elif now - gone_since[n] > hold_s:
@@ -238,15 +239,19 @@ def who_sent_what(check: dict) -> str:
 
 
 @_refused_is_one_line(lambda a: "recorder")
-def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None) -> int:
+def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None,
+                 keep_history: bool = False) -> int:
+    """The recorder process; ``keep_history``: also keep in memory, and serve, what a
+    restarted flight or ground needs to rejoin (``epg record --history``)."""
     rec = Recorder(path, manifest, threaded=True)
     ended = threading.Event()
 
-    history = History()
+    history = History() if keep_history else None
 
     def on_payload(topic: str, payload: bytes) -> None:
         rec.on_payload(topic, payload)
-        history.add(topic, payload)
+        if history is not None:
+            history.add(topic, payload)
         if topic == topics.RUN_END:
             ended.set()
 
@@ -255,7 +260,8 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
     with ZenohBus("recorder", "client", port, credentials) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
-        bus.serve(HISTORY.format(role="*"), history.answer)
+        if history is not None:
+            bus.serve(HISTORY.format(role="*"), history.answer)
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
