@@ -6,6 +6,7 @@ never in any component's logic.
 """
 from __future__ import annotations
 
+import struct
 import sys
 import threading
 import time
@@ -15,11 +16,13 @@ from interfaces.scenario import Scenario
 from tools.runtime import composition
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.recorder import Recorder, describe_mismatch
-from tools.runtime.zenoh_bus import ZenohBus
+from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
+#: How long the recorder waits after RunEnd for the messages RunEnd counts (wall seconds).
+DRAIN_TIMEOUT_S = 60.0
 
 
 class PeerDied(RuntimeError):
@@ -30,13 +33,34 @@ def _say(name: str, text: str) -> None:
     print(f"epg {name}: {text}", file=sys.stderr, flush=True)
 
 
-def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float):
+def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float, hold_s: float = 0.0,
+                 restartable: tuple[str, ...] = ()):
+    """(wait, check) for a node over zenoh. ``check`` raises PeerDied when a watched process
+    is gone; a ``restartable`` one may be gone up to ``hold_s`` (the clock is held for it
+    meanwhile: nobody gets a grant), reported as events in the log."""
     cv = inbox.lock
+    gone_since: dict[str, float] = {}
 
     def check() -> None:
-        gone = [n for n in watch if n not in bus.alive()]
-        if gone:
-            raise PeerDied(f"the {gone[0]} process is gone (its zenoh liveliness token disappeared)")
+        alive = bus.alive()
+        now = time.monotonic()
+        for n in watch:
+            if n in alive:
+                if n in gone_since:
+                    away = now - gone_since.pop(n)
+                    _say(bus.name, f"the {n} process is back after {away:.1f} s: the run goes on")
+                    inbox.anomalies.add("participant_back", f"{n} rejoined after {away:.1f} s", severity="info")
+                continue
+            if n not in restartable or hold_s <= 0:
+                raise PeerDied(f"the {n} process is gone (its zenoh liveliness token disappeared)")
+            if n not in gone_since:
+                gone_since[n] = now
+                _say(bus.name, f"the {n} process is gone: holding the clock up to {hold_s:.0f} s for it to restart "
+                               f"(it rebuilds itself from a recorder started with --history)")
+                inbox.anomalies.add("participant_gone", f"{n} lost its liveliness token; clock held up to "
+                                    f"{hold_s:.0f} s")
+            elif now - gone_since[n] > hold_s:
+                raise PeerDied(f"the {n} process is gone and did not restart within {hold_s:.0f} s")
 
     def wait(predicate, what: str) -> None:
         deadline = time.monotonic() + timeout_s
@@ -48,15 +72,83 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
                 while not predicate():
                     if not cv.wait(0.25):  # timed out: is everybody still there?
                         check()
+                        if gone_since:
+                            deadline = time.monotonic() + timeout_s  # held: the step timeout restarts
                         if time.monotonic() > deadline:
                             raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {what()}")
+                if gone_since:
+                    check()  # whoever was held for answered: report them back
             finally:
                 inbox.watching = False
     return wait, check
 
 
-def run_sim(scenario: Scenario, port: int) -> int:
-    with ZenohBus("sim", "router", port) as bus:
+#: How long a starting participant waits for the recorder's answer about a run in progress.
+HISTORY_TIMEOUT_S = 30.0
+
+
+class History:
+    """The recorder's copy of what a restarted participant needs (tools.runtime.node restore):
+    every grant, the participant's inputs and what it published itself, in arrival order.
+
+    Memory: about the log's size without the truth (a 101-day run: ~300,000 fixes, ~80 MB).
+    """
+
+    def __init__(self) -> None:
+        from tools.runtime.credentials import consumed_topics, owner_of
+
+        self._owner_of = owner_of
+        self._wanted = {r: set(consumed_topics(r)) for r in composition.PARTICIPANTS}
+        self._items: list[tuple[str, bytes]] = []
+
+    def _for(self, role: str, topic: str) -> bool:
+        return topic in self._wanted[role] or self._owner_of(topic) == role
+
+    def add(self, topic: str, payload: bytes) -> None:
+        if any(self._for(r, topic) for r in self._wanted):
+            self._items.append((topic, payload))  # list.append is atomic: no lock in the callback
+
+    def answer(self, key: str) -> bytes:
+        role = key.rsplit("/", 1)[-1]
+        if role not in self._wanted:
+            return b""
+        n = len(self._items)
+        return pack_history([(t, p) for t, p in self._items[:n] if self._for(role, t)])
+
+
+def pack_history(items: list[tuple[str, bytes]]) -> bytes:
+    return b"".join(struct.pack(">HI", len(t.encode()), len(p)) + t.encode() + p for t, p in items)
+
+
+def unpack_history(blob: bytes) -> list[tuple[str, bytes]]:
+    out, i = [], 0
+    while i + 6 <= len(blob):
+        nt, np_ = struct.unpack_from(">HI", blob, i)
+        i += 6
+        out.append((blob[i:i + nt].decode(), blob[i + nt:i + nt + np_]))
+        i += nt + np_
+    return out
+
+
+def _refused_is_one_line(name: str):
+    """A session that cannot open (no router, credentials refused): one line, exit 1."""
+    def wrap(fn):
+        def run(*args, **kwargs) -> int:
+            try:
+                return fn(*args, **kwargs)
+            except BusRefused as exc:
+                _say(name(args), f"{exc} (no router there, or it refused this process's bus credentials)")
+                return 1
+        run.__doc__, run.__name__ = fn.__doc__, fn.__name__
+        return run
+    return wrap
+
+
+@_refused_is_one_line(lambda a: "sim")
+def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: float = 0.0) -> int:
+    """The simulator process; ``rejoin_timeout_s`` > 0: hold the clock that long for a lost
+    flight or ground process to be started again (0: a lost participant ends the run)."""
+    with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
         missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
         if missing:
@@ -65,7 +157,8 @@ def run_sim(scenario: Scenario, port: int) -> int:
         node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
-        node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
+        node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
+                                        composition.PARTICIPANTS)
         bus.announce()
         try:
             while node.grant() is not None:
@@ -82,11 +175,22 @@ def run_sim(scenario: Scenario, port: int) -> int:
         return 0
 
 
-def run_participant(name: str, scenario: Scenario, port: int) -> int:
-    with ZenohBus(name, "client", port) as bus:
+@_refused_is_one_line(lambda a: a[0])
+def run_participant(name: str, scenario: Scenario, port: int, credentials=None) -> int:
+    with ZenohBus(name, "client", port, credentials) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
+        # A run in progress (this process was restarted): re-live it from the recorder's
+        # history before announcing, so the simulator, which holds the clock, sees us back
+        # only once we can answer. At a fresh start the history has no grant.
+        from tools.runtime.credentials import HISTORY
+
+        for blob in bus.query(HISTORY.format(role=name), HISTORY_TIMEOUT_S):
+            done = node.restore(unpack_history(blob))
+            if done["grants"]:
+                _say(name, f"rejoining a run in progress: {done['grants']} grants, {done['inputs']} inputs and "
+                           f"{done['own']} own messages from the recorder; answering from grant {done['answered']}")
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
@@ -112,18 +216,52 @@ def run_participant(name: str, scenario: Scenario, port: int) -> int:
         return 0
 
 
-def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str]) -> int:
+def _still_missing(rec: Recorder) -> bool:
+    """Some topic has fewer messages in the log than RunEnd says were published."""
+    end = rec.run_end
+    if end is None:
+        return True
+    counts = dict(rec.writer.counts)
+    return any(counts.get(t, 0) < n for t, n in end.published.items())
+
+
+def who_sent_what(check: dict) -> str:
+    """The count check's differences, each with its publisher (the topic's owner: the router
+    lets no one else publish there)."""
+    from tools.runtime.credentials import owner_of
+
+    if check["run_end_status"] == "missing" or not check["differences"]:
+        return describe_mismatch(check)
+    parts = [f"{owner_of(t)} published {d['published']} on {t}, the log has {d['recorded']}"
+             for t, d in check["differences"].items()]
+    parts += check["sequence_gaps"]
+    return "; ".join(parts[:6]) + (" ..." if len(parts) > 6 else "")
+
+
+@_refused_is_one_line(lambda a: "recorder")
+def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None,
+                 keep_history: bool = False) -> int:
+    """The recorder process; ``keep_history``: also keep in memory, and serve, what a
+    restarted flight or ground needs to rejoin (``epg record --history``)."""
     rec = Recorder(path, manifest, threaded=True)
     ended = threading.Event()
 
+    history = History() if keep_history else None
+
     def on_payload(topic: str, payload: bytes) -> None:
         rec.on_payload(topic, payload)
+        if history is not None:
+            history.add(topic, payload)
         if topic == topics.RUN_END:
             ended.set()
 
-    with ZenohBus("recorder", "client", port) as bus:
+    from tools.runtime.credentials import HISTORY
+
+    with ZenohBus("recorder", "client", port, credentials) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
+        if history is not None:
+            bus.serve(HISTORY.format(role="*"), history.answer)
         bus.announce()
         if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
             _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
@@ -136,14 +274,16 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
                     _say("recorder", "the sim process is gone before the end of the run")
                     rec.close()
                     return 1
-        # Everything published before RunEnd must be in the queue now (FIFO per link);
-        # wait for the writer to catch up, then check the counts.
-        deadline = time.monotonic() + 60
-        while rec.pending() and time.monotonic() < deadline:
+        # RunEnd carries every publisher's totals, but only the simulator's own messages are
+        # ordered before it on this link: a participant's last messages, forwarded by the
+        # router, may arrive after it (the router can hand them to the simulator first, which
+        # then ends the run). So wait until the log holds the announced totals (or a bound).
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        while (rec.pending() or _still_missing(rec)) and time.monotonic() < deadline:
             time.sleep(0.02)
     check = rec.close()
     if not check["ok"]:
-        _say("recorder", f"MESSAGES LOST OR DUPLICATED: {describe_mismatch(check)}")
+        _say("recorder", f"MESSAGES LOST OR DUPLICATED: {who_sent_what(check)}")
         return 1
     if check["run_end_status"] != "completed":
         _say("recorder", f"run {check['run_end_status']}: {check['run_end_reason']}")

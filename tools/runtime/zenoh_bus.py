@@ -1,13 +1,24 @@
 """The zenoh transport: the Bus protocol over an Eclipse Zenoh session (the only zenoh import).
 
 Topology: the simulator's session is a router listening on tcp/127.0.0.1:PORT; every other
-process is a client connecting to it (a client's connect timeout of -1 blocks until the
-router is up: a natural start barrier). Multicast and gossip scouting are off and the
-endpoint is pinned to loopback, so parallel runs never find each other. Publications are
-RELIABLE with congestion control BLOCK (DROP, zenoh's default, loses messages under load),
-and the time a blocked put may wait before the link is closed is raised far above
-anything this system produces: the recorder only enqueues in its callback, so it never
-holds a put back for long.
+process is a client connecting to it (a client waits up to CONNECT_TIMEOUT_S until the
+router is up: a natural start barrier). With credentials (tools/runtime/credentials.py)
+the router authenticates each client and lets it put only on the topics it owns.
+Multicast and gossip scouting are off and the endpoint is pinned to loopback, so parallel
+runs never find each other. Publications are RELIABLE (zenoh's default) with congestion
+control BLOCK (DROP, zenoh's default, loses messages under load), and the time a blocked
+put may wait before the link is closed is raised far above anything this system
+produces: the recorder only enqueues in its callback, so it never holds a put back long.
+
+No writer-side filtering: every message goes out through ``Session.put``, never through a
+declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
+which routes it by the subscriptions it knows; a declared publisher instead filters its
+writes by what it has heard of matching subscribers, and a publisher declared just before
+its first put dropped that sample under load (``epg/flight/burn_plan`` seq 0 was lost that
+way). Sending through the router is sound here because every process declares its
+subscriptions before its liveliness token on the same link (declarations are FIFO), and
+the simulator starts the run only once it has seen every token: by then the router knows
+every subscriber. ``epg bench stress`` measures it.
 
 Liveliness: each process declares ``epg/alive/<name>``; a process that dies loses its
 token at once, which the others see and report by name.
@@ -15,6 +26,7 @@ token at once, which the others see and report by name.
 from __future__ import annotations
 
 import json
+import sys
 import threading
 from typing import Callable
 
@@ -23,10 +35,17 @@ import zenoh
 from interfaces.bus import Callback
 from interfaces.topics import ALIVE
 
+#: A client waits this long for its router (started in any order), or for the router to
+#: accept its credentials: a refused client fails after it, naming the port and its name.
+CONNECT_TIMEOUT_S = 120.0
 BLOCK_WAIT_BEFORE_CLOSE_US = 600_000_000  # 10 min: a put is never dropped by a closing link in practice
 
 
-def make_config(mode: str, port: int) -> zenoh.Config:
+def make_config(mode: str, port: int, credentials=None, role: str | None = None,
+                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> zenoh.Config:
+    """Router or client on loopback ``port``; with ``credentials`` (tools.runtime.credentials),
+    a router authenticates its clients and applies the access-control list, and a client
+    logs in as ``role``."""
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     endpoint = [f"tcp/127.0.0.1:{int(port)}"]
@@ -34,22 +53,42 @@ def make_config(mode: str, port: int) -> zenoh.Config:
         conf.insert_json5("listen/endpoints", json.dumps(endpoint))
     else:
         conf.insert_json5("connect/endpoints", json.dumps(endpoint))
-        conf.insert_json5("connect/timeout_ms", "-1")
+        conf.insert_json5("connect/timeout_ms", str(int(connect_timeout_s * 1000)))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
                       str(BLOCK_WAIT_BEFORE_CLOSE_US))
+    if credentials is not None:
+        from tools.runtime import credentials as cred
+
+        if mode == "router":
+            cred.secure_router(conf, credentials)
+        else:
+            cred.secure_client(conf, credentials, role)
     return conf
+
+
+class BusRefused(RuntimeError):
+    """The session could not open: no router, or the router refused our credentials."""
 
 
 class ZenohBus:
     """Bus over one zenoh session. Use as a context manager: sessions must be closed."""
 
-    def __init__(self, name: str, mode: str, port: int) -> None:
+    def __init__(self, name: str, mode: str, port: int, credentials=None,
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+        """``credentials``: the run's bus credentials (None: an open bus, for benchmarks); a
+        client logs in with the role its name implies (a component's own, else observer)."""
+        from tools.runtime.credentials import role_of
+
         self.name = name
-        self._session = zenoh.open(make_config(mode, port))
-        self._pubs: dict[str, zenoh.Publisher] = {}
+        try:
+            self._session = zenoh.open(make_config(mode, port, credentials, role_of(name), connect_timeout_s))
+        except zenoh.ZError as exc:
+            raise BusRefused(f"cannot open a zenoh {mode} session on port {port} as {name!r}: "
+                             f"{str(exc).split(' at ')[0]}") from None
         self._subs: list = []
+        self.callback_errors: dict[str, int] = {}
         self._token = None
         self._alive: set[str] = set()
         self._alive_cv = threading.Condition()
@@ -63,17 +102,45 @@ class ZenohBus:
         self.close()
 
     def publish(self, topic: str, payload: bytes) -> None:
-        pub = self._pubs.get(topic)
-        if pub is None:
-            pub = self._pubs[topic] = self._session.declare_publisher(
-                topic, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE)
-        pub.put(payload)
+        self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
-            callback(str(sample.key_expr), sample.payload.to_bytes())
+            # A transport callback never raises (zenoh would only log it, and a dead
+            # callback loses everything after): the nodes refuse bad input themselves,
+            # this is the last guard, counted and reported once per topic.
+            topic = str(sample.key_expr)
+            try:
+                callback(topic, sample.payload.to_bytes())
+            except Exception as exc:  # noqa: BLE001
+                n = self.callback_errors.get(topic, 0) + 1
+                self.callback_errors[topic] = n
+                if n == 1:
+                    print(f"epg {self.name}: a message on {topic} raised {type(exc).__name__}: {exc} "
+                          f"(dropped; further ones on this topic are counted)", file=sys.stderr, flush=True)
 
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
+
+    # ---------------------------------------------------------------- queries
+    def serve(self, key_expr: str, answer: Callable[[str], bytes]) -> None:
+        """Answer zenoh queries on ``key_expr`` with ``answer(key)`` (a failure is reported, never raised)."""
+        def on_query(query) -> None:
+            key = str(query.key_expr)
+            try:
+                query.reply(query.key_expr, answer(key), congestion_control=zenoh.CongestionControl.BLOCK)
+            except Exception as exc:  # noqa: BLE001 - a transport callback never raises
+                print(f"epg {self.name}: query on {key} failed: {type(exc).__name__}: {exc}", file=sys.stderr,
+                      flush=True)
+
+        self._subs.append(self._session.declare_queryable(key_expr, on_query))
+
+    def query(self, key_expr: str, timeout_s: float) -> list[bytes]:
+        """The payloads of every reply to a query on ``key_expr`` (none if nobody answers)."""
+        out = []
+        for reply in self._session.get(key_expr, timeout=timeout_s):
+            if reply.ok is not None:
+                out.append(reply.ok.payload.to_bytes())
+        return out
 
     # ---------------------------------------------------------------- liveliness
     def announce(self) -> None:
@@ -116,7 +183,5 @@ class ZenohBus:
             self._alive_sub.undeclare()
         if self._token is not None:
             self._token.undeclare()
-        for p in self._pubs.values():
-            p.undeclare()
         self._session.close()
         self._session = None
