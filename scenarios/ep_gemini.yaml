@@ -98,7 +98,7 @@ flight:
   approach_distance_km: 50.0
   charging_orbits: 1.0          # at least one full orbit of charging between firings
   stale_data_limit_min: 700.0   # several missed uplinks -> stop firing
-  guidance:                     # flight/controller.py GUIDANCE_DEFAULTS documents each key
+  guidance:                     # flight/guidance/config.py GuidanceConfig documents each key
     raan_phase_days: 30.0       # coast at the RAAN hold level (longer: less dV, longer RPO)
     max_hold_offset_km: 20.0
     approach_reserve_km: 25.0   # along-track offset the RAAN phase aims at

@@ -9,6 +9,11 @@ reversed firing). Each firing is placed in orbit to help the e-vector (double du
 """
 from __future__ import annotations
 
+import enum
+import math
+
+from flight.blocks import raan_cor
+from flight.blocks.common import BurnIntent, along_track_step
 from flight.targets import Relative
 
 
@@ -20,6 +25,16 @@ def da_goal_m(rel: Relative, da_hold_m: float, y_goal_m: float, horizon_s: float
         return da_hold_m
     off = err / (slope_1_s * horizon_s)
     return da_hold_m + max(-max_offset_m, min(max_offset_m, off))
+
+
+class TransferState(enum.Enum):
+    """Where an along-track transfer is: sizing, first series, coast, reversed series, finished."""
+
+    START = "start"
+    SERIES = "series"
+    HOLD = "hold"
+    REVERSE = "reverse"
+    DONE = "done"
 
 
 class AlongTrackTransfer:
@@ -41,7 +56,7 @@ class AlongTrackTransfer:
         self.horizon_s = horizon_s
         self.max_offset_m = max_offset_m
         self.min_first_da_m = min_first_da_m
-        self.state = "start"
+        self.state = TransferState.START
         self.hold_da_m = 0.0
         self.raise_ns: int | None = None
         #: planned end of the transfer (updated once the reversed series is timed)
@@ -49,35 +64,30 @@ class AlongTrackTransfer:
 
     @property
     def done(self) -> bool:
-        return self.state == "done"
+        return self.state is TransferState.DONE
 
     def step(self, rel: Relative, now_ns: int, da_final_m: float, e_need: tuple[float, float], accel_m_s2: float,
              n_rad_s: float, max_s: float, min_s: float, min_s_final: float, charging_orbits: float,
-             slope_1_s: float):
+             slope_1_s: float) -> tuple[BurnIntent | None, int | None]:
         """``(intent or None, wake-up hint ns or None)`` for the next firing."""
-        import math
-
-        from flight.blocks import raan_cor
-        from flight.blocks.common import along_track_step
-
         period_ns = int(2 * math.pi / n_rad_s * 1e9)
-        if self.state == "start":
+        if self.state is TransferState.START:
             self.hold_da_m = raan_cor.hold_level_m(rel, self.y_goal_m, self.horizon_s, slope_1_s, self.max_offset_m)
             need = self.hold_da_m - rel.da_m
             if abs(need) < self.min_first_da_m:
                 sgn = math.copysign(1.0, need) if need else (-1.0 if rel.along_track_m < self.y_goal_m else 1.0)
                 self.hold_da_m = rel.da_m + sgn * self.min_first_da_m
-            self.state = "series"
+            self.state = TransferState.SERIES
             self.end_plan_ns = now_ns + int(self.horizon_s * 1e9)
-        if self.state == "series":
+        if self.state is TransferState.SERIES:
             tol = max(2.0 * accel_m_s2 * min_s_final / n_rad_s, 0.1 * abs(self.hold_da_m - da_final_m))
             if abs(self.hold_da_m - rel.da_m) > tol:
                 it = along_track_step(self.block, self.hold_da_m, rel.da_m, e_need, accel_m_s2, n_rad_s, max_s, min_s,
                                       note=f"series to hold Delta a {self.hold_da_m:+.0f} m")
                 if it is not None:
                     return it, None
-            self.state = "hold"
-        if self.state == "hold":
+            self.state = TransferState.HOLD
+        if self.state is TransferState.HOLD:
             per_burn = 2.0 * accel_m_s2 * max_s / n_rad_s
             cycle_s = (charging_orbits + 1.0) * period_ns * 1e-9 + max_s
             t_r = raan_cor.raise_start_ns(rel, now_ns, self.y_goal_m, da_final_m, per_burn, cycle_s, slope_1_s)
@@ -86,16 +96,16 @@ class AlongTrackTransfer:
             self.end_plan_ns = t_r + int(cycle_s * 1e9) * n_rev
             if now_ns < t_r - period_ns:
                 return None, t_r - period_ns
-            self.state = "reverse"
+            self.state = TransferState.REVERSE
             it = along_track_step(self.block, da_final_m, rel.da_m, e_need, accel_m_s2, n_rad_s, max_s, min_s_final,
                                   note="reversed series", not_before_ns=t_r - period_ns // 2)
             if it is None:
-                self.state = "done"
+                self.state = TransferState.DONE
             return it, None
-        if self.state == "reverse":
+        if self.state is TransferState.REVERSE:
             it = along_track_step(self.block, da_final_m, rel.da_m, e_need, accel_m_s2, n_rad_s, max_s, min_s_final,
                                   note="reversed series")
             if it is None:
-                self.state = "done"
+                self.state = TransferState.DONE
             return it, None
         return None, None

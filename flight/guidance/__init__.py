@@ -1,0 +1,1 @@
+"""Guidance, one object per firing phase behind one interface (see base.py)."""

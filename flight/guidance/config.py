@@ -1,0 +1,133 @@
+"""Typed guidance settings (scenario ``flight.guidance``) and the constants derived from them.
+
+:class:`GuidanceConfig` is frozen: its field names are exactly the scenario keys, its
+defaults the values the flight software flies without a ``guidance`` section. The
+controller builds it in one place (``FlightController.__init__``) from whatever source the
+scenario offers (today the raw mapping, later the typed scenario). Derived quantities in SI
+units (seconds, metres, radians, nanoseconds) are properties, so every phase converts the
+same way.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from interfaces.timeutil import NS_PER_S
+
+#: One day (s, ns): the scenario gives phase horizons in days.
+DAY_S = 86400.0
+DAY_NS = 86_400 * NS_PER_S
+
+
+class ECorMode(enum.Enum):
+    """How e_cor changes the relative e-vector (``flight.blocks.e_cor``)."""
+
+    PAIR = "pair"     # +S at u and -S at u + 180 deg: the optimum, no net Delta a
+    PAPER = "paper"   # the paper's operations: t_e at the apse and two t_e/2 compensations
+
+
+@dataclass(frozen=True, slots=True)
+class GuidanceConfig:
+    """Guidance settings (units in the names; km and days as in the scenario file)."""
+
+    raan_phase_days: float = 30.0       # planned duration of the RAAN phase (coast at the hold level)
+    max_hold_offset_km: float = 20.0    # |Delta a hold| limit
+    approach_reserve_km: float = 25.0   # along-track offset the RAAN phase aims at (behind/ahead)
+    approach_days: float = 2.0          # horizon of u_cor when the offset must still be closed
+    centring_days: float = 1.0          # horizon for centring the ellipse in the setup phase
+    setup_lead_days: float = 1.5        # expected time from RAAN end to circumnavigation (e-vector aim)
+    setup_days: float = 1.0             # expected ellipse-setup duration: the e-vector aim is for its end
+    e_cor_mode: ECorMode = ECorMode.PAIR
+    double_duty: bool = True            # place along-track firings to build the e-vector (False: as the paper)
+    fix_raan_in_i_cor: bool = True      # i_cor also nulls the residual Delta Omega (i-vector aim)
+    min_burn_s: int = 2                 # shorter corrections are not worth a firing
+    da_tol_m: float = 6.0               # Delta a tolerance at the end of approach / setup
+    i_tol_deg: float = 0.0015           # |i-vector error| tolerance
+    e_tol: float = 4.0e-5               # |e-vector error| tolerance
+    centre_tol_km: float = 1.5          # ellipse centre along-track tolerance
+    planning_lead_s: float = 300.0      # plan a firing this long before it may start
+    telemetry_interval_s: float = 1800.0
+
+    @classmethod
+    def from_mapping(cls, raw: Mapping[str, Any] | None) -> "GuidanceConfig":
+        """Settings from the scenario's ``flight.guidance`` mapping (None or missing keys: defaults).
+
+        Raises ValueError (one line) for an unknown key or a value of the wrong kind.
+        """
+        raw = dict(raw or {})
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(raw) - set(known))
+        if unknown:
+            raise ValueError(f"flight.guidance: unknown key(s) {', '.join(unknown)}")
+        kw: dict[str, Any] = {}
+        for name, value in raw.items():
+            default = known[name].default
+            try:
+                if isinstance(default, ECorMode):
+                    kw[name] = value if isinstance(value, ECorMode) else ECorMode(value)
+                elif isinstance(default, bool):
+                    if not isinstance(value, bool):
+                        raise TypeError("expected true or false")
+                    kw[name] = value
+                elif isinstance(default, int):
+                    if isinstance(value, bool) or int(value) != value:
+                        raise TypeError("expected an integer")
+                    kw[name] = int(value)
+                else:
+                    if isinstance(value, bool):
+                        raise TypeError("expected a number")
+                    kw[name] = float(value)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"flight.guidance.{name}: {value!r}: {exc}") from None
+        return cls(**kw)
+
+    # ------------------------------------------------------------------ SI views
+    @property
+    def raan_phase_s(self) -> float:
+        return self.raan_phase_days * DAY_S
+
+    @property
+    def max_hold_offset_m(self) -> float:
+        return self.max_hold_offset_km * 1e3
+
+    @property
+    def approach_reserve_m(self) -> float:
+        return self.approach_reserve_km * 1e3
+
+    @property
+    def approach_s(self) -> float:
+        return self.approach_days * DAY_S
+
+    @property
+    def centring_s(self) -> float:
+        return self.centring_days * DAY_S
+
+    @property
+    def setup_lead_s(self) -> float:
+        return self.setup_lead_days * DAY_S
+
+    @property
+    def setup_lead_ns(self) -> int:
+        return int(self.setup_lead_days * DAY_NS)
+
+    @property
+    def setup_ns(self) -> int:
+        return int(self.setup_days * DAY_NS)
+
+    @property
+    def i_tol_rad(self) -> float:
+        return math.radians(self.i_tol_deg)
+
+    @property
+    def centre_tol_m(self) -> float:
+        return self.centre_tol_km * 1e3
+
+    @property
+    def planning_lead_ns(self) -> int:
+        return int(self.planning_lead_s * NS_PER_S)
+
+    @property
+    def telemetry_interval_ns(self) -> int:
+        return int(self.telemetry_interval_s * NS_PER_S)

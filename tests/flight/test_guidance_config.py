@@ -1,0 +1,40 @@
+"""Typed guidance settings: one field per scenario key, defaults, SI views, bad input."""
+import math
+
+import pytest
+
+from flight.guidance.config import DAY_NS, ECorMode, GuidanceConfig
+from interfaces.scenario import MISSION_SCHEMA, default_path, load
+
+
+def test_fields_are_exactly_the_scenario_schema_keys():
+    schema_keys = {k.rstrip("?") for k in MISSION_SCHEMA["flight"]["guidance?"]}
+    assert set(GuidanceConfig.__dataclass_fields__) == schema_keys
+
+
+def test_none_and_empty_give_the_defaults_and_the_default_scenario_parses():
+    assert GuidanceConfig.from_mapping(None) == GuidanceConfig() == GuidanceConfig.from_mapping({})
+    cfg = GuidanceConfig.from_mapping(load(default_path()).data["flight"]["guidance"])
+    assert cfg.e_cor_mode is ECorMode.PAIR and cfg.double_duty is True and isinstance(cfg.min_burn_s, int)
+
+
+def test_values_are_converted_and_si_views_follow_the_units_in_the_names():
+    cfg = GuidanceConfig.from_mapping({"e_cor_mode": "paper", "raan_phase_days": 30, "i_tol_deg": 0.0015,
+                                       "setup_lead_days": 1.5, "approach_reserve_km": 25})
+    assert cfg.e_cor_mode is ECorMode.PAPER
+    assert cfg.raan_phase_s == 30 * 86400.0 and cfg.approach_reserve_m == 25_000.0
+    assert cfg.i_tol_rad == pytest.approx(0.0015 * math.pi / 180.0, rel=1e-15)
+    assert cfg.setup_lead_ns == 3 * DAY_NS // 2
+
+
+@pytest.mark.parametrize("raw", [{"no_such_key": 1}, {"e_cor_mode": "triple"}, {"double_duty": "yes"},
+                                 {"min_burn_s": 2.5}, {"da_tol_m": "six"}])
+def test_bad_input_is_one_line_value_error(raw):
+    with pytest.raises(ValueError) as exc:
+        GuidanceConfig.from_mapping(raw)
+    assert "\n" not in str(exc.value) and "flight.guidance" in str(exc.value)
+
+
+def test_config_is_frozen():
+    with pytest.raises(AttributeError):
+        GuidanceConfig().da_tol_m = 1.0
