@@ -14,7 +14,9 @@ onboard mean elements, one firing at a time) is one object per firing phase in
   along-track offset below ``approach_distance_km`` and Delta a to its drift-free value;
 - *ellipse_setup* (:class:`~flight.guidance.setup.EllipseSetupGuidance`): i_cor, then e_cor
   with the along-track centring folded into the Delta a goal;
-- *circumnavigation*: no firing.
+- *circumnavigation*: no firing, or with ``flight.keeping`` the
+  :class:`~flight.guidance.keeping.KeepingGuidance` (e/i deadband by i-vector resets, centre
+  and Delta a trims, collision-risk guard).
 
 All rules (one axis, <= 15 min, one orbit of charging, battery) are checked by
 :class:`flight.scheduler.FiringScheduler` before a command leaves. Time is only the
@@ -34,7 +36,8 @@ from flight.blocks import i_cor
 from flight.blocks.common import BurnIntent
 from flight.guidance.approach import ApproachGuidance
 from flight.guidance.base import DoneCheck, GuidanceContext, PhaseGuidance
-from flight.guidance.config import DAY_S, GuidanceConfig
+from flight.guidance.config import DAY_S, GuidanceConfig, KeepingConfig
+from flight.guidance.keeping import KeepingGuidance
 from flight.guidance.raan import RaanGuidance
 from flight.guidance.setup import EllipseSetupGuidance
 from flight.onboard_state import OnboardState
@@ -81,6 +84,7 @@ class FlightController:
         ch = scenario_data["chaser"]
         #: the one place the guidance settings are built (the typed scenario can replace the source)
         self.cfg = GuidanceConfig.from_mapping(f.get("guidance"))
+        self.keeping = KeepingConfig.from_mapping(f.get("keeping"))
         self.desired = Desired.from_scenario(f)
         self.epoch_ns = iso_to_ns(scenario_data["scenario"]["epoch_utc"])
         self.commissioning_s = f["commissioning_days"] * DAY_S
@@ -112,7 +116,8 @@ class FlightController:
         self.nav = OnboardState(self.stale_limit_s, self.epoch_ns, self.data["gnss"]["rate_s"])
         self.battery = Battery(self.bparams, t_ns)
         self.sched = FiringScheduler(self.max_firing_s, self.charging_orbits, self.bparams.min_soc)
-        self.machine = PhaseMachine(t_ns)
+        self.machine = PhaseMachine(t_ns, firing_phases=phases.KEEPING_FIRING_PHASES if self.keeping.enabled
+                                    else phases.FIRING_PHASES)
         self.ctx = GuidanceContext(self.nav, self.desired, self.cfg, self.max_firing_s, self.charging_orbits,
                                    self.approach_distance_m, self._accel)
         #: the current phase's guidance (None while no firing phase runs)
@@ -270,7 +275,8 @@ class FlightController:
             self.fix_reported = False
         stale = self.nav.stale(t_ns)
         due = self.nav.have_elements or (t_ns - self.separation_ns) * 1e-9 >= self.commissioning_s
-        if stale and due and not self.stale_reported and self.machine.phase is not Phase.CIRCUMNAVIGATION:
+        watched = self.machine.phase is not Phase.CIRCUMNAVIGATION or self.machine.may_fire
+        if stale and due and not self.stale_reported and watched:
             age = self.nav.data_age_s(t_ns)
             out.append(EventMsg(t_ns, "flight", "warning", "firing_inhibited_stale_data",
                                 f"uplinked elements {'missing' if math.isinf(age) else f'{age / 60:.0f} min old'} "
@@ -299,6 +305,8 @@ class FlightController:
             return ApproachGuidance(self.ctx)
         if phase is Phase.ELLIPSE_SETUP:
             return EllipseSetupGuidance(self.ctx, t_ns)
+        if phase is Phase.CIRCUMNAVIGATION and self.keeping.enabled:
+            return KeepingGuidance(self.ctx, self.keeping, t_ns)
         return None
 
     def _go(self, to: Phase, t_ns: int, reason: str, out: list, guidance: PhaseGuidance | None = None) -> None:
@@ -332,6 +340,7 @@ class FlightController:
             return None
         rel = self._rel(t_ns)
         it = g.intent(rel, t_ns)
+        out.extend(g.drain_events())
         if g.done_check is DoneCheck.AFTER_PLANNING:
             why = g.done(rel, t_ns)
             if why:

@@ -28,15 +28,18 @@ EDGES = {
     Phase.CIRCUMNAVIGATION: (),
 }
 
-#: Phases in which the thruster may fire.
+#: Phases in which the thruster may fire (circumnavigation too when ellipse keeping is on).
 FIRING_PHASES = frozenset({Phase.RAAN, Phase.APPROACH, Phase.ELLIPSE_SETUP})
+KEEPING_FIRING_PHASES = FIRING_PHASES | {Phase.CIRCUMNAVIGATION}
 
 
 class PhaseMachine:
     """Current phase, when it started, and the transition log."""
 
-    def __init__(self, t_ns: int, phase: Phase = Phase.COMMISSIONING) -> None:
+    def __init__(self, t_ns: int, phase: Phase = Phase.COMMISSIONING,
+                 firing_phases: frozenset[Phase] = FIRING_PHASES) -> None:
         self.phase = phase
+        self.firing_phases = firing_phases
         self.since_ns = t_ns
         self.history: list[tuple[int, Phase, str]] = [(t_ns, phase, "start")]
 
@@ -51,7 +54,7 @@ class PhaseMachine:
 
     @property
     def may_fire(self) -> bool:
-        return self.phase in FIRING_PHASES
+        return self.phase in self.firing_phases
 
 
 def commissioning_done(t_ns: int, separation_ns: int, commissioning_s: float, have_fresh_data: bool) -> str | None:

@@ -136,6 +136,13 @@ MISSION_SCHEMA = {
             "planning_lead_s": num(0.0, 3600.0, optional=True),
             "telemetry_interval_s": num(60.0, 86400.0, optional=True),
         },
+        "keeping?": {    # flight/guidance/config.py KeepingConfig: absent/null/enabled false = no keeping
+            "enabled": BOOL, "min_rw_separation_km": num(0.0, optional=True),
+            "deadband_margin_deg": num(0.0, 45.0, optional=True), "centre_tol_km": num(0.0, lo_open=True, optional=True),
+            "da_tol_m": num(0.0, lo_open=True, optional=True), "guard_min_range_km": num(0.0, optional=True),
+            "guard_horizon_days": num(0.0, 10.0, lo_open=True, optional=True),
+            "avoid_drift_km_per_day": num(0.0, lo_open=True, optional=True),
+        },
     },
 }
 

@@ -116,3 +116,12 @@ flight:
     centre_tol_km: 1.5
     planning_lead_s: 300.0
     telemetry_interval_s: 1800.0
+  keeping:                      # ellipse keeping in circumnavigation (flight/guidance/keeping.py); enabled: false = none
+    enabled: true
+    min_rw_separation_km: 1.5   # e/i deadband sized so the mean radial-cross-track separation stays above this
+    deadband_margin_deg: 5.0    # turn the i-vector this far inside the deadband (a reset takes hours)
+    centre_tol_km: 1.0          # along-track centre kept within this
+    da_tol_m: 4.0               # Delta a trim tolerance
+    guard_min_range_km: 0.5     # collision-risk guard: predicted range below this within the horizon
+    guard_horizon_days: 1.0
+    avoid_drift_km_per_day: 2.0 # avoidance: along-track drift away from the target

@@ -29,7 +29,17 @@ def step(rel: Relative, desired: Desired, accel_m_s2: float, n_rad_s: float, max
 
     None inside the deadband ``|error| <= tol_rad`` or if the firing would be shorter than ``min_s``.
     """
-    nx, ny = i_vector_error(rel, desired, fix_raan)
+    return toward(rel, i_vector_error(rel, desired, fix_raan), accel_m_s2, n_rad_s, max_s, min_s,
+                  prefer_descending, tol_rad)
+
+
+def toward(rel: Relative, need: tuple[float, float], accel_m_s2: float, n_rad_s: float, max_s: float, min_s: float,
+           prefer_descending: bool = False, tol_rad: float = 0.0, block: str = "i_cor") -> BurnIntent | None:
+    """One cross-track firing changing the relative i-vector by ``need`` (rad), at most ``max_s``.
+
+    None inside the deadband ``|need| <= tol_rad`` or if the firing would be shorter than ``min_s``.
+    """
+    nx, ny = need
     mag = math.hypot(nx, ny)
     if mag <= tol_rad:
         return None
@@ -43,5 +53,5 @@ def step(rel: Relative, desired: Desired, accel_m_s2: float, n_rad_s: float, max
     phase = math.atan2(ny, nx)
     sign = -1 if prefer_descending else 1
     u_c = (phase if sign > 0 else phase + math.pi) % TWO_PI
-    return BurnIntent("i_cor", "W", sign, dur, u_c, None,
+    return BurnIntent(block, "W", sign, dur, u_c, None,
                       f"i-vector error ({math.degrees(nx):+.5f}, {math.degrees(ny):+.5f}) deg")

@@ -98,6 +98,12 @@ class PhaseGuidance:
         self.ctx = ctx
         #: earliest useful planning time the last transfer step asked for (ns), or None
         self.wake_hint_ns: int | None = None
+        #: events raised while planning (the controller sends them)
+        self.events: list = []
+
+    def drain_events(self) -> list:
+        out, self.events = self.events, []
+        return out
 
     def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
         raise NotImplementedError

@@ -131,3 +131,65 @@ class GuidanceConfig:
     @property
     def telemetry_interval_ns(self) -> int:
         return int(self.telemetry_interval_s * NS_PER_S)
+
+
+@dataclass(frozen=True, slots=True)
+class KeepingConfig:
+    """Ellipse keeping and collision-risk guard settings (scenario ``flight.keeping``).
+
+    Absent, null or ``enabled: false``: no firing in circumnavigation (the paper's plan).
+    """
+
+    enabled: bool = False
+    min_rw_separation_km: float = 1.5     # e/i deadband: the mean radial-cross-track separation floor
+    deadband_margin_deg: float = 5.0      # start the i-vector reset this far inside the deadband
+    centre_tol_km: float = 1.0            # along-track centre of the ellipse kept within this
+    da_tol_m: float = 2.0                 # Delta a trim tolerance (10 m of error drift 1.4 km/day)
+    guard_min_range_km: float = 0.5       # collision-risk guard: predicted range threshold
+    guard_horizon_days: float = 1.0       # ... over this horizon
+    avoid_drift_km_per_day: float = 2.0   # avoidance: along-track drift away from the target
+
+    @classmethod
+    def from_mapping(cls, raw: Mapping[str, Any] | None) -> "KeepingConfig":
+        """Settings from ``flight.keeping`` (None: disabled). ValueError (one line) on bad input."""
+        raw = dict(raw or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(raw) - known)
+        if unknown:
+            raise ValueError(f"flight.keeping: unknown key(s) {', '.join(unknown)}")
+        kw: dict[str, Any] = {}
+        for name, value in raw.items():
+            if name == "enabled":
+                if not isinstance(value, bool):
+                    raise ValueError(f"flight.keeping.enabled: {value!r}: expected true or false")
+                kw[name] = value
+            else:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                        or value < 0:
+                    raise ValueError(f"flight.keeping.{name}: {value!r}: expected a number >= 0")
+                kw[name] = float(value)
+        return cls(**kw)
+
+    @property
+    def min_rw_separation_m(self) -> float:
+        return self.min_rw_separation_km * 1e3
+
+    @property
+    def deadband_margin_rad(self) -> float:
+        return math.radians(self.deadband_margin_deg)
+
+    @property
+    def centre_tol_m(self) -> float:
+        return self.centre_tol_km * 1e3
+
+    @property
+    def guard_min_range_m(self) -> float:
+        return self.guard_min_range_km * 1e3
+
+    @property
+    def guard_horizon_s(self) -> float:
+        return self.guard_horizon_days * DAY_S
+
+    @property
+    def avoid_drift_m_s(self) -> float:
+        return self.avoid_drift_km_per_day * 1e3 / DAY_S

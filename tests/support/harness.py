@@ -213,6 +213,8 @@ def run(days: float | None = None, seed: int = 1, scenario: str | None = None, o
                     soc.append(m.soc)
                 elif isinstance(m, EventMsg):
                     events.append(m)
+                    if verbose > 1 and m.event_id != "burn_executed":
+                        print(f"    day {(m.t_ns - epoch) / 86400e9:7.3f} event {m.event_id}: {m.text}")
             wake = fc.next_wakeup_ns()
         if len(inbox) > 2000:
             for m in sorted(inbox, key=lambda m: m.t_ns):

@@ -88,6 +88,7 @@ def summarize_messages(messages, wall_s: float | None = None, window_days: float
     dv_by: dict[str, float] = {}
     for b in burns:
         ph = phase_at(b[0])
+        ph = "keeping" if ph == "circumnavigation" else ph   # firings in circumnavigation: ellipse keeping
         dv_by[ph] = dv_by.get(ph, 0.0) + b[2]
     out: dict = {
         "ellipse_established": "circumnavigation" in starts,
