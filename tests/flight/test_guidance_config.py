@@ -38,3 +38,23 @@ def test_bad_input_is_one_line_value_error(raw):
 def test_config_is_frozen():
     with pytest.raises(AttributeError):
         GuidanceConfig().da_tol_m = 1.0
+
+
+def test_keeping_fields_are_the_schema_keys_and_absent_means_off():
+    from flight.guidance.config import KeepingConfig
+
+    schema_keys = {k.rstrip("?") for k in MISSION_SCHEMA["flight"]["keeping?"]}
+    assert set(KeepingConfig.__dataclass_fields__) == schema_keys
+    assert KeepingConfig.from_mapping(None).enabled is False
+    on = KeepingConfig.from_mapping(load(default_path()).data["flight"]["keeping"])
+    assert on.enabled and on.min_rw_separation_m == on.min_rw_separation_km * 1000.0
+    assert on.avoid_drift_m_s == pytest.approx(on.avoid_drift_km_per_day * 1000.0 / 86400.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("raw", [{"enabled": "yes"}, {"nope": 1}, {"enabled": True, "da_tol_m": -1.0}])
+def test_bad_keeping_input_is_one_line_value_error(raw):
+    from flight.guidance.config import KeepingConfig
+
+    with pytest.raises(ValueError) as exc:
+        KeepingConfig.from_mapping(raw)
+    assert "\n" not in str(exc.value) and "flight.keeping" in str(exc.value)
