@@ -142,6 +142,7 @@ MISSION_SCHEMA = {
             "da_tol_m": num(0.0, lo_open=True, optional=True), "guard_min_range_km": num(0.0, optional=True),
             "guard_horizon_days": num(0.0, 10.0, lo_open=True, optional=True),
             "avoid_drift_km_per_day": num(0.0, lo_open=True, optional=True),
+            "reset_vector": Leaf("enum", choices=("i", "e"), optional=True),
         },
     },
 }

@@ -125,3 +125,4 @@ flight:
     guard_min_range_km: 0.5     # collision-risk guard: predicted range below this within the horizon
     guard_horizon_days: 1.0
     avoid_drift_km_per_day: 2.0 # avoidance: along-track drift away from the target
+    reset_vector: i             # i: turn the i-vector (cheaper, measured) | e: turn the e-vector back

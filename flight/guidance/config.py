@@ -133,6 +133,13 @@ class GuidanceConfig:
         return int(self.telemetry_interval_s * NS_PER_S)
 
 
+class ResetVector(enum.Enum):
+    """Which relative vector the keeping guidance turns when the e/i angle leaves the deadband."""
+
+    I = "i"   # cross-track firings: v |di| per radian (2.65 m/s here), the default
+    E = "e"   # along-track pairs: (v/2) |de| per radian (3.79 m/s here)
+
+
 @dataclass(frozen=True, slots=True)
 class KeepingConfig:
     """Ellipse keeping and collision-risk guard settings (scenario ``flight.keeping``).
@@ -148,6 +155,7 @@ class KeepingConfig:
     guard_min_range_km: float = 0.5       # collision-risk guard: predicted range threshold
     guard_horizon_days: float = 1.0       # ... over this horizon
     avoid_drift_km_per_day: float = 2.0   # avoidance: along-track drift away from the target
+    reset_vector: ResetVector = ResetVector.I
 
     @classmethod
     def from_mapping(cls, raw: Mapping[str, Any] | None) -> "KeepingConfig":
@@ -163,6 +171,11 @@ class KeepingConfig:
                 if not isinstance(value, bool):
                     raise ValueError(f"flight.keeping.enabled: {value!r}: expected true or false")
                 kw[name] = value
+            elif name == "reset_vector":
+                try:
+                    kw[name] = value if isinstance(value, ResetVector) else ResetVector(value)
+                except ValueError:
+                    raise ValueError(f"flight.keeping.reset_vector: {value!r}: expected i or e") from None
             else:
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                         or value < 0:

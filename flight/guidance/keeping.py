@@ -35,9 +35,9 @@ import math
 import numpy as np
 
 from flight.blocks import i_cor, u_cor
-from flight.blocks.common import BurnIntent, along_track_seconds_for_da, along_track_step
+from flight.blocks.common import BurnIntent, along_track_seconds_for_da, along_track_seconds_for_de, along_track_step
 from flight.guidance.base import GuidanceContext, PhaseGuidance, Sizing
-from flight.guidance.config import KeepingConfig
+from flight.guidance.config import KeepingConfig, ResetVector
 from flight.guidance.setup import E_COR_MAX_OFFSET_M
 from flight.onboard_state import OnboardState
 from flight.orbit import mean_motion, secular_rates, wrap_pi
@@ -58,6 +58,7 @@ MIN_DEADBAND_RAD = math.radians(10.0)
 class KeepStep(enum.Enum):
     COAST = "coast"          # inside the deadband: centre and Delta a only
     I_RESET = "i_reset"      # turning the i-vector to the other edge of the deadband
+    E_RESET = "e_reset"      # turning the e-vector back instead (reset_vector: e; costlier)
     AVOID = "avoid"          # collision-risk guard active
 
 
@@ -193,11 +194,12 @@ class KeepingGuidance(PhaseGuidance):
         if self.step is KeepStep.COAST and (sense * phi > phi_trig_now or abs(phi) > phi_now):
             self.n_resets += 1
             sep = rw_min_separation_m(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), phi)
-            self._event(t_ns, "info", "keeping_i_reset",
+            turn_i = k.reset_vector is ResetVector.I
+            self._event(t_ns, "info", "keeping_i_reset" if turn_i else "keeping_e_reset",
                         f"e/i angle {math.degrees(phi):+.1f} deg (deadband +-{math.degrees(phi_trig):.1f}, "
-                        f"separation {sep / 1e3:.2f} km): turning the i-vector to {-math.degrees(sense * phi_trig):+.1f}"
-                        f" deg")
-            self.step = KeepStep.I_RESET
+                        f"separation {sep / 1e3:.2f} km): turning the {'i' if turn_i else 'e'}-vector to "
+                        f"{-math.degrees(sense * phi_trig):+.1f} deg")
+            self.step = KeepStep.I_RESET if turn_i else KeepStep.E_RESET
             self.transfer = None
         if self.step is KeepStep.I_RESET:
             th = math.atan2(rel.dey, rel.dex) + sense * phi_trig
@@ -208,6 +210,11 @@ class KeepingGuidance(PhaseGuidance):
             if it is not None:
                 return it
             self.step = KeepStep.COAST
+        if self.step is KeepStep.E_RESET:
+            it = self._e_reset(rel, t_ns, sz, sense * phi_trig)
+            if it is not None:
+                return it
+            self.step = KeepStep.COAST
         if self.transfer is not None and not self.transfer.done:
             return self._transfer_step(self.transfer, rel, t_ns, self._e_need(rel), sz)
         if abs(rel.along_track_m) > k.centre_tol_m:
@@ -215,6 +222,24 @@ class KeepingGuidance(PhaseGuidance):
             return self._transfer_step(self.transfer, rel, t_ns, self._e_need(rel), sz)
         return along_track_step("keeping", ctx.da_star(rel), rel.da_m, self._e_need(rel), sz.accel_m_s2, sz.n_rad_s,
                                 sz.max_s, sz.min_da_s, note="Delta a trim")
+
+    def _e_reset(self, rel: Relative, t_ns: int, sz: Sizing, phi_aim: float) -> BurnIntent | None:
+        """Along-track pair transfers turning the e-vector to ``-phi_aim`` from the i-vector
+        (the setup's e_cor pair: first firing half the change, the reversed one the rest)."""
+        ctx = self.ctx
+        ix, iy = i_vector(rel)
+        th = math.atan2(iy, ix) - phi_aim
+        de = ctx.desired.delta_e
+        need = (de * math.cos(th) - rel.dex, de * math.sin(th) - rel.dey)
+        if self.transfer is not None and not self.transfer.done:
+            return self._transfer_step(self.transfer, rel, t_ns, need, sz)
+        err = math.hypot(*need)
+        if err <= ctx.cfg.e_tol:
+            return None
+        half = along_track_seconds_for_de(0.5 * err, sz.accel_m_s2, sz.n_rad_s, rel.a_m, sz.max_s)
+        self.transfer = u_cor.AlongTrackTransfer("keeping", 0.0, ctx.cfg.centring_s, E_COR_MAX_OFFSET_M,
+                                                 min_first_da_m=2.0 * sz.accel_m_s2 * half / sz.n_rad_s)
+        return self._transfer_step(self.transfer, rel, t_ns, need, sz)
 
     def done(self, rel: Relative, t_ns: int) -> str | None:
         return None     # the last phase

@@ -49,9 +49,11 @@ def test_keeping_fields_are_the_schema_keys_and_absent_means_off():
     on = KeepingConfig.from_mapping(load(default_path()).data["flight"]["keeping"])
     assert on.enabled and on.min_rw_separation_m == on.min_rw_separation_km * 1000.0
     assert on.avoid_drift_m_s == pytest.approx(on.avoid_drift_km_per_day * 1000.0 / 86400.0, rel=1e-15)
+    assert KeepingConfig.from_mapping({"enabled": True, "reset_vector": "e"}).reset_vector.value == "e"
 
 
-@pytest.mark.parametrize("raw", [{"enabled": "yes"}, {"nope": 1}, {"enabled": True, "da_tol_m": -1.0}])
+@pytest.mark.parametrize("raw", [{"enabled": "yes"}, {"nope": 1}, {"enabled": True, "da_tol_m": -1.0},
+                                 {"enabled": True, "reset_vector": "x"}])
 def test_bad_keeping_input_is_one_line_value_error(raw):
     from flight.guidance.config import KeepingConfig
 
