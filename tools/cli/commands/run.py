@@ -72,9 +72,11 @@ def headline(summary: dict) -> list[str]:
         return [f"safety ellipse not established (yet): {phases or 'no phase change'}; "
                 f"dV {summary.get('total_dv_mps', 0.0):.2f} m/s"]
     e = summary.get("ellipse_km") or {}
+    keep = (summary.get("dv_by_phase_mps") or {}).get("keeping", 0.0)   # the paper has no keeping
     return [
         f"safety ellipse established after a {summary['rpo_days']:.1f}-day RPO (paper: 41 d)",
-        f"dV {summary['total_dv_mps']:.2f} m/s (paper: 29.4 m/s of 67.5)",
+        f"dV {summary['total_dv_mps'] - keep:.2f} m/s (paper: 29.4 m/s of 67.5)"
+        + (f" + {keep:.2f} m/s of ellipse keeping" if keep else ""),
         "ellipse R x A x C " + " x ".join(f"{e.get(k, float('nan')):.1f}" for k in ("radial", "along_track", "cross_track"))
         + " km (paper: 14 x 27 x 8; ideal 13.9 x 27.7 x 4.8)",
     ]
