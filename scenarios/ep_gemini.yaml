@@ -98,7 +98,7 @@ flight:
   approach_distance_km: 50.0
   charging_orbits: 1.0          # at least one full orbit of charging between firings
   stale_data_limit_min: 700.0   # several missed uplinks -> stop firing
-  guidance:                     # flight/controller.py GUIDANCE_DEFAULTS documents each key
+  guidance:                     # flight/guidance/config.py GuidanceConfig documents each key
     raan_phase_days: 30.0       # coast at the RAAN hold level (longer: less dV, longer RPO)
     max_hold_offset_km: 20.0
     approach_reserve_km: 25.0   # along-track offset the RAAN phase aims at
@@ -116,3 +116,13 @@ flight:
     centre_tol_km: 1.5
     planning_lead_s: 300.0
     telemetry_interval_s: 1800.0
+  keeping:                      # ellipse keeping in circumnavigation (flight/guidance/keeping.py); enabled: false = none
+    enabled: true
+    min_rw_separation_km: 1.5   # e/i deadband sized so the mean radial-cross-track separation stays above this
+    deadband_margin_deg: 5.0    # turn the i-vector this far inside the deadband (a reset takes hours)
+    centre_tol_km: 1.0          # along-track centre kept within this
+    da_tol_m: 4.0               # Delta a trim tolerance
+    guard_min_range_km: 0.5     # collision-risk guard: predicted range below this within the horizon
+    guard_horizon_days: 1.0
+    avoid_drift_km_per_day: 2.0 # avoidance: along-track drift away from the target
+    reset_vector: i             # i: turn the i-vector (cheaper, measured) | e: turn the e-vector back

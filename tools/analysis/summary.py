@@ -93,6 +93,7 @@ def summarize(data, dense=None) -> dict:
     burns = data.burns
     dv_by: dict[str, float] = {}
     for b, ph in zip(burns, data.phase_at([b.start_ns for b in burns]) if burns else []):
+        ph = "keeping" if ph == "circumnavigation" else ph   # firings in circumnavigation keep the ellipse
         dv_by[ph] = dv_by.get(ph, 0.0) + b.dv_m_s
     soc = data.tm.get("soc", [])
     circ = min((starts[p] for p in ELLIPSE_PHASES if p in starts), default=None)

@@ -90,9 +90,11 @@ def headline(summary: dict) -> list[str]:
         return [f"safety ellipse not established (yet): {phases or 'no phase change'}; "
                 f"dV {summary.get('total_dv_mps', 0.0):.2f} m/s"]
     e = summary.get("ellipse_km") or {}
+    keep = (summary.get("dv_by_phase_mps") or {}).get("keeping", 0.0)   # the paper has no keeping
     lines = [
         f"safety ellipse established after a {summary['rpo_days']:.1f}-day RPO (paper: {paper.RPO_DAYS:g} d)",
-        f"dV {summary['total_dv_mps']:.2f} m/s (paper: {paper.DV_M_S:g} m/s of {paper.DV_CAPACITY_M_S:g})",
+        f"dV {summary['total_dv_mps'] - keep:.2f} m/s (paper: {paper.DV_M_S:g} m/s of {paper.DV_CAPACITY_M_S:g})"
+        + (f" + {keep:.2f} m/s of ellipse keeping" if keep else ""),
         "ellipse R x A x C " + " x ".join(f"{e.get(k, float('nan')):.1f}" for k in ("radial", "along_track", "cross_track"))
         + f" km (paper: {' x '.join(f'{x:g}' for x in paper.ELLIPSE_KM)}; "
         f"ideal {' x '.join(f'{x:g}' for x in paper.IDEAL_ELLIPSE_KM)})",
