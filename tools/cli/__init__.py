@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -33,6 +34,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if os.environ.get("EPG_TIMING_DIR"):  # `epg bench mission`: where the time goes (tools/runtime/timing.py)
+        from tools.runtime import timing
+
+        timing.install(args.command, in_process=bool(getattr(args, "in_process", False)))
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
@@ -42,8 +47,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"epg {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # output piped into head & co.: not an error
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 

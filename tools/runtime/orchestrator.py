@@ -19,6 +19,7 @@ from interfaces import codec, topics
 from tools.cli.progress import ProgressBar
 
 ORDER = ("recorder", "flight", "ground", "sim")
+EARLY_EXIT_GRACE_S = 15.0
 
 
 def _describe_exit(code: int) -> str:
@@ -28,6 +29,47 @@ def _describe_exit(code: int) -> str:
         except ValueError:
             return f"killed by signal {-code}"
     return f"exit code {code}"
+
+
+class _Monitor:
+    """The progress monitor's zenoh client, opened in a thread of its own.
+
+    A client's open blocks until it reaches the router (the simulator); on a busy machine
+    a short run can end, and its router leave, before that, and a blocking open would hang
+    ``epg run`` after every process has exited."""
+
+    def __init__(self, bus_cls, port: int) -> None:
+        self._lock = threading.Lock()
+        self._subs: list = []
+        self._bus = None
+        self._closed = False
+        threading.Thread(target=self._open, args=(bus_cls, port), name="monitor-open", daemon=True).start()
+
+    def _open(self, bus_cls, port: int) -> None:
+        bus = bus_cls("monitor", "client", port)
+        with self._lock:
+            if self._closed:
+                bus.close()
+                return
+            for key, cb in self._subs:
+                bus.subscribe(key, cb)
+            self._bus = bus
+
+    def subscribe(self, key_expr: str, callback) -> None:
+        with self._lock:
+            self._subs.append((key_expr, callback))
+            if self._bus is not None:
+                self._bus.subscribe(key_expr, callback)
+
+    def __enter__(self) -> "_Monitor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        with self._lock:
+            self._closed = True
+            bus, self._bus = self._bus, None
+        if bus is not None:
+            bus.close()
 
 
 def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int, days, seed,
@@ -65,7 +107,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     try:
         for name in ORDER:
             procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env)
-        with ZenohBus("monitor", "client", port) as mon:
+        with _Monitor(ZenohBus, port) as mon:
             lock = threading.Lock()
 
             def on_clock(topic: str, payload: bytes) -> None:
@@ -90,7 +132,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                          and codes["sim"] is None]
                 if early and time.monotonic() - wall0 > 1 and codes["sim"] is None:
                     # A participant that ends before the simulator did not see a completed run.
-                    time.sleep(1.0)
+                    # The simulator leaves once the recorder confirmed; on a loaded machine its
+                    # exit (closing the router, interpreter shutdown) can take seconds.
+                    try:
+                        procs["sim"].wait(EARLY_EXIT_GRACE_S)
+                    except subprocess.TimeoutExpired:
+                        pass
                     if procs["sim"].poll() is None:
                         failure = f"the {early[0]} process exited before the end of the run"
                         break

@@ -13,7 +13,8 @@ def available() -> dict:
     mods = {}
     for info in sorted(pkgutil.iter_modules(_bench.__path__), key=lambda m: m.name):
         mod = importlib.import_module(f"tools.bench.{info.name}")
-        mods[mod.NAME] = mod
+        if hasattr(mod, "NAME"):  # helpers shared with the tests (satkit_setup) are no benchmarks
+            mods[mod.NAME] = mod
     return mods
 
 
@@ -22,6 +23,8 @@ def register(sub) -> None:
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all); see --list")
     p.add_argument("--list", action="store_true", help="list the benchmarks")
     p.add_argument("--json", action="store_true", help="print figures as JSON")
+    p.add_argument("--days", type=float, default=None, help="mission: stop after N simulated days (default: all)")
+    p.add_argument("--repeat", type=int, default=1, help="mission: runs per mode, the fastest kept (default 1)")
     p.set_defaults(func=_run)
 
 
@@ -42,7 +45,7 @@ def _run(args) -> int:
         results[name] = figures
         if not args.json:
             for key, value in figures.items():
-                print(f"  {key:40s} {value}")
+                print(f"  {key:60s} {value}")
     if args.json:
         print(json.dumps(results, indent=2))
     return 0

@@ -1,0 +1,127 @@
+"""Mission benchmark: the default scenario over zenoh and in-process, and where the time goes.
+
+Runs ``epg run --in-process`` and ``epg run`` (four processes over zenoh) as child
+commands with ``EPG_TIMING_DIR`` set (``tools/runtime/timing.py``), so every process
+writes its CPU time per category at exit. Prints per mode: the loop's wall (first grant
+to last), the whole command's wall (start-up, loop, summary and report), messages per
+wall second of the loop, CPU seconds per process and the split (truth, flight, ground,
+codec, transport, recorder, node, post-run, the rest), the first-grant latency of each
+process, and the lockstep overlap (how much of the truth's integration runs ahead,
+while flight and ground work, and how long the simulator waits for them).
+
+On a shared machine the walls vary with the load: ``--repeat N`` runs each mode N
+times and keeps the fastest (the CPU split comes from that run); the load average is
+printed beside the figures.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+
+NAME = "mission"
+HELP = ("default scenario over zenoh and in-process: loop and whole-command wall, ratio, messages/s, "
+        "CPU per process and its split (truth, flight, ground, codec, transport, recorder, post-run)")
+
+CATEGORIES = ("truth", "flight", "ground", "codec", "transport", "recorder", "node", "post-run")
+
+
+def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int) -> dict:
+    from tools.cli.runargs import free_port
+
+    out = tmp / f"{mode}-{k}"
+    timing_dir = out / "timing"
+    cmd = [sys.executable, "-m", "tools.cli", "run", "--out", str(out), "--quiet"]
+    if days is not None:
+        cmd += ["--days", repr(float(days))]
+    if mode == "in-process":
+        cmd.append("--in-process")
+    else:
+        cmd += ["--port", str(free_port())]
+    env = dict(os.environ, EPG_TIMING_DIR=str(timing_dir))
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    whole = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-800:]}")
+    procs = {p.stem: json.loads(p.read_text()) for p in sorted(timing_dir.glob("*.json"))}
+    return {"whole_s": whole, "procs": procs, "load": (load0 + os.getloadavg()[0]) / 2}
+
+
+def _loop_s(mode: str, r: dict) -> float:
+    """First grant to the run end, by the simulator's clock."""
+    return r["procs"]["in-process" if mode == "in-process" else "sim"]["loop_wall_s"]
+
+
+def _messages(mode: str, r: dict) -> int:
+    if mode == "in-process":
+        return int(r["procs"]["in-process"]["facts"].get("messages", 0))
+    rec = r["procs"].get("recorder", {}).get("categories", {}).get("recorder", {})
+    return int(rec.get("calls", 1)) - 1  # McapLogWriter.write calls; Recorder.close counts once
+
+
+def split(procs: dict) -> dict[str, float]:
+    """CPU seconds per category over all processes; ``rest`` = process CPU not in any category."""
+    out = {c: 0.0 for c in CATEGORIES}
+    total = 0.0
+    for p in procs.values():
+        total += p["cpu_s"]
+        for c, v in p["categories"].items():
+            out[c] = out.get(c, 0.0) + v["cpu_s"]
+    out["rest (start-up, zenoh threads, interpreter)"] = total - sum(out.values())
+    out["total"] = total
+    return out
+
+
+def _figures(mode: str, r: dict) -> dict:
+    loop = _loop_s(mode, r)
+    msgs = _messages(mode, r)
+    f = {
+        "loop wall (first grant to last) s": round(loop, 2),
+        "whole command wall s": round(r["whole_s"], 2),
+        "messages": msgs,
+        "messages per loop wall s": round(msgs / loop) if loop > 0 else None,
+        "load average during the run": round(r["load"], 1),
+    }
+    for name, p in r["procs"].items():
+        extra = ""
+        if "first_grant_s" in p:
+            extra = f", first grant {p['first_grant_s']:.2f} s after start ({p['startup_cpu_s']:.2f} s CPU)"
+        f[f"CPU s, {name}"] = f"{p['cpu_s']:.2f}{extra}"
+    for c, v in split(r["procs"]).items():
+        f[f"split CPU s, {c}"] = round(v, 2)
+    if "post-run" in r["procs"].get("run" if mode != "in-process" else "in-process", {}).get("walls", {}):
+        main = r["procs"]["run" if mode != "in-process" else "in-process"]
+        f["post-run wall s"] = main["walls"]["post-run"]["wall_s"]
+    sim = r["procs"].get("sim" if mode != "in-process" else "in-process", {}).get("walls", {})
+    if "truth.precompute" in sim:
+        pre = sim["truth.precompute"]["wall_s"]
+        adv = sim.get("truth.advance", {}).get("wall_s", 0.0)
+        f["truth wall s integrated ahead (precompute) / on demand (advance_to)"] = f"{pre:.2f} / {adv:.2f}"
+        if "wait" in sim:
+            f["sim wall s waiting for flight+ground (overlap left)"] = round(sim["wait"]["wall_s"], 2)
+    return f
+
+
+def run(args) -> dict:
+    days = getattr(args, "days", None)
+    repeat = max(1, int(getattr(args, "repeat", None) or 1))
+    results: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
+        for mode in ("in-process", "zenoh"):
+            runs = [_run_once(mode, days, pathlib.Path(tmp), k) for k in range(repeat)]
+            results[mode] = min(runs, key=lambda r: _loop_s(mode, r))
+    fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}",
+           "cores": os.cpu_count()}
+    for mode, r in results.items():
+        for k, v in _figures(mode, r).items():
+            fig[f"{mode}: {k}"] = v
+    li, lz = _loop_s("in-process", results["in-process"]), _loop_s("zenoh", results["zenoh"])
+    fig["zenoh / in-process loop ratio"] = round(lz / li, 2) if li > 0 else None
+    fig["zenoh / in-process whole-command ratio"] = round(results["zenoh"]["whole_s"] / results["in-process"]["whole_s"], 2)
+    return fig

@@ -1,0 +1,300 @@
+"""Where the time goes: opt-in CPU timers per category, for `epg bench mission`.
+
+Off unless the environment variable ``EPG_TIMING_DIR`` names a folder; then
+:func:`install` (called by the command line before a command runs) wraps, at class
+level, the calls of the parts this process runs, and at exit the process writes
+``DIR/<process>.json``::
+
+    {"process": "sim", "cpu_s": 12.3, "user_s": ..., "system_s": ...,
+     "categories": {"truth": {"cpu_s": 4.1, "calls": 1234}, ...},
+     "first_grant_s": 1.9, "startup_cpu_s": 1.4, "walls": {...}, "facts": {...}}
+
+Categories (exclusive thread CPU time: a call nested in another is charged to its own
+category, not to the caller's): ``truth`` (the simulator component), ``flight``,
+``ground`` (the participant components), ``codec`` (JSON encode and decode),
+``transport`` (bus publish and subscriber callbacks, zenoh's Python side), ``recorder``
+(MCAP writing), ``node`` (the time protocol's bookkeeping), ``post-run`` (summary and
+report). ``cpu_s`` is the whole process (every thread, zenoh's own included, from
+``os.times``), so ``cpu_s - sum(categories)`` is start-up, zenoh's threads and the rest.
+
+Wall timers (``walls``): ``wait`` (a node waiting for its peers), ``truth.advance``
+(integration on the critical path, after the participants answered) and
+``truth.precompute`` (integration ahead while they work); they measure the lockstep's
+overlap. ``loop_wall_s`` (the simulator): first grant to the run end. ``first_grant_s``: wall seconds from the process's creation to its first grant
+(or, for the recorder, its first message); ``startup_cpu_s`` the CPU it spent until then.
+
+The timers read the thread CPU clock (about 0.3-0.7 us a read): a 101-day run makes
+some 5 million reads, a few per cent of the run, which the benchmark reports.
+"""
+from __future__ import annotations
+
+import atexit
+import json
+import os
+import pathlib
+import threading
+import time
+
+ENV = "EPG_TIMING_DIR"
+
+_tls = threading.local()
+_threads: list[dict] = []
+_threads_lock = threading.Lock()
+_walls: dict[str, list] = {}
+_facts: dict = {}
+_marks: dict = {}
+_process = {"name": None}
+
+
+def enabled() -> bool:
+    return bool(os.environ.get(ENV))
+
+
+def _state():
+    st = getattr(_tls, "st", None)
+    if st is None:
+        st = _tls.st = {"stack": [], "t0": 0, "cpu": {}, "calls": {}}
+        with _threads_lock:
+            _threads.append(st)
+    return st
+
+
+def timed(category: str, fn):
+    """``fn`` with its thread CPU time charged to ``category`` (exclusive of nested timed calls)."""
+    clock = time.thread_time_ns
+
+    def wrapper(*args, **kwargs):
+        st = _state()
+        stack = st["stack"]
+        cpu = st["cpu"]
+        now = clock()
+        if stack:
+            top = stack[-1]
+            cpu[top] = cpu.get(top, 0) + now - st["t0"]
+        stack.append(category)
+        st["calls"][category] = st["calls"].get(category, 0) + 1
+        st["t0"] = now
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            now = clock()
+            top = stack.pop()
+            cpu[top] = cpu.get(top, 0) + now - st["t0"]
+            st["t0"] = now
+
+    wrapper.__wrapped__ = fn
+    wrapper.__name__ = getattr(fn, "__name__", "timed")
+    return wrapper
+
+
+def wall_timed(name: str, fn):
+    """``fn`` with its wall time added to ``walls[name]`` (total seconds, calls)."""
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            w = _walls.setdefault(name, [0.0, 0])
+            w[0] += time.perf_counter() - t0
+            w[1] += 1
+
+    wrapper.__wrapped__ = fn
+    return wrapper
+
+
+def mark_first(name: str, fn):
+    """Record the wall time and process CPU of the first call of ``fn`` (first grant)."""
+    def wrapper(*args, **kwargs):
+        if name not in _marks:
+            t = os.times()
+            _marks[name] = {"wall_unix": time.time(), "cpu_s": t.user + t.system}
+        return fn(*args, **kwargs)
+
+    wrapper.__wrapped__ = fn
+    return wrapper
+
+
+def _patch(owner, attr: str, wrap) -> None:
+    setattr(owner, attr, wrap(getattr(owner, attr)))
+
+
+def _cpu(category: str):
+    return lambda fn: timed(category, fn)
+
+
+def _component(cls, category: str) -> None:
+    for attr in ("reset", "on_message", "update", "next_wakeup_ns", "advance_to", "precompute", "next_event_ns"):
+        if attr in cls.__dict__:
+            _patch(cls, attr, _cpu(category))
+
+
+def _codec() -> None:
+    from interfaces import codec
+
+    for attr in ("encode", "decode"):
+        _patch(codec, attr, _cpu("codec"))
+
+
+def _bus() -> None:
+    from interfaces.bus import InMemoryBus
+
+    _patch(InMemoryBus, "publish", _cpu("transport"))
+
+
+def _zenoh() -> None:
+    from tools.runtime import processes
+    from tools.runtime.zenoh_bus import ZenohBus
+
+    _patch(ZenohBus, "publish", _cpu("transport"))
+    orig_sub = ZenohBus.subscribe
+
+    def subscribe(self, key_expr, callback):
+        return orig_sub(self, key_expr, timed("transport", callback))
+
+    ZenohBus.subscribe = subscribe
+    orig_waiter = processes._make_waiter
+
+    def make_waiter(*args, **kwargs):
+        wait, check = orig_waiter(*args, **kwargs)
+        return wall_timed("wait", wait), check
+
+    processes._make_waiter = make_waiter
+
+
+def _nodes(sim: bool, participant: bool) -> None:
+    from tools.runtime import node
+
+    if sim:
+        _patch(node.SimNode, "grant", _cpu("node"))
+        _patch(node.SimNode, "grant", lambda fn: mark_first("first_grant", fn))
+        _patch(node.SimNode, "collect", _cpu("node"))
+        _patch(node.SimNode, "finish", lambda fn: mark_first("run_end", fn))
+    if participant:
+        _patch(node.ParticipantNode, "handle_grant", _cpu("node"))
+        _patch(node.ParticipantNode, "handle_grant", lambda fn: mark_first("first_grant", fn))
+
+
+def _truth() -> None:
+    from sim.truth import TruthSimulator
+
+    _component(TruthSimulator, "truth")
+    _patch(TruthSimulator, "advance_to", lambda fn: wall_timed("truth.advance", fn))
+    _patch(TruthSimulator, "precompute", lambda fn: wall_timed("truth.precompute", fn))
+
+
+def _recorder(first: bool) -> None:
+    from tools.runtime.mcap_io import McapLogWriter
+    from tools.runtime.recorder import Recorder
+
+    _patch(McapLogWriter, "write", _cpu("recorder"))
+    _patch(Recorder, "close", _cpu("recorder"))
+    if first:
+        _patch(Recorder, "on_payload", lambda fn: mark_first("first_grant", fn))
+
+
+def _post_run() -> None:
+    from tools.cli.commands import run
+
+    _patch(run, "post_run", _cpu("post-run"))
+    _patch(run, "post_run", lambda fn: wall_timed("post-run", fn))
+
+
+def _facts_of(fn):
+    def wrapper(*args, **kwargs):
+        facts = fn(*args, **kwargs)
+        _facts.update({k: v for k, v in facts.items() if isinstance(v, (int, float, str))})
+        if isinstance(facts.get("published"), dict):
+            _facts["messages"] = sum(facts["published"].values())
+        return facts
+
+    return wrapper
+
+
+def install(command: str, in_process: bool = False) -> None:
+    """Wrap what the process of ``command`` runs; write the figures at exit."""
+    name = {"record": "recorder"}.get(command, command)
+    if command == "run":
+        name = "in-process" if in_process else "run"
+    _process["name"] = name
+    if command in ("sim", "flight", "ground", "record"):
+        _codec()
+        _zenoh()
+        _nodes(sim=command == "sim", participant=command in ("flight", "ground"))
+        if command == "sim":
+            _truth()
+        elif command == "record":
+            _recorder(first=True)
+        else:
+            from tools.runtime import composition
+
+            _component(composition.participant_class(command), command)
+    elif command == "run":
+        _post_run()
+        if in_process:
+            from tools.runtime import composition, inprocess
+
+            _codec()
+            _bus()
+            _nodes(sim=True, participant=True)
+            _truth()
+            _recorder(first=False)
+            for p in composition.PARTICIPANTS:
+                _component(composition.participant_class(p), p)
+            _patch(inprocess, "run_in_process", _facts_of)
+        else:
+            from tools.runtime import orchestrator
+
+            _patch(orchestrator, "run_processes", _facts_of)
+    atexit.register(_dump)
+
+
+def _process_start_unix() -> float | None:
+    """Creation time of this process (Linux /proc; None elsewhere)."""
+    try:
+        stat = pathlib.Path("/proc/self/stat").read_text()
+        start_ticks = int(stat.rsplit(")", 1)[1].split()[19])
+        btime = next(int(line.split()[1]) for line in pathlib.Path("/proc/stat").read_text().splitlines()
+                     if line.startswith("btime"))
+        return btime + start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+
+
+def report() -> dict:
+    """This process's figures so far."""
+    t = os.times()
+    cpu: dict[str, float] = {}
+    calls: dict[str, int] = {}
+    with _threads_lock:
+        for st in _threads:
+            for k, v in st["cpu"].items():
+                cpu[k] = cpu.get(k, 0) + v
+            for k, v in st["calls"].items():
+                calls[k] = calls.get(k, 0) + v
+    out = {
+        "process": _process["name"], "pid": os.getpid(),
+        "cpu_s": round(t.user + t.system, 3), "user_s": round(t.user, 3), "system_s": round(t.system, 3),
+        "categories": {k: {"cpu_s": round(v / 1e9, 3), "calls": calls.get(k, 0)} for k, v in sorted(cpu.items())},
+        "walls": {k: {"wall_s": round(w, 3), "calls": n} for k, (w, n) in sorted(_walls.items())},
+        "facts": dict(_facts),
+    }
+    start = _process_start_unix()
+    first = _marks.get("first_grant")
+    end = _marks.get("run_end")
+    if first and end:
+        out["loop_wall_s"] = round(end["wall_unix"] - first["wall_unix"], 3)
+        out["loop_cpu_s"] = round(end["cpu_s"] - first["cpu_s"], 3)
+    if first:
+        out["startup_cpu_s"] = round(first["cpu_s"], 3)
+        if start is not None:
+            out["first_grant_s"] = round(first["wall_unix"] - start, 3)
+    return out
+
+
+def _dump() -> None:
+    folder = os.environ.get(ENV)
+    if not folder or not _process["name"]:
+        return
+    path = pathlib.Path(folder)
+    path.mkdir(parents=True, exist_ok=True)
+    (path / f"{_process['name']}.json").write_text(json.dumps(report(), indent=1) + "\n")
