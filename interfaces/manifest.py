@@ -7,7 +7,9 @@ import platform
 import subprocess
 import sys
 
-PACKAGES = ("epgemini", "numpy", "scipy", "eclipse-zenoh", "mcap", "pyyaml", "pyerfa", "pymsis", "numba")
+from interfaces.codec import FORMAT_VERSION
+
+PACKAGES = ("epgemini", "numpy", "scipy", "eclipse-zenoh", "mcap", "pyyaml", "pyerfa", "pymsis", "numba", "msgspec")
 
 
 def git_revision() -> str:
@@ -48,6 +50,7 @@ def build(scenario, command_line: list[str] | None = None, mode: str = "zenoh", 
         "python": platform.python_version(),
         "command_line": json.dumps(command_line if command_line is not None else sys.argv),
         "mode": mode,
+        "payload_format": str(FORMAT_VERSION),  # interfaces.codec: how the payload bytes are written
     }
     up = scenario.data.get("ground", {}).get("uplink")
     if up:  # key id and fingerprint only: a replay can check it holds the right key; the key never lands here

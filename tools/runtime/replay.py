@@ -255,6 +255,14 @@ def _first_field_difference(rec: dict, new: dict, prefix: str = "") -> tuple[str
     return None
 
 
+def _same_values(a: bytes, b: bytes) -> bool:
+    """Equal field values (floats compared as numbers: ``1e-05`` and ``1e-5`` are one value)."""
+    try:
+        return json.loads(a) == json.loads(b)
+    except ValueError:
+        return False
+
+
 def _compare_topic(topic: str, recorded: list[bytes], new: list[bytes]) -> tuple[Difference | None, int]:
     first = None
     n = 0
@@ -263,6 +271,8 @@ def _compare_topic(topic: str, recorded: list[bytes], new: list[bytes]) -> tuple
         w = new[i] if i < len(new) else None
         if r == w:
             continue
+        if r is not None and w is not None and _same_values(r, w):
+            continue  # the same message written by another payload format (a golden log of format 1)
         n += 1
         if first is not None:
             continue
