@@ -73,18 +73,23 @@ class MeanEstimate:
 
 
 def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
-    """Predicted mean elements (N, 6) at offsets dt (s) from parameters x."""
-    mean0 = me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
+    """Predicted mean elements at offsets dt (s) from parameters x: (N, 6) for x of shape (p,),
+    (B, N, 6) for a batch of B parameter vectors, x of shape (B, p) (the same arithmetic
+    element by element, so a batch gives the single evaluations' bits)."""
+    xs = x[:, :, None] if x.ndim == 2 else x      # a batch: each parameter (B, 1) broadcasts over dt
+    mean0 = me.MeanElements(xs[:, 0], xs[:, 1], xs[:, 2], xs[:, 3], xs[:, 4], xs[:, 5]) \
+        if x.ndim == 2 else me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
     p = me.propagate_mean(mean0, dt, field)
-    a = np.broadcast_to(p.a_m, dt.shape).copy()
+    shape = np.broadcast_shapes(np.shape(mean0.a_m), dt.shape)
+    a = np.broadcast_to(p.a_m, shape).copy()
     alpha = np.asarray(p.alpha_rad, dtype=float)
-    if x.shape[0] > 6:
-        a_dot = x[6]
+    if x.shape[-1] > 6:
+        a_dot = xs[:, 6] if x.ndim == 2 else x[6]
         rates = me.secular_rates(mean0, field)
-        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / x[0]
+        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / mean0.a_m
         a = a + a_dot * dt
         alpha = alpha + 0.5 * dalpha_da * a_dot * dt * dt
-    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, dt.shape), p.raan_rad, alpha], axis=-1)
+    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, shape), p.raan_rad, alpha], axis=-1)
 
 
 def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
@@ -93,19 +98,36 @@ def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarra
     return res
 
 
+_FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
+
+
 def _jacobian(x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """d model / d x by central differences, shape (N, 6, p)."""
-    steps = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])[: x.shape[0]]
-    cols = []
+    """d model / d x by central differences, shape (N, 6, p): the 2p perturbed models in one
+    batched evaluation."""
+    nparam = x.shape[0]
+    steps = _FD_STEPS[:nparam]
+    xs = np.repeat(x[None, :], 2 * nparam, axis=0)
     for j, h in enumerate(steps):
-        xp = x.copy()
-        xm = x.copy()
-        xp[j] += h
-        xm[j] -= h
-        d = _model(xp, dt, field) - _model(xm, dt, field)
-        d[:, _ANGLE_COLS] = _el.wrap_pi(d[:, _ANGLE_COLS])
-        cols.append(d / (2.0 * h))
-    return np.stack(cols, axis=-1)
+        xs[2 * j, j] += h
+        xs[2 * j + 1, j] -= h
+    m = _model(xs, dt, field)                      # (2p, N, 6)
+    d = m[0::2] - m[1::2]                          # (p, N, 6)
+    d[:, :, _ANGLE_COLS] = _el.wrap_pi(d[:, :, _ANGLE_COLS])
+    d /= (2.0 * steps)[:, None, None]
+    return np.ascontiguousarray(np.moveaxis(d, 0, -1))  # the layout einsum saw before: same sums
+
+
+_PATHS: dict = {}
+
+
+def _einsum(spec: str, *ops: np.ndarray) -> np.ndarray:
+    """``np.einsum(spec, *ops, optimize=True)`` with the contraction path found once per shapes
+    (the search cost more than the sums; the same path gives the same bits)."""
+    key = (spec, *(o.shape for o in ops))
+    path = _PATHS.get(key)
+    if path is None:
+        path = _PATHS[key] = np.einsum_path(spec, *ops, optimize="greedy")[0]
+    return np.einsum(spec, *ops, optimize=path)
 
 
 def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
@@ -194,8 +216,8 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         for _ in range(max_iter):
             iterations += 1
             res = _residuals(y, x, dt, field)
-            normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
-            rhs = np.einsum("kip,ij,kj->p", jac, w, res, optimize=True)
+            normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
+            rhs = _einsum("kip,ij,kj->p", jac, w, res)
             dx = _solve_scaled(normal, rhs)
             x = x + dx
             # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
@@ -213,7 +235,7 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         s_cov = s_new + floor
     w = np.linalg.inv(s_cov)
     jac = _jacobian(x, dt, field)
-    normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
+    normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
     cov = _solve_scaled(normal, np.eye(nparam))
     res = _residuals(y, x, dt, field)
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
