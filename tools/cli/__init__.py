@@ -18,18 +18,29 @@ import tools.cli.commands as _commands
 from tools.errors import InputError
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every sub-command, or of ``only`` (a command module's name) alone:
+    a process started for one command imports that command's module only (start-up)."""
     parser = argparse.ArgumentParser(
         prog="epg", description="EP-Gemini flight-software prototype: simulate, fly, record, replay, report.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(_commands.__path__), key=lambda m: m.name):
+        if only is not None and info.name != only:
+            continue
         module = importlib.import_module(f"tools.cli.commands.{info.name}")
         module.register(sub)
     return parser
 
 
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command named first on the command line, if it is one (module name = command name)."""
+    first = argv[0] if argv else None
+    names = {info.name for info in pkgutil.iter_modules(_commands.__path__)}
+    return first if first in names else None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(only=_command_of(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
