@@ -47,13 +47,28 @@ def all_types() -> dict[str, type]:
     return dict(_BY_NAME)
 
 
+@lru_cache(maxsize=None)
+def _template(cls: type) -> tuple[str, str | None]:
+    """(topic template, the one placeholder's field name or None)."""
+    keys = _PLACEHOLDER.findall(cls.TOPIC)
+    if len(keys) > 1:
+        raise TypeError(f"{cls.__name__}: a topic has at most one placeholder")
+    return cls.TOPIC, (keys[0] if keys else None)
+
+
+@lru_cache(maxsize=1024)
+def _filled(cls: type, value: str) -> str:
+    template, key = _template(cls)
+    return template.replace("{" + key + "}", value)
+
+
 def topic_of(msg) -> str:
     """The concrete topic of a message instance (template placeholders filled)."""
     cls = type(msg)
-    topic = cls.TOPIC
-    if "{" not in topic:
-        return topic
-    return _PLACEHOLDER.sub(lambda m: str(getattr(msg, m.group(1))), topic)
+    template, key = _template(cls)
+    if key is None:
+        return template
+    return _filled(cls, str(getattr(msg, key)))
 
 
 def topics_of(cls: type) -> list[str]:
