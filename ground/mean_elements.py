@@ -282,47 +282,60 @@ def _circ_from_rv(rx, ry, rz, vx, vy, vz, mu):
     return a, ex, ey, inc, raan, argp + m
 
 
-def _osc_to_mean_loop(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
-    n = r.shape[0]
-    for k in numba.prange(n):
-        oa, oex, oey, oi, oraan, oal = _circ_from_rv(r[k, 0], r[k, 1], r[k, 2], v[k, 0], v[k, 1], v[k, 2], mu)
-        ma, mex, mey, mi, mraan, mal = oa, oex, oey, oi, oraan, oal
-        th_a = tol * (1.0 + abs(oa))
-        th_e = tol * (1.0 + math.sqrt(oex * oex + oey * oey))
-        th_ang = tol * TWO_PI
-        it = 0
-        while it < max_iter:
-            it += 1
-            pa, pex, pey, pi_, praan, pal = _short_periodic(ma, mex, mey, mi, mraan, mal, mu, rref,
-                                                   c20, c30, c40, c50, c60)
-            da = oa - pa
-            dex = oex - pex
-            dey = oey - pey
-            di = oi - pi_
-            draan = _norm_angle(oraan - praan)
-            dal = _norm_angle(oal - pal)
-            ma += da
-            mex += dex
-            mey += dey
-            mi += di
-            mraan += draan
-            mal += dal
-            if (abs(da) < th_a and abs(dex) < th_e and abs(dey) < th_e and abs(di) < th_ang
-                    and abs(draan) < th_ang and abs(dal) < th_ang):
-                break
-        out[k, 0] = ma
-        out[k, 1] = mex
-        out[k, 2] = mey
-        out[k, 3] = mi
-        out[k, 4] = mraan - TWO_PI * math.floor(mraan / TWO_PI)
-        out[k, 5] = mal - TWO_PI * math.floor(mal / TWO_PI)
-        iters[k] = it
+@numba.njit(cache=True, error_model="numpy")
+def _osc_to_mean_one(k, r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
+    """Mean elements of state k into out[k] (iterations into iters[k])."""
+    oa, oex, oey, oi, oraan, oal = _circ_from_rv(r[k, 0], r[k, 1], r[k, 2], v[k, 0], v[k, 1], v[k, 2], mu)
+    ma, mex, mey, mi, mraan, mal = oa, oex, oey, oi, oraan, oal
+    th_a = tol * (1.0 + abs(oa))
+    th_e = tol * (1.0 + math.sqrt(oex * oex + oey * oey))
+    th_ang = tol * TWO_PI
+    it = 0
+    while it < max_iter:
+        it += 1
+        pa, pex, pey, pi_, praan, pal = _short_periodic(ma, mex, mey, mi, mraan, mal, mu, rref,
+                                                        c20, c30, c40, c50, c60)
+        da = oa - pa
+        dex = oex - pex
+        dey = oey - pey
+        di = oi - pi_
+        draan = _norm_angle(oraan - praan)
+        dal = _norm_angle(oal - pal)
+        ma += da
+        mex += dex
+        mey += dey
+        mi += di
+        mraan += draan
+        mal += dal
+        if (abs(da) < th_a and abs(dex) < th_e and abs(dey) < th_e and abs(di) < th_ang
+                and abs(draan) < th_ang and abs(dal) < th_ang):
+            break
+    out[k, 0] = ma
+    out[k, 1] = mex
+    out[k, 2] = mey
+    out[k, 3] = mi
+    out[k, 4] = mraan - TWO_PI * math.floor(mraan / TWO_PI)
+    out[k, 5] = mal - TWO_PI * math.floor(mal / TWO_PI)
+    iters[k] = it
 
 
 # Threads pay off only on big batches: one contact's ~180 fixes took 5 ms through the
 # thread pool (and oversubscribe the 2 cores the SIL processes share) vs ~50 us serially.
-_osc_to_mean_serial = numba.njit(cache=True, error_model="numpy")(_osc_to_mean_loop)
-_osc_to_mean_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(_osc_to_mean_loop)
+# Two functions, not one compiled twice: numba's cache keys a function by name and line
+# (not by the parallel flag), so one function compiled both ways shared one cache entry and
+# the serial caller loaded the threaded code (or the reverse) from a previous run.
+@numba.njit(cache=True, error_model="numpy")
+def _osc_to_mean_serial(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
+    for k in range(r.shape[0]):
+        _osc_to_mean_one(k, r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters)
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def _osc_to_mean_parallel(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
+    for k in numba.prange(r.shape[0]):
+        _osc_to_mean_one(k, r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters)
+
+
 PARALLEL_MIN_STATES = 20_000
 
 
