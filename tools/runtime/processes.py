@@ -58,14 +58,15 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
 def run_sim(scenario: Scenario, port: int) -> int:
     with ZenohBus("sim", "router", port) as bus:
         bus.watch_alive()
-        missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
-        if missing:
-            _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
-            return 1
+        # Build the simulator (its imports and models: ~1 s) while the others start, not after.
         node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
+        missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
+        if missing:
+            _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
+            return 1
         bus.announce()
         try:
             while node.grant() is not None:
