@@ -65,6 +65,15 @@ def _messages(mode: str, r: dict) -> int:
     return int(rec.get("calls", 1)) - 1  # McapLogWriter.write calls; Recorder.close counts once
 
 
+def _clock_read_s() -> float:
+    """Cost of one thread-CPU clock read here and now (two per timed call)."""
+    n = 20000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        time.thread_time_ns()
+    return (time.perf_counter() - t0) / n
+
+
 def split(procs: dict) -> dict[str, float]:
     """CPU seconds per category over all processes; ``rest`` = process CPU not in any category."""
     out = {c: 0.0 for c in CATEGORIES}
@@ -95,6 +104,8 @@ def _figures(mode: str, r: dict) -> dict:
         f[f"CPU s, {name}"] = f"{p['cpu_s']:.2f}{extra}"
     for c, v in split(r["procs"]).items():
         f[f"split CPU s, {c}"] = round(v, 2)
+    calls = sum(c["calls"] for p in r["procs"].values() for c in p["categories"].values())
+    f["timer overhead (estimate, in the figures above) s"] = round(calls * 2 * _clock_read_s(), 2)
     if "post-run" in r["procs"].get("run" if mode != "in-process" else "in-process", {}).get("walls", {}):
         main = r["procs"]["run" if mode != "in-process" else "in-process"]
         f["post-run wall s"] = main["walls"]["post-run"]["wall_s"]
