@@ -45,3 +45,24 @@ def test_an_exception_still_closes_the_timer():
     cats = timing.report()["categories"]
     assert cats["t-fail"]["cpu_s"] >= 0.01 and cats["t-after"]["cpu_s"] >= 0.02
     assert cats["t-fail"]["cpu_s"] < 0.01 + 0.02  # the later call is not charged to the failed one
+
+
+def test_an_in_process_run_reports_its_cpu_split_and_the_split_fits_in_the_process_cpu(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, EPG_TIMING_DIR=str(tmp_path / "timing"))
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--in-process", "--days", "0.1", "--no-report",
+                           "--quiet", "--out", str(tmp_path / "run")], env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    rep = json.loads((tmp_path / "timing" / "in-process.json").read_text())
+    cats = rep["categories"]
+    for c in ("truth", "flight", "ground", "codec", "transport", "recorder", "node"):
+        assert cats[c]["calls"] > 0, c
+    assert sum(c["cpu_s"] for c in cats.values()) <= rep["cpu_s"]
+    # every message is encoded once and written once: the recorder saw what was published
+    assert cats["recorder"]["calls"] - 1 == rep["facts"]["messages"]  # + Recorder.close
+    assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0
