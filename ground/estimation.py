@@ -140,16 +140,27 @@ def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
     return x
 
 
+class _ScaledSolver:
+    """Solves normal @ x = rhs after equilibration (parameters have very different units);
+    the scaling and the conditioning check are done once per normal matrix."""
+
+    def __init__(self, normal: np.ndarray) -> None:
+        d = np.sqrt(np.diag(normal))
+        if not np.all(d > 0) or not np.all(np.isfinite(d)):
+            raise ValueError("singular normal matrix: the fixes do not determine the elements")
+        self.scaled = normal / np.outer(d, d)
+        if np.linalg.cond(self.scaled) > 1e12:
+            raise ValueError("singular normal matrix: the fixes do not determine the elements")
+        self.d = d
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        d = self.d
+        sol = np.linalg.solve(self.scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
+        return sol / (d if sol.ndim == 1 else d[:, None])
+
+
 def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve normal @ x = rhs after equilibration (parameters have very different units)."""
-    d = np.sqrt(np.diag(normal))
-    if not np.all(d > 0) or not np.all(np.isfinite(d)):
-        raise ValueError("singular normal matrix: the fixes do not determine the elements")
-    scaled = normal / np.outer(d, d)
-    if np.linalg.cond(scaled) > 1e12:
-        raise ValueError("singular normal matrix: the fixes do not determine the elements")
-    sol = np.linalg.solve(scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
-    return sol / (d if sol.ndim == 1 else d[:, None])
+    return _ScaledSolver(normal).solve(rhs)
 
 
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
@@ -213,12 +224,15 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         # same solution, a quarter of the model evaluations); the covariance below uses a
         # fresh one at the solution.
         jac = _jacobian(x, dt, field)
+        solver = None  # the normal matrix depends on jac and w only: once per pass
         for _ in range(max_iter):
             iterations += 1
             res = _residuals(y, x, dt, field)
-            normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
+            if solver is None:
+                normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
+                solver = _ScaledSolver(normal)
             rhs = _einsum("kip,ij,kj->p", jac, w, res)
-            dx = _solve_scaled(normal, rhs)
+            dx = solver.solve(rhs)
             x = x + dx
             # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
             # level where finite-difference Jacobian noise makes the steps wander
