@@ -73,18 +73,23 @@ class MeanEstimate:
 
 
 def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
-    """Predicted mean elements (N, 6) at offsets dt (s) from parameters x."""
-    mean0 = me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
+    """Predicted mean elements at offsets dt (s) from parameters x: (N, 6) for x of shape (p,),
+    (B, N, 6) for a batch of B parameter vectors, x of shape (B, p) (the same arithmetic
+    element by element, so a batch gives the single evaluations' bits)."""
+    xs = x[:, :, None] if x.ndim == 2 else x      # a batch: each parameter (B, 1) broadcasts over dt
+    mean0 = me.MeanElements(xs[:, 0], xs[:, 1], xs[:, 2], xs[:, 3], xs[:, 4], xs[:, 5]) \
+        if x.ndim == 2 else me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
     p = me.propagate_mean(mean0, dt, field)
-    a = np.broadcast_to(p.a_m, dt.shape).copy()
+    shape = np.broadcast_shapes(np.shape(mean0.a_m), dt.shape)
+    a = np.broadcast_to(p.a_m, shape).copy()
     alpha = np.asarray(p.alpha_rad, dtype=float)
-    if x.shape[0] > 6:
-        a_dot = x[6]
+    if x.shape[-1] > 6:
+        a_dot = xs[:, 6] if x.ndim == 2 else x[6]
         rates = me.secular_rates(mean0, field)
-        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / x[0]
+        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / mean0.a_m
         a = a + a_dot * dt
         alpha = alpha + 0.5 * dalpha_da * a_dot * dt * dt
-    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, dt.shape), p.raan_rad, alpha], axis=-1)
+    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, shape), p.raan_rad, alpha], axis=-1)
 
 
 def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
@@ -93,19 +98,36 @@ def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarra
     return res
 
 
+_FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
+
+
 def _jacobian(x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """d model / d x by central differences, shape (N, 6, p)."""
-    steps = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])[: x.shape[0]]
-    cols = []
+    """d model / d x by central differences, shape (N, 6, p): the 2p perturbed models in one
+    batched evaluation."""
+    nparam = x.shape[0]
+    steps = _FD_STEPS[:nparam]
+    xs = np.repeat(x[None, :], 2 * nparam, axis=0)
     for j, h in enumerate(steps):
-        xp = x.copy()
-        xm = x.copy()
-        xp[j] += h
-        xm[j] -= h
-        d = _model(xp, dt, field) - _model(xm, dt, field)
-        d[:, _ANGLE_COLS] = _el.wrap_pi(d[:, _ANGLE_COLS])
-        cols.append(d / (2.0 * h))
-    return np.stack(cols, axis=-1)
+        xs[2 * j, j] += h
+        xs[2 * j + 1, j] -= h
+    m = _model(xs, dt, field)                      # (2p, N, 6)
+    d = m[0::2] - m[1::2]                          # (p, N, 6)
+    d[:, :, _ANGLE_COLS] = _el.wrap_pi(d[:, :, _ANGLE_COLS])
+    d /= (2.0 * steps)[:, None, None]
+    return np.ascontiguousarray(np.moveaxis(d, 0, -1))  # the layout einsum saw before: same sums
+
+
+_PATHS: dict = {}
+
+
+def _einsum(spec: str, *ops: np.ndarray) -> np.ndarray:
+    """``np.einsum(spec, *ops, optimize=True)`` with the contraction path found once per shapes
+    (the search cost more than the sums; the same path gives the same bits)."""
+    key = (spec, *(o.shape for o in ops))
+    path = _PATHS.get(key)
+    if path is None:
+        path = _PATHS[key] = np.einsum_path(spec, *ops, optimize="greedy")[0]
+    return np.einsum(spec, *ops, optimize=path)
 
 
 def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
@@ -118,16 +140,27 @@ def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
     return x
 
 
+class _ScaledSolver:
+    """Solves normal @ x = rhs after equilibration (parameters have very different units);
+    the scaling and the conditioning check are done once per normal matrix."""
+
+    def __init__(self, normal: np.ndarray) -> None:
+        d = np.sqrt(np.diag(normal))
+        if not np.all(d > 0) or not np.all(np.isfinite(d)):
+            raise ValueError("singular normal matrix: the fixes do not determine the elements")
+        self.scaled = normal / np.outer(d, d)
+        if np.linalg.cond(self.scaled) > 1e12:
+            raise ValueError("singular normal matrix: the fixes do not determine the elements")
+        self.d = d
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        d = self.d
+        sol = np.linalg.solve(self.scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
+        return sol / (d if sol.ndim == 1 else d[:, None])
+
+
 def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve normal @ x = rhs after equilibration (parameters have very different units)."""
-    d = np.sqrt(np.diag(normal))
-    if not np.all(d > 0) or not np.all(np.isfinite(d)):
-        raise ValueError("singular normal matrix: the fixes do not determine the elements")
-    scaled = normal / np.outer(d, d)
-    if np.linalg.cond(scaled) > 1e12:
-        raise ValueError("singular normal matrix: the fixes do not determine the elements")
-    sol = np.linalg.solve(scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
-    return sol / (d if sol.ndim == 1 else d[:, None])
+    return _ScaledSolver(normal).solve(rhs)
 
 
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
@@ -191,12 +224,15 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         # same solution, a quarter of the model evaluations); the covariance below uses a
         # fresh one at the solution.
         jac = _jacobian(x, dt, field)
+        solver = None  # the normal matrix depends on jac and w only: once per pass
         for _ in range(max_iter):
             iterations += 1
             res = _residuals(y, x, dt, field)
-            normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
-            rhs = np.einsum("kip,ij,kj->p", jac, w, res, optimize=True)
-            dx = _solve_scaled(normal, rhs)
+            if solver is None:
+                normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
+                solver = _ScaledSolver(normal)
+            rhs = _einsum("kip,ij,kj->p", jac, w, res)
+            dx = solver.solve(rhs)
             x = x + dx
             # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
             # level where finite-difference Jacobian noise makes the steps wander
@@ -213,7 +249,7 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         s_cov = s_new + floor
     w = np.linalg.inv(s_cov)
     jac = _jacobian(x, dt, field)
-    normal = np.einsum("kip,ij,kjq->pq", jac, w, jac, optimize=True)
+    normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
     cov = _solve_scaled(normal, np.eye(nparam))
     res = _residuals(y, x, dt, field)
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS

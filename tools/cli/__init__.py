@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -24,22 +25,37 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every sub-command, or of ``only`` (a command module's name) alone:
+    a process started for one command imports that command's module only (start-up)."""
     parser = OneLineParser(
         prog="epg", description="EP-Gemini flight-software prototype: simulate, fly, record, replay, report.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(_commands.__path__), key=lambda m: m.name):
+        if only is not None and info.name != only:
+            continue
         module = importlib.import_module(f"tools.cli.commands.{info.name}")
         module.register(sub)
     return parser
 
 
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command named first on the command line, if it is one (module name = command name)."""
+    first = argv[0] if argv else None
+    names = {info.name for info in pkgutil.iter_modules(_commands.__path__)}
+    return first if first in names else None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    parser = build_parser(only=_command_of(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if os.environ.get("EPG_TIMING_DIR"):  # `epg bench mission`: where the time goes (tools/runtime/timing.py)
+        from tools.runtime import timing
+
+        timing.install(args.command, in_process=bool(getattr(args, "in_process", False)))
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
@@ -49,8 +65,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"epg {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # output piped into head & co.: not an error
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 

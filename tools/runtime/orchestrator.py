@@ -32,6 +32,47 @@ def _describe_exit(code: int) -> str:
     return f"exit code {code}"
 
 
+class _Monitor:
+    """The progress monitor's zenoh client, opened in a thread of its own.
+
+    A client's open blocks until it reaches the router (the simulator); on a busy machine
+    a short run can end, and its router leave, before that, and a blocking open would hang
+    ``epg run`` after every process has exited."""
+
+    def __init__(self, bus_cls, port: int, creds=None) -> None:
+        self._lock = threading.Lock()
+        self._subs: list = []
+        self._bus = None
+        self._closed = False
+        threading.Thread(target=self._open, args=(bus_cls, port, creds), name="monitor-open", daemon=True).start()
+
+    def _open(self, bus_cls, port: int, creds) -> None:
+        bus = bus_cls("monitor", "client", port, creds)
+        with self._lock:
+            if self._closed:
+                bus.close()
+                return
+            for key, cb in self._subs:
+                bus.subscribe(key, cb)
+            self._bus = bus
+
+    def subscribe(self, key_expr: str, callback) -> None:
+        with self._lock:
+            self._subs.append((key_expr, callback))
+            if self._bus is not None:
+                self._bus.subscribe(key_expr, callback)
+
+    def __enter__(self) -> "_Monitor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        with self._lock:
+            self._closed = True
+            bus, self._bus = self._bus, None
+        if bus is not None:
+            bus.close()
+
+
 def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int, days, seed,
                   command_line: list[str], show_progress: bool = True, timeout_s: float | None = None) -> dict:
     """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure."""
@@ -72,7 +113,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     try:
         for name in ORDER:
             procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env)
-        with ZenohBus("monitor", "client", port, creds) as mon:
+        with _Monitor(ZenohBus, port, creds) as mon:
             lock = threading.Lock()
 
             def on_clock(topic: str, payload: bytes) -> None:

@@ -13,7 +13,7 @@ def available() -> dict:
     mods = {}
     for info in sorted(pkgutil.iter_modules(_bench.__path__), key=lambda m: m.name):
         mod = importlib.import_module(f"tools.bench.{info.name}")
-        if hasattr(mod, "NAME"):  # helpers such as satkit_setup are not benchmarks
+        if hasattr(mod, "NAME"):  # helpers shared with the tests (satkit_setup) are no benchmarks
             mods[mod.NAME] = mod
     return mods
 
@@ -25,7 +25,9 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print figures as JSON")
     p.add_argument("--runs", type=int, default=None, help="stress: number of runs (default 5)")
     p.add_argument("--hogs", type=int, default=None, help="stress: CPU hog processes (default one per core)")
-    p.add_argument("--days", type=float, default=None, help="stress: simulated days per run (default 2)")
+    p.add_argument("--days", type=float, default=None,
+                   help="stress: simulated days per run (default 2); mission: stop after N simulated days (default: all)")
+    p.add_argument("--repeat", type=int, default=1, help="mission: runs per mode, the fastest kept (default 1)")
     p.set_defaults(func=_run)
 
 
@@ -46,7 +48,7 @@ def _run(args) -> int:
         results[name] = figures
         if not args.json:
             for key, value in figures.items():
-                print(f"  {key:40s} {value}")
+                print(f"  {key:60s} {value}")
     if args.json:
         print(json.dumps(results, indent=2))
     return 0

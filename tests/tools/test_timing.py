@@ -1,0 +1,68 @@
+"""The opt-in CPU timers of `epg bench mission` (tools/runtime/timing.py)."""
+import time
+
+from tools.runtime import timing
+
+
+def _burn(seconds: float) -> None:
+    t0 = time.thread_time()
+    while time.thread_time() - t0 < seconds:
+        pass
+
+
+def test_nested_calls_are_charged_to_their_own_category_and_the_split_adds_up():
+    inner = timing.timed("t-inner", lambda: _burn(0.05))
+
+    def outer_body():
+        _burn(0.05)
+        inner()
+        inner()
+
+    outer = timing.timed("t-outer", outer_body)
+    c0 = time.thread_time()
+    outer()
+    spent = time.thread_time() - c0
+    cats = timing.report()["categories"]
+    assert cats["t-inner"]["calls"] == 2 and cats["t-outer"]["calls"] == 1
+    # exclusive: the outer category holds only its own 0.05 s, the inner one both calls' 0.1 s
+    assert 0.1 <= cats["t-inner"]["cpu_s"] < 0.1 + 0.03
+    assert 0.05 <= cats["t-outer"]["cpu_s"] < 0.05 + 0.03
+    assert abs(cats["t-inner"]["cpu_s"] + cats["t-outer"]["cpu_s"] - spent) < 0.01
+
+
+def test_an_exception_still_closes_the_timer():
+    def fail():
+        _burn(0.01)
+        raise ValueError("x")
+
+    f = timing.timed("t-fail", fail)
+    try:
+        f()
+    except ValueError:
+        pass
+    after = timing.timed("t-after", lambda: _burn(0.02))
+    after()
+    cats = timing.report()["categories"]
+    assert cats["t-fail"]["cpu_s"] >= 0.01 and cats["t-after"]["cpu_s"] >= 0.02
+    assert cats["t-fail"]["cpu_s"] < 0.01 + 0.02  # the later call is not charged to the failed one
+
+
+def test_an_in_process_run_reports_its_cpu_split_and_the_split_fits_in_the_process_cpu(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, EPG_TIMING_DIR=str(tmp_path / "timing"))
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--in-process", "--days", "0.1", "--no-report",
+                           "--quiet", "--out", str(tmp_path / "run")], env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    rep = json.loads((tmp_path / "timing" / "in-process.json").read_text())
+    cats = rep["categories"]
+    for c in ("truth", "flight", "ground", "codec", "transport", "recorder", "node"):
+        assert cats[c]["calls"] > 0, c
+    assert sum(c["cpu_s"] for c in cats.values()) <= rep["cpu_s"]
+    # every message is encoded once and written once: the recorder saw what was published
+    assert cats["recorder"]["calls"] - 1 == rep["facts"]["messages"]  # + Recorder.close
+    assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0
