@@ -28,7 +28,7 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
     recorder = None
     if record:
         recorder = Recorder(str(out / "log.mcap"), manifest_mod.build(scenario, command_line, mode="in-process"),
-                            threaded=False)
+                            threaded=False, validate=False)  # only this process's encoder publishes here
         bus.subscribe(topics.ROOT, recorder.on_payload)
     parts = [ParticipantNode(composition.build_participant(n, scenario), bus) for n in composition.PARTICIPANTS]
     simnode = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,

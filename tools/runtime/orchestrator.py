@@ -3,6 +3,14 @@
 The orchestrator shows progress from the simulator's clock (a zenoh client of its own,
 subscribing to ``epg/sim/clock``), waits for the end, and stops everything with a message
 naming the process as soon as one of them dies.
+
+Stopping (a child died, SIGINT/Ctrl-C or SIGTERM to ``epg run``, a time-out) goes in order,
+so the log is always finished: the simulator first (on SIGTERM it collects the answers to
+its last grant and publishes a RunEnd "interrupted"; flight and ground then end by
+themselves), then flight and ground, and the recorder last, which writes what it holds, the
+count check and the MCAP summary. A process that does not end within :data:`STOP_GRACE_S`
+of its signal is killed. The children run in their own session, so a Ctrl-C in the terminal
+reaches ``epg run`` alone and the order holds.
 """
 from __future__ import annotations
 
@@ -19,6 +27,50 @@ from interfaces import codec, topics
 from tools.cli.progress import ProgressBar
 
 ORDER = ("recorder", "flight", "ground", "sim")
+STOP_ORDER = ("sim", "flight", "ground", "recorder")
+STOP_GRACE_S = 20.0
+
+
+class Interrupted(RuntimeError):
+    """``epg run`` got SIGINT or SIGTERM; its children were stopped in order."""
+
+    def __init__(self, text: str, signame: str) -> None:
+        super().__init__(text)
+        self.signame = signame
+
+
+def stop_in_order(procs: dict[str, subprocess.Popen], grace_s: float = STOP_GRACE_S) -> dict[str, str]:
+    """Stop the children in :data:`STOP_ORDER`; returns how each one ended.
+
+    Each is first given ``grace_s`` to end by itself (it may already be ending on the RunEnd the
+    simulator sent), then SIGTERM and ``grace_s`` more, then SIGKILL.
+    """
+    how = {}
+    for name in STOP_ORDER:
+        p = procs.get(name)
+        if p is None:
+            continue
+        if p.poll() is not None:
+            how[name] = "had ended"
+            continue
+        if name == "sim":
+            p.terminate()
+            sent = True
+        else:
+            sent = False
+            try:
+                p.wait(grace_s)
+            except subprocess.TimeoutExpired:
+                p.terminate()
+                sent = True
+        try:
+            p.wait(grace_s)
+            how[name] = "stopped (SIGTERM)" if sent else "ended by itself"
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            how[name] = "killed (did not stop)"
+    return how
 
 
 def _describe_exit(code: int) -> str:
@@ -62,14 +114,24 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     wall0 = time.monotonic()
     logs = {name: open(out_dir / f"{name}.stderr.log", "w+") for name in ORDER}
     failure = None
+    got: list[str] = []
+
+    def on_signal(signum, frame) -> None:
+        got.append(signal.Signals(signum).name)
+
+    old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for name in ORDER:
-            procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env)
+            procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env,
+                                           start_new_session=True)
         with ZenohBus("monitor", "client", port) as mon:
             lock = threading.Lock()
 
             def on_clock(topic: str, payload: bytes) -> None:
-                g = codec.decode(topic, payload)[0]
+                try:
+                    g = codec.decode(topic, payload)[0]
+                except ValueError:
+                    return  # not a grant (junk on the bus): progress display only
                 with lock:
                     state["t_ns"], state["steps"] = g.t_ns, g.step + 1
                     now = time.monotonic()  # display and benchmark only
@@ -78,6 +140,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
 
             mon.subscribe(topics.CLOCK, on_clock)
             while True:
+                if got:
+                    failure = f"interrupted by {got[0]}"
+                    break
                 codes = {n: p.poll() for n, p in procs.items()}
                 bad = [n for n, c in codes.items() if c not in (None, 0)]
                 if bad:
@@ -102,15 +167,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                         bar.update((state["t_ns"] - scenario.epoch_ns) / 86400e9, state["steps"])
                 time.sleep(0.05)
     finally:
-        if failure:
-            for p in procs.values():
-                if p.poll() is None:
-                    p.terminate()
-            for p in procs.values():
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+        stopped = {}
+        if failure or any(p.poll() is None for p in procs.values()):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the ordered stop
+            stopped = stop_in_order(procs)
+        for s, h in old_handlers.items():
+            signal.signal(s, h)
         if bar:
             bar.close()
         for f in logs.values():
@@ -123,7 +185,11 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
             tails[name] = text.splitlines()[-5:]
     if failure:
         detail = "; ".join(f"{n}: {' | '.join(t)}" for n, t in tails.items())
-        raise RuntimeError(f"{failure}; stopped the others. Process output: {detail}")
+        order = ", ".join(f"{n} {h}" for n, h in stopped.items())
+        text = f"{failure}; stopped in order: {order}. Process output: {detail}"
+        if got:
+            raise Interrupted(text, got[0])
+        raise RuntimeError(text)
     loop = state.get("last_grant_wall", 0.0) - state.get("first_grant_wall", 0.0)
     return {"wall_s": wall, "loop_wall_s": loop, "steps": state["steps"],
             "exit_codes": {n: p.returncode for n, p in procs.items()}}

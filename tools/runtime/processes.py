@@ -6,6 +6,7 @@ never in any component's logic.
 """
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 import time
@@ -24,6 +25,22 @@ STEP_TIMEOUT_S = 300.0
 
 class PeerDied(RuntimeError):
     pass
+
+
+class StopSignal:
+    """SIGTERM / SIGINT only set a flag, which the loops check between steps: a signal never
+    cuts a message, a grant or the log file in half (``epg run`` stops its children in order)."""
+
+    def __init__(self) -> None:
+        self.name: str | None = None
+        for s in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(s, self._on)
+
+    def _on(self, signum, frame) -> None:
+        self.name = signal.Signals(signum).name
+
+    def __bool__(self) -> bool:
+        return self.name is not None
 
 
 def _say(name: str, text: str) -> None:
@@ -67,19 +84,25 @@ def run_sim(scenario: Scenario, port: int) -> int:
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
         bus.announce()
+        stop = StopSignal()
         try:
-            while node.grant() is not None:
+            while not stop and node.grant() is not None:
                 pass
+            if stop:  # collect the answers to the last grant, so the RunEnd counts every message
+                node.collect()
         except (PeerDied, ProtocolError) as exc:
             _say("sim", f"aborting the run: {exc}")
             node.finish("aborted", str(exc))
             time.sleep(0.5)
             return 1
+        if stop:
+            _say("sim", f"stopped by {stop.name} at grant {node.step_no}")
+            node.finish("interrupted", f"the simulator was stopped by {stop.name}")
         # Let the recorder confirm before the router (this process) goes away.
         deadline = time.monotonic() + STEP_TIMEOUT_S
         while "recorder" in bus.alive() and time.monotonic() < deadline:
             time.sleep(0.05)
-        return 0
+        return 1 if stop else 0
 
 
 def run_participant(name: str, scenario: Scenario, port: int) -> int:
@@ -92,12 +115,15 @@ def run_participant(name: str, scenario: Scenario, port: int) -> int:
             _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
             return 1
         cv = node.inbox.lock
+        stop = StopSignal()
         try:
             while True:
                 with cv:
                     while not node.grants and node.run_end is None:
                         if not cv.wait(0.25):  # grants and the run end notify; a timeout checks the sim
                             check()
+                        if stop:
+                            raise PeerDied(f"stopped by {stop.name}")
                     grant = node.grants.popleft() if node.grants else None
                 if grant is not None:
                     node.handle_grant(grant)
@@ -121,6 +147,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         if topic == topics.RUN_END:
             ended.set()
 
+    stop = StopSignal()
     with ZenohBus("recorder", "client", port) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
@@ -130,18 +157,23 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
             rec.close()
             return 1
         while not ended.wait(0.25):
+            if stop:
+                _say("recorder", f"stopped by {stop.name}: finishing the log")
+                break
             if "sim" not in bus.alive():
                 time.sleep(0.5)  # a RunEnd may still be in flight
                 if not ended.is_set():
                     _say("recorder", "the sim process is gone before the end of the run")
-                    rec.close()
+                    rec.close(interrupted="the sim process is gone")
                     return 1
         # Everything published before RunEnd must be in the queue now (FIFO per link);
         # wait for the writer to catch up, then check the counts.
         deadline = time.monotonic() + 60
         while rec.pending() and time.monotonic() < deadline:
             time.sleep(0.02)
-    check = rec.close()
+    check = rec.close(interrupted=f"the recorder was stopped by {stop.name}" if stop and not ended.is_set() else None)
+    if stop and not ended.is_set():
+        return 1
     if not check["ok"]:
         _say("recorder", f"MESSAGES LOST OR DUPLICATED: {describe_mismatch(check)}")
         return 1

@@ -5,15 +5,35 @@ eventually close the link and lose messages silently); a writer thread drains th
 into MCAP. At the run end the per-topic counts written are compared with the totals every
 publisher reported (carried by the simulator's RunEnd message): any difference fails the
 run loudly.
+
+No message can kill it: a payload on a topic the registry does not know, one that does not
+decode, or a second message with a sequence number already recorded goes to the log-only
+channel ``epg/_rejected`` (topic, size, SHA-256 of the raw bytes, reason; see
+:data:`tools.runtime.mcap_io.REJECTED_SCHEMA`) and is counted; every good message is kept.
+
+Log time (MCAP ``log_time``, when the message was received): the simulated time of the grant
+that delivers it, i.e. the first ``epg/sim/clock`` grant (or the RunEnd) whose ``published``
+counts include it, which is when every consumer receives it (:mod:`tools.runtime.node`). So
+``publish_time`` (the envelope's ``pub_ns``) ``<= log_time`` always, and both are fixed by the
+protocol, not by the transport's timing. The recorder holds the messages of a grant until the
+grant and everything it counts are in, then writes them as one batch in a fixed order
+(publish time, the grant itself last, then data time, topic, sequence): the in-process and
+the zenoh run of one scenario write the same messages in the same order, chunk for chunk.
 """
 from __future__ import annotations
 
 import json
 import queue
 import threading
+from collections import deque
 
 from interfaces import codec, topics
-from tools.runtime.mcap_io import McapLogWriter
+from tools.runtime.mcap_io import REJECTED_TOPIC, McapLogWriter, envelope, is_message_topic, rejected_record
+
+#: Grants that may wait for a message they count before the oldest is written without it
+#: (a lost message; the count check then reports it): bounds the memory a loss can hold.
+MAX_PENDING_GRANTS = 64
+_TRIGGERS = (topics.CLOCK, topics.RUN_END)
 
 
 class CountMismatch(RuntimeError):
@@ -21,11 +41,25 @@ class CountMismatch(RuntimeError):
 
 
 class Recorder:
-    def __init__(self, path: str, manifest: dict[str, str] | None = None, threaded: bool = True) -> None:
+    """Records payloads into ``path``; ``validate`` decodes each one first (over zenoh anyone may
+    publish; the in-memory bus carries only this process's own encoder output)."""
+
+    def __init__(self, path: str, manifest: dict[str, str] | None = None, threaded: bool = True,
+                 validate: bool = True) -> None:
         self.writer = McapLogWriter(path, manifest)
         self.threaded = threaded
+        self.validate = validate
         self.run_end = None
         self.error: BaseException | None = None
+        self.rejected: dict[str, int] = {}
+        self.max_pending = 0
+        self._known: dict[str, bool] = {}
+        self._held: dict[str, dict[int, tuple[int, int, bytes]]] = {}   # topic -> seq -> (pub_ns, t_ns, payload)
+        self._assigned: dict[str, int] = {}                            # topic -> seqs below are written or lost
+        self._lost: dict[str, list[tuple[int, int]]] = {}              # seq ranges written past without them
+        self._late: dict[str, set[int]] = {}                           # ... and those of them since written
+        self._triggers: deque = deque()                                # (t_ns, published) of grants / RunEnd
+        self._now_ns = 0                                               # last grant seen (simulated)
         if threaded:
             self._q: queue.SimpleQueue = queue.SimpleQueue()
             self._thread = threading.Thread(target=self._drain, name="mcap-writer", daemon=True)
@@ -36,12 +70,7 @@ class Recorder:
         if self.threaded:
             self._q.put((topic, payload))
         else:
-            self._write(topic, payload)
-
-    def _write(self, topic: str, payload: bytes) -> None:
-        self.writer.write(topic, payload)
-        if topic == topics.RUN_END:
-            self.run_end = codec.decode(topic, payload)[0]
+            self._accept(topic, payload)
 
     def _drain(self) -> None:
         try:
@@ -49,9 +78,111 @@ class Recorder:
                 item = self._q.get()
                 if item is None:
                     return
-                self._write(*item)
-        except BaseException as exc:  # noqa: BLE001 - reported by close()
+                self._accept(*item)
+        except BaseException as exc:  # noqa: BLE001 - only a failing disk gets here; reported by close()
             self.error = exc
+
+    # ------------------------------------------------------------------ intake
+    def _accept(self, topic: str, payload) -> None:
+        try:
+            reason = self._stage(topic, bytes(payload))
+        except Exception as exc:  # noqa: BLE001 - a message must never stop the recorder
+            reason = f"does not decode: {type(exc).__name__}: {exc}"
+        if reason:
+            self._reject(topic, payload, reason)
+
+    def _stage(self, topic: str, payload: bytes) -> str | None:
+        """Hold a good message for its batch; return why not, for a bad one."""
+        known = self._known.get(topic)
+        if known is None:
+            known = self._known[topic] = topic != REJECTED_TOPIC and is_message_topic(topic)
+        if not known:
+            return "unknown topic"
+        seq, pub_ns, t_ns = envelope(payload)
+        msg = None
+        if self.validate or topic in _TRIGGERS:
+            msg, seq_d, pub_d = codec.decode(topic, payload)
+            if (seq_d, pub_d, msg.t_ns) != (seq, pub_ns, t_ns):
+                return "envelope fields out of order"
+        held = self._held.setdefault(topic, {})
+        if seq < 0 or seq in held:
+            return f"duplicate seq {seq}" if seq >= 0 else "negative seq"
+        if seq < self._assigned.get(topic, 0):
+            if not self._is_lost(topic, seq):
+                return f"duplicate seq {seq}"
+            self._late.setdefault(topic, set()).add(seq)  # late: its grant was written without it
+            self.writer.write(topic, payload, max(pub_ns, self._now_ns))
+            return None
+        if topic in _TRIGGERS:
+            bad = [k for k, v in msg.published.items() if not isinstance(k, str) or type(v) is not int or v < 0]
+            if bad:
+                return f"bad published counts for {bad[:3]}"
+        held[seq] = (pub_ns, t_ns, payload)
+        if topic in _TRIGGERS:
+            self._triggers.append((msg.t_ns, dict(msg.published)))
+            self._now_ns = max(self._now_ns, msg.t_ns)
+            if topic == topics.RUN_END:
+                self.run_end = msg
+            self.max_pending = max(self.max_pending, len(self._triggers))
+        if self._triggers:
+            self._flush_ready()
+        return None
+
+    def _reject(self, topic: str, payload, reason: str) -> None:
+        data = bytes(payload) if isinstance(payload, (bytes, bytearray, memoryview)) else repr(payload).encode()
+        key = reason.split(":")[0] if not reason.startswith("duplicate") else "duplicate seq"
+        self.rejected[key] = self.rejected.get(key, 0) + 1
+        self.writer.write_rejected(self._now_ns, rejected_record(self._now_ns, topic, data, reason))
+
+    # ------------------------------------------------------------------ batches
+    def _complete(self, published: dict[str, int]) -> bool:
+        for topic, n in published.items():
+            a = self._assigned.get(topic, 0)
+            if n > a:
+                held = self._held.get(topic, {})
+                if any(s not in held for s in range(a, n)):
+                    return False
+        return True
+
+    def _flush_ready(self, force: bool = False) -> None:
+        while self._triggers:
+            t_ns, published = self._triggers[0]
+            if not (force or len(self._triggers) > MAX_PENDING_GRANTS or self._complete(published)):
+                return
+            self._triggers.popleft()
+            self._write_batch(t_ns, published)
+
+    def _is_lost(self, topic: str, seq: int) -> bool:
+        return (any(lo <= seq < hi for lo, hi in self._lost.get(topic, ()))
+                and seq not in self._late.get(topic, ()))
+
+    def _write_batch(self, t_ns: int, published: dict[str, int]) -> None:
+        batch = []
+        for topic, n in published.items():
+            a = self._assigned.get(topic, 0)
+            if n <= a:
+                continue
+            held = self._held.get(topic, {})
+            found = sorted(k for k in held if a <= k < n) if n - a > len(held) else \
+                [k for k in range(a, n) if k in held]
+            for k in found:
+                e = held.pop(k)
+                batch.append((e[0], topic in _TRIGGERS, e[1], topic, k, e[2]))
+            if len(found) < n - a:
+                self._lost.setdefault(topic, []).append((a, n))
+            self._assigned[topic] = n
+        batch.sort(key=lambda e: e[:5])
+        for pub_ns, _, _, topic, _, payload in batch:
+            self.writer.write(topic, payload, max(t_ns, pub_ns))
+        self.writer.end_batch(t_ns)
+
+    def _write_rest(self) -> None:
+        """At close: grants still waiting, then messages no grant counted (the run did not end)."""
+        self._flush_ready(force=True)
+        rest = sorted((e[0], e[1], topic, s, e[2]) for topic, held in self._held.items() for s, e in held.items())
+        for pub_ns, _, topic, _, payload in rest:
+            self.writer.write(topic, payload, max(pub_ns, self._now_ns))
+        self._held.clear()
 
     def pending(self) -> int:
         return self._q.qsize() if self.threaded else 0
@@ -59,38 +190,54 @@ class Recorder:
     def counts_match(self) -> bool:
         return self.run_end is not None and self.writer.counts == self.run_end.published
 
-    def close(self, extra_metadata: dict | None = None) -> dict:
-        """Stop writing, add the count check as metadata, finish the file. Returns the check."""
+    def close(self, extra_metadata: dict | None = None, interrupted: str | None = None) -> dict:
+        """Stop writing, add the count check as metadata, finish the file. Returns the check.
+
+        ``interrupted``: why the recording stopped before the run's end (e.g. a signal); the
+        check then says so.
+        """
         if self.threaded:
             self._q.put(None)
             self._thread.join()
-        if self.error:
-            raise self.error
+        if self.error is None:
+            try:
+                self._write_rest()
+            except Exception as exc:  # noqa: BLE001 - finish the file anyway
+                self.error = exc
         expected = self.run_end.published if self.run_end else {}
         written = dict(sorted(self.writer.counts.items()))
         diff = {t: {"published": expected.get(t, 0), "recorded": written.get(t, 0)}
                 for t in sorted(set(expected) | set(written)) if expected.get(t, 0) != written.get(t, 0)}
+        if self.run_end:
+            status, reason = self.run_end.status, self.run_end.reason
+        elif interrupted:
+            status, reason = "interrupted", f"recording stopped before the run's end: {interrupted}"
+        else:
+            status, reason = "missing", "no RunEnd message was recorded"
         check = {
-            "run_end_status": self.run_end.status if self.run_end else "missing",
-            "run_end_reason": self.run_end.reason if self.run_end else "no RunEnd message was recorded",
+            "run_end_status": status,
+            "run_end_reason": reason,
             "recorded": written,
             "published": dict(sorted(expected.items())),
             "differences": diff,
             "sequence_gaps": self.writer.gaps,
+            "rejected": dict(sorted(self.rejected.items())),
             "ok": bool(self.run_end) and not diff and not self.writer.gaps,
         }
         self.writer.add_metadata("count_check", {k: json.dumps(v) for k, v in check.items()})
         if extra_metadata:
             self.writer.add_metadata("run", extra_metadata)
         self.writer.close()
+        if self.error:
+            raise self.error
         return check
 
 
 def describe_mismatch(check: dict) -> str:
     if check["ok"]:
         return "ok"
-    if check["run_end_status"] == "missing":
-        return "no RunEnd message was recorded: the run did not finish"
+    if check["run_end_status"] in ("missing", "interrupted"):
+        return f"no RunEnd message was recorded: the run did not finish ({check['run_end_reason']})"
     parts = [f"{t}: published {d['published']}, recorded {d['recorded']}" for t, d in check["differences"].items()]
     parts += check["sequence_gaps"]
     return "; ".join(parts[:6]) + (" ..." if len(parts) > 6 else "")

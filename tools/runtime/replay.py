@@ -95,9 +95,10 @@ class ReplayStats:
 
 def selected(path: str, key_exprs: list[str] | None = None, start_ns: int | None = None,
              end_ns: int | None = None) -> Iterator[tuple[str, bytes, int]]:
-    """(topic, payload, log_time_ns) of the log in simulated-time order (ties: recorded order),
-    restricted to topics matching any of ``key_exprs`` and to ``start_ns <= t <= end_ns``."""
-    from tools.runtime.mcap_io import iter_raw
+    """(topic, payload, log_time_ns) of the log in log-time order (the simulated time each message
+    was delivered; ties in recorded order, which puts every grant after what it counts),
+    restricted to topics matching any of ``key_exprs`` and to ``start_ns <= log time <= end_ns``."""
+    from tools.runtime.mcap_io import is_message_topic, iter_raw
 
     # Time bounds are applied here, not passed to iter_raw (mcap 1.6 deprecates its
     # start_time/end_time arguments, and warnings are errors); the order makes "stop" cheap.
@@ -108,8 +109,9 @@ def selected(path: str, key_exprs: list[str] | None = None, start_ns: int | None
         if end_ns is not None and log_ns > end_ns:
             break
         keep = cache.get(topic)
-        if keep is None:
-            keep = cache[topic] = not key_exprs or any(key_matches(k, topic) for k in key_exprs)
+        if keep is None:  # log-only channels (epg/_rejected) are not republished
+            keep = cache[topic] = is_message_topic(topic) and (not key_exprs or any(key_matches(k, topic)
+                                                                                   for k in key_exprs))
         if keep:
             yield topic, payload, log_ns
 

@@ -9,6 +9,9 @@ def register(sub) -> None:
     p = sub.add_parser("info", help="show topics, counts, simulated time range and manifest of a log")
     p.add_argument("log", help="MCAP file")
     p.add_argument("--scenario", action="store_true", help="also print the scenario text of the manifest")
+    p.add_argument("--recover", action="store_true",
+                   help="first salvage the complete messages of a damaged log (as epg recover), then show that")
+    p.add_argument("-o", "--out", default=None, help="with --recover: file to write (default LOG.recovered.mcap)")
     p.set_defaults(func=_run)
 
 
@@ -17,10 +20,21 @@ def _run(args) -> int:
     from tools.runtime.mcap_io import log_summary, read_metadata
     from tools.cli.runargs import checked_log
 
-    path = checked_log(args.log)
-    summary = log_summary(str(path))
+    if args.recover:
+        from tools.cli.commands.recover import recover
+
+        dst, r = recover(args.log, args.out)
+        if not r["messages"]:
+            return 1
+        args.log = str(dst)
+    try:
+        path = checked_log(args.log)
+        summary = log_summary(str(path))
+    except InputError as exc:
+        raise InputError(f"{exc}; epg info --recover {args.log} salvages its complete messages") from None
     if summary is None or summary.statistics is None:
-        raise InputError(f"{path}: MCAP file has no summary (writer killed?); epg replay can still read its chunks")
+        raise InputError(f"{path}: MCAP file has no summary (writer killed?); epg info --recover {path} "
+                         "salvages its complete messages")
     st = summary.statistics
     print(f"file        {path} ({path.stat().st_size / 1e6:.2f} MB)")
     print(f"messages    {st.message_count}")
@@ -43,5 +57,18 @@ def _run(args) -> int:
             print(man.get("scenario_text", ""))
     cc = meta.get("count_check")
     if cc:
+        status = json.loads(cc.get("run_end_status", '"missing"'))
+        reason = json.loads(cc.get("run_end_reason", '""'))
+        print(f"run         {status}: {reason}")
         print(f"count check {'ok: every published message was recorded' if json.loads(cc['ok']) else 'FAILED: ' + cc['differences']}")
+        rejected = json.loads(cc.get("rejected", "{}"))
+        if rejected:
+            print(f"rejected    {sum(rejected.values())} messages on epg/_rejected ("
+                  + ", ".join(f"{k}: {n}" for k, n in rejected.items()) + ")")
+    elif "salvage" in meta:
+        sv = meta["salvage"]
+        print(f"salvaged    {sv.get('messages')} messages from {sv.get('source')} (the run's end was not "
+              f"recorded: interrupted{'; stopped at ' + sv['stopped'] if sv.get('stopped') else ''})")
+    else:
+        print("run         interrupted: the log has no count check (the recorder did not finish it)")
     return 0

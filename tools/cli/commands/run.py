@@ -55,6 +55,9 @@ def _run(args) -> int:
                                   show_progress=not args.quiet)
         except RuntimeError as exc:
             print(f"epg run: {exc}", file=sys.stderr)
+            if getattr(exc, "signame", None):
+                print(f"epg run: the log is finished: epg info {out / 'log.mcap'}", file=sys.stderr)
+                return 130 if exc.signame == "SIGINT" else 143
             return 1
     log = out / "log.mcap"
     loop = f", first to last grant {facts['loop_wall_s']:.1f} s" if facts.get("loop_wall_s") else ""
