@@ -112,7 +112,10 @@ class McapLogWriter:
                  chunk_span_ns: int = CHUNK_SPAN_NS) -> None:
         self.path = str(path)
         self._fh = _UnbufferedFile(self.path)
-        self._w = Writer(self._fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        # No summary offsets: mcap 1.6 writes one to an absent index group (an error in MCAP doctor);
+        # readers find the summary records without them.
+        self._w = Writer(self._fh, chunk_size=chunk_size, compression=CompressionType.ZSTD,
+                         use_summary_offsets=False)
         self._w.start(profile="", library="epgemini")
         self._channels: dict[str, int] = {}
         self._schemas: dict[type, int] = {}
@@ -225,7 +228,7 @@ def salvage(src: str, dst: str) -> dict:
     per_topic: dict[str, int] = {}
     complete, stopped, n, orphans = False, None, 0, 0
     with open(src, "rb") as fh, open(dst, "wb") as out:
-        w = Writer(out, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+        w = Writer(out, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD, use_summary_offsets=False)
         w.start(profile="", library="epgemini salvage")
         reader = StreamReader(fh, validate_crcs=True, record_size_limit=max(size, 1))
         try:

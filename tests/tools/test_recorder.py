@@ -1,0 +1,212 @@
+"""tools.runtime.recorder and the MCAP conventions of tools.runtime.mcap_io.
+
+The reference log is an in-process run (same messages as over zenoh, see
+tests/integration/test_sil_backbone.py). The properties checked come from the MCAP
+specification (publish_time <= log_time, valid files after damage), from the time protocol
+(a message is delivered by the first grant whose counts include it) and from the channels'
+own JSON Schemas, never from numbers of our own output.
+"""
+import hashlib
+import json
+import pathlib
+import random
+import shutil
+import subprocess
+
+import pytest
+from mcap.reader import NonSeekingReader, make_reader
+
+from interfaces import codec, topics
+from interfaces.scenario import default_path, load
+from tools.runtime.mcap_io import REJECTED_SCHEMA, REJECTED_TOPIC, read_metadata, salvage
+from tools.runtime.recorder import Recorder
+
+KEY_HEX = "6a" * 32
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    from tools.runtime.inprocess import run_in_process
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("EPG_UPLINK_KEY", KEY_HEX)
+        out = tmp_path_factory.mktemp("rec")
+        facts = run_in_process(load(default_path()).with_overrides(days=1.0), out, ["pytest"])
+    assert facts["count_check"]["ok"]
+    return str(out / "log.mcap")
+
+
+def file_order(path):
+    """(topic, log_time, publish_time, sequence, data) of every message, in file order."""
+    with open(path, "rb") as fh:
+        return [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+                for _, c, m in NonSeekingReader(fh).iter_messages()]
+
+
+def _chunks(path):
+    with open(path, "rb") as fh:
+        return make_reader(fh).get_summary().statistics.chunk_count
+
+
+def _record(path, items, threaded=False, validate=True):
+    rec = Recorder(str(path), {"scenario_name": "test"}, threaded=threaded, validate=validate)
+    for topic, payload in items:
+        rec.on_payload(topic, payload)
+    return rec
+
+
+def test_publish_time_is_the_sending_time_and_log_time_the_delivering_grant(log):
+    msgs = file_order(log)
+    # Delivery times from the protocol alone: the first grant (or RunEnd) whose counts include the message.
+    triggers = [codec.decode(t, d)[0] for t, _, _, _, d in msgs if t in (topics.CLOCK, topics.RUN_END)]
+    triggers.sort(key=lambda g: (g.t_ns, sum(g.published.values())))
+    n_checked = 0
+    for topic, log_ns, pub_ns, seq, data in msgs:
+        head = json.loads(data)
+        assert pub_ns == head["pub_ns"] and seq == head["seq"]
+        assert head["t_ns"] <= pub_ns <= log_ns  # data time <= sent <= received
+        delivered = next(g.t_ns for g in triggers if g.published.get(topic, 0) > seq)
+        assert log_ns == delivered, (topic, seq)
+        n_checked += 1
+    assert n_checked > 4000
+
+
+def test_the_file_does_not_depend_on_arrival_order(log, tmp_path):
+    """Zenoh interleaves publishers freely; the written file must not show it."""
+    msgs = file_order(log)
+    rng = random.Random(3)
+    items = [(t, d) for t, _, _, _, d in msgs]
+    # Shuffle within windows of 40 messages, grants keeping their relative order (one publisher, FIFO).
+    shuffled = []
+    for i in range(0, len(items), 40):
+        w = items[i:i + 40]
+        trig = [x for x in w if x[0] in (topics.CLOCK, topics.RUN_END)]
+        rest = [x for x in w if x[0] not in (topics.CLOCK, topics.RUN_END)]
+        rng.shuffle(rest)
+        slots = sorted(rng.sample(range(len(w)), len(trig)))
+        merged, ti, ri = [], 0, 0
+        for k in range(len(w)):
+            if ti < len(trig) and k == slots[ti]:
+                merged.append(trig[ti])
+                ti += 1
+            else:
+                merged.append(rest[ri])
+                ri += 1
+        shuffled += merged
+    assert shuffled != items
+    rec = _record(tmp_path / "s.mcap", shuffled)
+    assert rec.close()["ok"]
+    assert file_order(tmp_path / "s.mcap") == msgs
+    assert _chunks(tmp_path / "s.mcap") == _chunks(log)
+
+
+def test_bad_messages_go_to_the_rejected_channel_and_every_good_one_is_kept(log, tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    msgs = file_order(log)
+    good = [(t, d) for t, _, _, _, d in msgs]
+    fix = next(d for t, d in good if t == topics.GNSS["chaser"])
+    bad = [(topics.CLOCK, b"\x00\xffjunk"), (topics.UPLINK, b"\x00\xffjunk"), ("epg/evil/topic", fix),
+           (topics.GNSS["chaser"], fix), (topics.CLOCK, b'{"seq":999,"pub_ns":1,"t_ns":1}'),
+           (REJECTED_TOPIC, b"{}"), (topics.RUN_END, b"[]")]
+    items = list(good)
+    for k, b in enumerate(bad):  # spread over the run
+        items.insert(200 + 300 * k, b)
+    rec = _record(tmp_path / "r.mcap", items)
+    check = rec.close()
+    assert check["ok"] and check["run_end_status"] == "completed"
+    assert sum(check["rejected"].values()) == len(bad)
+    written = file_order(tmp_path / "r.mcap")
+    assert [m for m in written if m[0] != REJECTED_TOPIC] == msgs
+    rejected = [json.loads(m[4]) for m in written if m[0] == REJECTED_TOPIC]
+    assert [(r["topic"], r["size_bytes"], r["sha256"]) for r in rejected] == \
+        [(t, len(b), hashlib.sha256(b).hexdigest()) for t, b in bad]
+    reasons = [r["reason"] for r in rejected]
+    assert reasons[2] == "unknown topic" and reasons[3].startswith("duplicate seq")
+    for r in rejected:
+        jsonschema.validate(r, REJECTED_SCHEMA)
+    with open(tmp_path / "r.mcap", "rb") as fh:
+        make_reader(fh).get_summary()  # a valid, finished file
+
+
+def test_a_threaded_recorder_survives_junk_too(log, tmp_path):
+    items = [(t, d) for t, _, _, _, d in file_order(log)]
+    items.insert(50, (topics.CLOCK, b"\x00\xffjunk"))
+    items.insert(60, (topics.CLOCK, memoryview(b"not bytes either")))
+    rec = _record(tmp_path / "t.mcap", items, threaded=True)
+    check = rec.close()
+    assert check["ok"] and sum(check["rejected"].values()) == 2
+
+
+def test_sampled_messages_validate_against_their_channel_schemas(log):
+    jsonschema = pytest.importorskip("jsonschema")
+    with open(log, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    validators = {cid: jsonschema.validators.validator_for(json.loads(summary.schemas[c.schema_id].data))(
+        json.loads(summary.schemas[c.schema_id].data)) for cid, c in summary.channels.items()}
+    seen: dict[int, int] = {}
+    n = 0
+    with open(log, "rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages():
+            k = seen[channel.id] = seen.get(channel.id, 0) + 1
+            if k <= 20 or k % 3 == 0:
+                validators[channel.id].validate(json.loads(message.data))
+                n += 1
+    assert set(seen) == set(summary.channels) and n > 1000
+
+
+def test_a_killed_recorder_loses_only_the_grant_in_progress(log, tmp_path):
+    """The file of a recorder that never closes (SIGKILL) holds every finished chunk."""
+    msgs = file_order(log)
+    items = [(t, d) for t, _, _, _, d in msgs][: len(msgs) // 2]
+    rec = _record(tmp_path / "k.mcap", items)
+    written = sum(rec.writer.counts.values())
+    shutil.copy(tmp_path / "k.mcap", tmp_path / "killed.mcap")  # what a SIGKILL leaves on disk
+    rec.close()
+    r = salvage(str(tmp_path / "killed.mcap"), str(tmp_path / "saved.mcap"))
+    assert not r["complete"] and r["messages"] == written
+    # held back: at most the messages the next grant delivers
+    assert len(items) - written < 200
+    assert file_order(tmp_path / "saved.mcap") == msgs[:written]
+    assert read_metadata(str(tmp_path / "saved.mcap"))["manifest"]["scenario_name"] == "test"
+
+
+@pytest.mark.parametrize("cut", ["half", "footer", "summary"])
+def test_a_cut_log_is_salvaged_not_rejected(log, tmp_path, cut):
+    data = pathlib.Path(log).read_bytes()
+    with open(log, "rb") as fh:
+        summary_start = make_reader(fh).get_summary() and _summary_start(data)
+    end = {"half": len(data) // 2, "footer": len(data) - 20, "summary": summary_start + 10}[cut]
+    (tmp_path / "cut.mcap").write_bytes(data[:end])
+    r = salvage(str(tmp_path / "cut.mcap"), str(tmp_path / "out.mcap"))
+    msgs = file_order(log)
+    got = file_order(tmp_path / "out.mcap")
+    assert got == msgs[:len(got)]
+    if cut == "half":
+        assert 0.4 * len(msgs) < len(got) < 0.6 * len(msgs) and not r["complete"]
+    else:  # the data section is whole: every message
+        assert len(got) == len(msgs) and r["complete"]
+
+
+def _summary_start(data: bytes) -> int:
+    # Footer: opcode(1) length(8) summary_start(8) summary_offset_start(8) crc(4), then magic(8).
+    import struct
+
+    return struct.unpack("<Q", data[-8 - 20:-8 - 12])[0]
+
+
+def test_pymcap_cli_agrees_on_salvage_and_finds_no_problem(log, tmp_path):
+    exe = shutil.which("pymcap-cli")
+    if exe is None:
+        pytest.skip("pymcap-cli (optional test oracle) is not installed")
+    data = pathlib.Path(log).read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    ours = salvage(str(tmp_path / "cut.mcap"), str(tmp_path / "ours.mcap"))
+    subprocess.run([exe, "recover", str(tmp_path / "cut.mcap"), "-o", str(tmp_path / "theirs.mcap"), "-f"],
+                   capture_output=True, timeout=120)
+    theirs = file_order(tmp_path / "theirs.mcap")
+    assert 0 < len(theirs) <= ours["messages"]
+    for path in (log, tmp_path / "ours.mcap"):
+        d = subprocess.run([exe, "doctor", str(path)], capture_output=True, text=True, timeout=120,
+                           env={"COLUMNS": "200", "PATH": "/usr/bin:/bin"})
+        assert d.returncode == 0 and "passed MCAP doctor checks" in d.stdout, d.stdout[-2000:]
+        assert "PUBLISH_TIME_AFTER_LOG_TIME" not in d.stdout
