@@ -58,8 +58,8 @@ def stop_in_order(procs: dict[str, subprocess.Popen], grace_s: float = STOP_GRAC
             sent = True
         else:
             sent = False
-            try:
-                p.wait(grace_s)
+            try:  # flight and ground end at the RunEnd at once; the recorder may have writing to do
+                p.wait(grace_s if name == "recorder" else min(grace_s, 5.0))
             except subprocess.TimeoutExpired:
                 p.terminate()
                 sent = True

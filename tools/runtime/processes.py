@@ -21,6 +21,7 @@ from tools.runtime.zenoh_bus import ZenohBus
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
+RUN_END_STRAGGLER_S = 10.0  # how long the recorder waits for messages the RunEnd counts
 
 
 class PeerDied(RuntimeError):
@@ -41,6 +42,15 @@ class StopSignal:
 
     def __bool__(self) -> bool:
         return self.name is not None
+
+
+def _wait_alive(bus: ZenohBus, names: set[str], timeout_s: float, stop: StopSignal) -> set[str]:
+    """``bus.wait_alive`` in short slices, so a stop signal ends the wait at once."""
+    deadline = time.monotonic() + timeout_s
+    missing = set(names)
+    while missing and not stop and time.monotonic() < deadline:
+        missing = bus.wait_alive(names, min(0.25, max(0.0, deadline - time.monotonic())))
+    return missing
 
 
 def _say(name: str, text: str) -> None:
@@ -73,9 +83,13 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
 
 
 def run_sim(scenario: Scenario, port: int) -> int:
+    stop = StopSignal()
     with ZenohBus("sim", "router", port) as bus:
         bus.watch_alive()
-        missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
+        missing = _wait_alive(bus, set(REQUIRED), STARTUP_TIMEOUT_S, stop)
+        if stop:
+            _say("sim", f"stopped by {stop.name} before the run started")
+            return 1
         if missing:
             _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
             return 1
@@ -84,7 +98,6 @@ def run_sim(scenario: Scenario, port: int) -> int:
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
         bus.announce()
-        stop = StopSignal()
         try:
             while not stop and node.grant() is not None:
                 pass
@@ -106,16 +119,16 @@ def run_sim(scenario: Scenario, port: int) -> int:
 
 
 def run_participant(name: str, scenario: Scenario, port: int) -> int:
+    stop = StopSignal()
     with ZenohBus(name, "client", port) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
         bus.announce()
-        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
-            _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+        if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
+            _say(name, f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
             return 1
         cv = node.inbox.lock
-        stop = StopSignal()
         try:
             while True:
                 with cv:
@@ -152,9 +165,9 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
         bus.announce()
-        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
-            _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
-            rec.close()
+        if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
+            _say("recorder", f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+            rec.close(interrupted=f"stopped by {stop.name}" if stop else "no simulator")
             return 1
         while not ended.wait(0.25):
             if stop:
@@ -166,10 +179,12 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
                     _say("recorder", "the sim process is gone before the end of the run")
                     rec.close(interrupted="the sim process is gone")
                     return 1
-        # Everything published before RunEnd must be in the queue now (FIFO per link);
-        # wait for the writer to catch up, then check the counts.
+        # Wait for the writer to catch up and for every message the RunEnd counts (one routed
+        # through the router may arrive just after it: seen for a last time request).
         deadline = time.monotonic() + 60
-        while rec.pending() and time.monotonic() < deadline:
+        late = time.monotonic() + RUN_END_STRAGGLER_S
+        while (rec.pending() or (not rec.has_all_counted() and time.monotonic() < late)) and \
+                time.monotonic() < deadline:
             time.sleep(0.02)
     check = rec.close(interrupted=f"the recorder was stopped by {stop.name}" if stop and not ended.is_set() else None)
     if stop and not ended.is_set():

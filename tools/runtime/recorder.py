@@ -184,6 +184,10 @@ class Recorder:
             self.writer.write(topic, payload, max(pub_ns, self._now_ns))
         self._held.clear()
 
+    def has_all_counted(self) -> bool:
+        """The RunEnd and every message it counts are in (and written)."""
+        return self.run_end is not None and not self._triggers
+
     def pending(self) -> int:
         return self._q.qsize() if self.threaded else 0
 

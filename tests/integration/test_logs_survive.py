@@ -1,0 +1,150 @@
+"""Logs survive (issue 9 item 3), with the real processes over zenoh and simulated time.
+
+* junk from a rogue zenoh client (on epg/sim/clock, the uplink, an unknown topic) goes to
+  ``epg/_rejected`` and the log keeps every published message;
+* SIGINT / SIGTERM to ``epg run`` stops every child in order and the log is finished
+  (it opens with its summary; the count check says the run was interrupted and nothing is missing);
+* after SIGKILL of a child the log is finished (flight) or salvaged by ``epg recover`` (recorder).
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from tools.cli.runargs import free_port
+from tools.runtime.mcap_io import REJECTED_TOPIC, iter_raw, read_metadata
+
+ROGUE = r"""
+import sys, threading
+from tools.runtime.zenoh_bus import ZenohBus
+seen, n = threading.Event(), [0]
+def on_clock(topic, payload):
+    n[0] += 1
+    if n[0] >= 20:
+        seen.set()
+with ZenohBus("rogue", "client", int(sys.argv[1])) as bus:
+    bus.subscribe("epg/sim/clock", on_clock)
+    assert seen.wait(300), "no grants seen"
+    valid = b'{"seq":0,"pub_ns":1717200000000000000,"t_ns":1717200000000000000}'
+    for _ in range(3):
+        bus.publish("epg/sim/clock", b"\x00\xffjunk")
+        bus.publish("epg/ground/uplink", b"\x00\xffjunk")
+        bus.publish("epg/evil/topic", valid)
+print("sent", flush=True)
+"""
+
+
+def _start_run(tmp_path, days, port):
+    return subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "--days", str(days), "--out", str(tmp_path / "r"),
+                             "--no-report", "--quiet", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+
+def _child_pids(port, cmd=None):
+    pattern = f"tools.cli {cmd} .*--port {port}" if cmd else f"tools.cli (sim|flight|ground|record) .*--port {port}"
+    out = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+def _wait_for_grants(p, log, size=200_000):
+    """Wait until the log holds ``size`` bytes (grants flow; a chunk is written per grant)."""
+    deadline = time.monotonic() + 300
+    while not (log.exists() and log.stat().st_size > size) and time.monotonic() < deadline:
+        if p.poll() is not None:
+            pytest.fail(f"epg run ended early: {p.communicate()[1]}")
+        time.sleep(0.1)
+    assert p.poll() is None, "the run ended before the test could act"
+
+
+def _check(path):
+    return {k: json.loads(v) for k, v in read_metadata(str(path))["count_check"].items()}
+
+
+def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
+    port = free_port()
+    run = _start_run(tmp_path, 3, port)
+    rogue = subprocess.run([sys.executable, "-c", ROGUE, str(port)], capture_output=True, text=True, timeout=300)
+    _, err = run.communicate(timeout=600)
+    assert rogue.returncode == 0 and "sent" in rogue.stdout, rogue.stderr
+    log = tmp_path / "r" / "log.mcap"
+    check = _check(log)
+    assert check["ok"] and check["differences"] == {}, err  # every published message recorded
+    rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(log), [REJECTED_TOPIC])]
+    assert sorted({r["topic"] for r in rejected}) == ["epg/evil/topic", "epg/ground/uplink", "epg/sim/clock"]
+    assert len(rejected) == 9 and sum(check["rejected"].values()) == 9
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, sig):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        children = _child_pids(port)
+        assert len(children) == 4
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 128 + sig, err
+    assert f"interrupted by {signal.Signals(sig).name}" in err and "stopped in order: sim" in err
+    assert _child_pids(port) == [], "children left running"
+    log = tmp_path / "r" / "log.mcap"
+    with open(log, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and summary.statistics.message_count > 1000
+    check = _check(log)
+    assert check["run_end_status"] == "interrupted" and check["ok"], check
+    info = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
+    assert info.returncode == 0 and "run         interrupted" in info.stdout
+
+
+def test_sigkill_of_the_flight_leaves_a_finished_log(tmp_path):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, "flight")[0], signal.SIGKILL)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "flight process failed (killed by SIGKILL)" in err
+    check = _check(tmp_path / "r" / "log.mcap")
+    assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
+
+
+def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, "record")[0], signal.SIGKILL)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "recorder process failed (killed by SIGKILL)" in err
+    log = tmp_path / "r" / "log.mcap"
+    bare = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
+    assert bare.returncode == 2 and "--recover" in bare.stderr
+    out = tmp_path / "saved.mcap"
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    n = int(r.stdout.split("salvaged ")[1].split()[0])
+    assert n > 1000 and f"messages    {n}" in r.stdout
+    # Every topic's messages are complete from seq 0 on: nothing in the middle is lost.
+    seqs: dict[str, list[int]] = {}
+    for topic, payload, log_ns, pub_ns in iter_raw(str(out)):
+        assert pub_ns <= log_ns
+        seqs.setdefault(topic, []).append(json.loads(payload)["seq"])
+    for topic, s in seqs.items():
+        assert sorted(s) == list(range(len(s))), topic
+    assert sum(map(len, seqs.values())) == n
