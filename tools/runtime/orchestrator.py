@@ -42,8 +42,9 @@ class Interrupted(RuntimeError):
 def stop_in_order(procs: dict[str, subprocess.Popen], grace_s: float = STOP_GRACE_S) -> dict[str, str]:
     """Stop the children in :data:`STOP_ORDER`; returns how each one ended.
 
-    Each is first given ``grace_s`` to end by itself (it may already be ending on the RunEnd the
-    simulator sent), then SIGTERM and ``grace_s`` more, then SIGKILL.
+    The simulator gets SIGTERM at once; each other one is first given a few seconds to end by
+    itself (on the RunEnd the simulator sent), then SIGTERM; whoever has not ended ``grace_s``
+    after its SIGTERM is killed.
     """
     how = {}
     for name in STOP_ORDER:
@@ -58,8 +59,9 @@ def stop_in_order(procs: dict[str, subprocess.Popen], grace_s: float = STOP_GRAC
             sent = True
         else:
             sent = False
-            try:  # flight and ground end at the RunEnd at once; the recorder may have writing to do
-                p.wait(grace_s if name == "recorder" else min(grace_s, 5.0))
+            try:  # flight and ground end at the RunEnd at once; the recorder, last, then has
+                # nobody left to hear from, and on SIGTERM writes all it holds and finishes the file
+                p.wait(min(grace_s, 5.0 if name != "recorder" else 2.0))
             except subprocess.TimeoutExpired:
                 p.terminate()
                 sent = True

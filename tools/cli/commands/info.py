@@ -60,7 +60,12 @@ def _run(args) -> int:
         status = json.loads(cc.get("run_end_status", '"missing"'))
         reason = json.loads(cc.get("run_end_reason", '""'))
         print(f"run         {status}: {reason}")
-        print(f"count check {'ok: every published message was recorded' if json.loads(cc['ok']) else 'FAILED: ' + cc['differences']}")
+        if json.loads(cc["ok"]):
+            print("count check ok: every published message was recorded")
+        elif status in ("interrupted", "missing") and json.loads(cc["differences"]) == {}:
+            print("count check not possible: no RunEnd was recorded (the run did not reach its end)")
+        else:
+            print(f"count check FAILED: {cc['differences']}")
         rejected = json.loads(cc.get("rejected", "{}"))
         if rejected:
             print(f"rejected    {sum(rejected.values())} messages on epg/_rejected ("
