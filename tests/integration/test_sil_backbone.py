@@ -50,6 +50,26 @@ def test_zenoh_and_in_process_runs_give_identical_payloads_in_the_same_order(run
         assert a == b
 
 
+def _file_order(path):
+    from mcap.reader import NonSeekingReader
+
+    with open(path, "rb") as fh:
+        return [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+                for _, c, m in NonSeekingReader(fh).iter_messages()]
+
+
+def test_zenoh_and_in_process_logs_hold_the_same_messages_times_and_chunks(runs):
+    """Log and publish times come from the protocol, not the transport: same file order, same chunks."""
+    z, i = (_file_order(p) for p in runs)
+    assert z == i
+    assert all(pub <= log for _, log, pub, _, _ in z)
+    counts = []
+    for p in runs:
+        with open(p, "rb") as fh:
+            counts.append(make_reader(fh).get_summary().statistics.chunk_count)
+    assert counts[0] == counts[1] > 50
+
+
 def test_log_has_a_schema_channel_per_topic_and_matching_counts(runs):
     zpath, _ = runs
     with open(zpath, "rb") as fh:

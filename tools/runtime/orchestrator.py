@@ -156,9 +156,10 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 early = [n for n, c in codes.items() if c == 0 and n in ("flight", "ground", "recorder")
                          and codes["sim"] is None]
                 if early and time.monotonic() - wall0 > 1 and codes["sim"] is None:
-                    # A participant that ends before the simulator did not see a completed run.
-                    time.sleep(1.0)
-                    if procs["sim"].poll() is None:
+                    # Exit 0 means it saw the RunEnd "completed"; the simulator then waits for the
+                    # recorder to finish its file. Still there long after: something is wrong.
+                    first_early = state.setdefault("first_early_wall", time.monotonic())
+                    if time.monotonic() - first_early > STOP_GRACE_S + 60:
                         failure = f"the {early[0]} process exited before the end of the run"
                         break
                 if timeout_s is not None and time.monotonic() - wall0 > timeout_s:
