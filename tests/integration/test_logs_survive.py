@@ -148,3 +148,39 @@ def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
     for topic, s in seqs.items():
         assert sorted(s) == list(range(len(s))), topic
     assert sum(map(len, seqs.values())) == n
+
+
+SLOW = r"""
+import sys, time
+from tools.runtime.zenoh_bus import ZenohBus
+n = [0]
+def on_any(topic, payload):
+    n[0] += 1
+    time.sleep(0.05)  # 50 ms per message: far slower than the run publishes
+with ZenohBus("slow", "client", int(sys.argv[1])) as bus:
+    bus.subscribe("epg/**", on_any)
+    time.sleep(float(sys.argv[2]))
+print("received", n[0], flush=True)
+"""
+
+
+def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
+    """Without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day run
+    for good (measured: still stalled after 180 s)."""
+    port = free_port()
+    env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
+    slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150"], stdout=subprocess.PIPE, text=True,
+                            cwd=tmp_path, env=env)
+    try:
+        t0 = time.monotonic()
+        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "6", "--out", str(tmp_path / "r"),
+                              "--no-report", "--quiet", "--port", str(port)],
+                             capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+        wall = time.monotonic() - t0
+    finally:
+        slow.kill()
+        slow.communicate()
+    assert run.returncode == 0, run.stderr
+    assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr
+    assert wall < 150
+    assert _check(tmp_path / "r" / "log.mcap")["ok"]

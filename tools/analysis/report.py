@@ -635,7 +635,7 @@ def write_foxglove(log_path: str, out_path: str, trail_ns: int = TRAIL_NS) -> di
     fox = ((log_ns, 1, topic, payload) for topic, log_ns, payload in foxglove_messages(log_path, trail_ns))
     for log_ns, kind, topic, payload in heapq.merge(base, fox, key=lambda e: (e[0], e[1])):
         if kind == 0:
-            w.write(topic, payload)
+            w.write(topic, payload, log_ns)  # keep the recorded log time
         else:
             w.write_json(fox_ids[topic], log_ns, payload, n_fox)
             n_fox += 1

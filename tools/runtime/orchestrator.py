@@ -193,6 +193,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
         if got:
             raise Interrupted(text, got[0])
         raise RuntimeError(text)
+    for line in tails.get("sim", []):  # stalls the simulator reported (a slow subscriber)
+        if "stalled:" in line:
+            print(f"epg run: note: {line}", file=sys.stderr)
     loop = state.get("last_grant_wall", 0.0) - state.get("first_grant_wall", 0.0)
     return {"wall_s": wall, "loop_wall_s": loop, "steps": state["steps"],
             "exit_codes": {n: p.returncode for n, p in procs.items()}}

@@ -82,6 +82,29 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float)
     return wait, check
 
 
+STALL_REPORT_S = 5.0  # a grant that takes longer than this (wall time) is reported
+
+
+def _watch_stalls(node, stop_watch: threading.Event) -> None:
+    """Report on stderr when no grant is published for :data:`STALL_REPORT_S` (or half the
+    blocked-put bound, if less) of wall time: a slow subscriber holding zenoh's blocked puts, or
+    a participant that hangs; and when it resumes."""
+    from tools.runtime.zenoh_bus import block_wait_before_close_us
+
+    report_s = min(STALL_REPORT_S, block_wait_before_close_us() / 2e6)
+    last_step, since, reported = node.step_no, time.monotonic(), False
+    while not stop_watch.wait(0.25):
+        now = time.monotonic()
+        if node.step_no != last_step:
+            if reported:
+                _say("sim", f"stalled: grant {last_step} resumed after {now - since:.1f} s of wall time")
+            last_step, since, reported = node.step_no, now, False
+        elif not reported and now - since > report_s:
+            _say("sim", f"stalled: no grant for {report_s:.1f} s of wall time after grant {last_step} (a subscriber "
+                        f"not keeping up? zenoh closes a link blocked for {block_wait_before_close_us() / 1e6:.0f} s)")
+            reported = True
+
+
 def run_sim(scenario: Scenario, port: int) -> int:
     stop = StopSignal()
     with ZenohBus("sim", "router", port) as bus:
@@ -98,6 +121,8 @@ def run_sim(scenario: Scenario, port: int) -> int:
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S)
         bus.announce()
+        stop_watch = threading.Event()
+        threading.Thread(target=_watch_stalls, args=(node, stop_watch), name="stall-watch", daemon=True).start()
         try:
             while not stop and node.grant() is not None:
                 pass
@@ -108,6 +133,8 @@ def run_sim(scenario: Scenario, port: int) -> int:
             node.finish("aborted", str(exc))
             time.sleep(0.5)
             return 1
+        finally:
+            stop_watch.set()
         if stop:
             _say("sim", f"stopped by {stop.name} at grant {node.step_no}")
             node.finish("interrupted", f"the simulator was stopped by {stop.name}")

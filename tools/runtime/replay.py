@@ -1,9 +1,13 @@
 """Replay of MCAP logs: republish on a bus at a chosen pace, or re-fly one component and compare.
 
-Two uses, one reader (:func:`tools.runtime.mcap_io.iter_raw`, log-time order, ties in recorded order):
+Two uses, one reader (:func:`tools.runtime.mcap_io.iter_raw`, log-time order, ties in recorded order).
+Log time is the simulated time a message was delivered (the grant that counts it), and the
+recorder writes each grant after everything it counts, so this order is the run's causal
+order: every message comes after the grant it answers and before the grant that delivers it
+(its data time ``t_ns`` may be earlier: a GNSS fix is delivered at the next grant).
 
 * :func:`republish` sends the recorded payloads, byte for byte, to a bus (zenoh in
-  ``epg replay``) in simulated-time order, grants on ``epg/sim/clock`` included, so a live
+  ``epg replay``) in that order, grants on ``epg/sim/clock`` included, so a live
   ``epg flight`` / ``epg ground`` or any subscriber can follow. Pacing: ``rate`` (multiple
   of real time, the only wall-clock reading here: a pacer in ``tools/``) or as fast as the
   bus takes it (zenoh publications are RELIABLE / BLOCK, so nothing is dropped).

@@ -15,6 +15,7 @@ token at once, which the others see and report by name.
 from __future__ import annotations
 
 import json
+import os
 import threading
 from typing import Callable
 
@@ -23,7 +24,13 @@ import zenoh
 from interfaces.bus import Callback
 from interfaces.topics import ALIVE
 
-BLOCK_WAIT_BEFORE_CLOSE_US = 600_000_000  # 10 min: a put is never dropped by a closing link in practice
+#: Bound on how long one blocked put may hold the run (a subscriber too slow to keep up, e.g.
+#: 50 ms per message, stalled a run for good with 10 min here): zenoh then closes that
+#: subscriber's link and the run goes on. Never a silent loss: a participant whose link is
+#: closed loses its liveliness token, which stops the run naming it; the simulator reports
+#: every stall longer than a few seconds. ``$EPG_ZENOH_BLOCK_BOUND_S`` overrides it (seconds).
+BLOCK_WAIT_BEFORE_CLOSE_US = 30_000_000
+BLOCK_BOUND_ENV = "EPG_ZENOH_BLOCK_BOUND_S"
 
 
 def make_config(mode: str, port: int) -> zenoh.Config:
@@ -38,8 +45,22 @@ def make_config(mode: str, port: int) -> zenoh.Config:
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
-                      str(BLOCK_WAIT_BEFORE_CLOSE_US))
+                      str(block_wait_before_close_us()))
     return conf
+
+
+def block_wait_before_close_us() -> int:
+    """The blocked-put bound in microseconds (``$EPG_ZENOH_BLOCK_BOUND_S``, else the default)."""
+    text = os.environ.get(BLOCK_BOUND_ENV, "").strip()
+    if not text:
+        return BLOCK_WAIT_BEFORE_CLOSE_US
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0.01 <= value <= 86_400:
+        raise ValueError(f"${BLOCK_BOUND_ENV}={text!r}: give seconds between 0.01 and 86400")
+    return int(value * 1e6)
 
 
 class ZenohBus:
