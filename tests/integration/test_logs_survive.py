@@ -120,6 +120,22 @@ def test_sigkill_of_the_flight_leaves_a_finished_log(tmp_path):
     assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
 
 
+def test_sigterm_of_the_recorder_alone_finishes_its_log(tmp_path):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, "record")[0], signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "recorder process failed" in err
+    check = _check(tmp_path / "r" / "log.mcap")
+    assert check["run_end_status"] == "interrupted" and "SIGTERM" in check["run_end_reason"]
+    assert check["recorded"]["epg/sim/clock"] > 10
+
+
 def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
     port = free_port()
     p = _start_run(tmp_path, 60, port)

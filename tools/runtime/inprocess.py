@@ -34,15 +34,20 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
     simnode = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                       scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
-    while True:
-        grant = simnode.grant()
-        if grant is None:
-            break
-        for p in parts:
-            p.grants.popleft()
-            p.handle_grant(grant)
-        if progress:
-            progress(grant.t_ns - scenario.epoch_ns, scenario.end_ns - scenario.epoch_ns, grant.step)
+    try:
+        while True:
+            grant = simnode.grant()
+            if grant is None:
+                break
+            for p in parts:
+                p.grants.popleft()
+                p.handle_grant(grant)
+            if progress:
+                progress(grant.t_ns - scenario.epoch_ns, scenario.end_ns - scenario.epoch_ns, grant.step)
+    except KeyboardInterrupt:  # Ctrl-C: finish the log with what was recorded, then stop
+        if recorder:
+            recorder.close(interrupted="interrupted (SIGINT) in the in-process run")
+        raise
     wall = time.perf_counter() - wall0
     facts = {"steps": simnode.step_no, "wall_s": wall, "published": simnode.run_end.published,
              "sim_days": (scenario.end_ns - scenario.epoch_ns) / 86400e9}

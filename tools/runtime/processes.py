@@ -21,7 +21,8 @@ from tools.runtime.zenoh_bus import ZenohBus
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
-RUN_END_STRAGGLER_S = 10.0  # how long the recorder waits for messages the RunEnd counts
+RUN_END_STRAGGLER_S = 10.0
+RECORDER_QUEUE_REPORT = 100_000  # messages waiting for the MCAP writer before the recorder says so  # how long the recorder waits for messages the RunEnd counts
 
 
 class PeerDied(RuntimeError):
@@ -188,6 +189,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
             ended.set()
 
     stop = StopSignal()
+    reported_queue = False
     with ZenohBus("recorder", "client", port) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
@@ -197,6 +199,9 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
             rec.close(interrupted=f"stopped by {stop.name}" if stop else "no simulator")
             return 1
         while not ended.wait(0.25):
+            if rec.pending() > RECORDER_QUEUE_REPORT and not reported_queue:
+                reported_queue = True  # memory only: the transport is never held back
+                _say("recorder", f"{rec.pending()} messages wait for the writer: the disk is slow")
             if stop:
                 _say("recorder", f"stopped by {stop.name}: finishing the log")
                 break

@@ -52,7 +52,8 @@ class Recorder:
         self.run_end = None
         self.error: BaseException | None = None
         self.rejected: dict[str, int] = {}
-        self.max_pending = 0
+        self.max_pending = 0   # most grants waiting at once for messages they count
+        self.peak_queue = 0    # most payloads seen waiting for the writer thread (sampled by pending())
         self._known: dict[str, bool] = {}
         self._held: dict[str, dict[int, tuple[int, int, bytes]]] = {}   # topic -> seq -> (pub_ns, t_ns, payload)
         self._assigned: dict[str, int] = {}                            # topic -> seqs below are written or lost
@@ -189,7 +190,9 @@ class Recorder:
         return self.run_end is not None and not self._triggers
 
     def pending(self) -> int:
-        return self._q.qsize() if self.threaded else 0
+        n = self._q.qsize() if self.threaded else 0
+        self.peak_queue = max(self.peak_queue, n)
+        return n
 
     def counts_match(self) -> bool:
         return self.run_end is not None and self.writer.counts == self.run_end.published
@@ -210,8 +213,8 @@ class Recorder:
                 self.error = exc
         expected = self.run_end.published if self.run_end else {}
         written = dict(sorted(self.writer.counts.items()))
-        diff = {t: {"published": expected.get(t, 0), "recorded": written.get(t, 0)}
-                for t in sorted(set(expected) | set(written)) if expected.get(t, 0) != written.get(t, 0)}
+        diff = {t: {"published": expected.get(t, 0), "recorded": written.get(t, 0)}  # none without a RunEnd
+                for t in sorted(set(expected) | set(written)) if self.run_end and expected.get(t, 0) != written.get(t, 0)}
         if self.run_end:
             status, reason = self.run_end.status, self.run_end.reason
         elif interrupted:
@@ -226,6 +229,8 @@ class Recorder:
             "differences": diff,
             "sequence_gaps": self.writer.gaps,
             "rejected": dict(sorted(self.rejected.items())),
+            "peak_queue": self.peak_queue,
+            "peak_pending_grants": self.max_pending,
             "ok": bool(self.run_end) and not diff and not self.writer.gaps,
         }
         self.writer.add_metadata("count_check", {k: json.dumps(v) for k, v in check.items()})
