@@ -105,19 +105,27 @@ def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, si
     assert info.returncode == 0 and "run         interrupted" in info.stdout
 
 
-def test_sigkill_of_the_flight_leaves_a_finished_log(tmp_path):
+@pytest.mark.parametrize("victim", ["flight", "sim"])
+def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
     port = free_port()
     p = _start_run(tmp_path, 60, port)
     try:
         _wait_for_grants(p, tmp_path / "r" / "log.mcap")
-        os.kill(_child_pids(port, "flight")[0], signal.SIGKILL)
+        os.kill(_child_pids(port, victim)[0], signal.SIGKILL)
         _, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:
             p.kill()
-    assert p.returncode == 1 and "flight process failed (killed by SIGKILL)" in err
+    assert p.returncode == 1 and f"{victim} process failed (killed by SIGKILL)" in err
+    assert _child_pids(port) == []
     check = _check(tmp_path / "r" / "log.mcap")
-    assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
+    if victim == "flight":  # the simulator ends the run and says why
+        assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
+        # nothing counted is missing (ground's answer to the last grant may be recorded beyond the counts)
+        assert all(d["recorded"] >= d["published"] for d in check["differences"].values()), check["differences"]
+    else:  # no RunEnd: the recorder says it saw the simulator go
+        assert check["run_end_status"] == "interrupted" and "sim" in check["run_end_reason"]
+    assert check["recorded"]["epg/sim/clock"] > 10
 
 
 def test_sigterm_of_the_recorder_alone_finishes_its_log(tmp_path):
