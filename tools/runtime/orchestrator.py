@@ -87,6 +87,13 @@ def _describe_exit(code: int) -> str:
 def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int, days, seed,
                   command_line: list[str], show_progress: bool = True, timeout_s: float | None = None) -> dict:
     """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure."""
+    from tools.errors import InputError
+    from tools.runtime.zenoh_bus import block_wait_before_close_us
+
+    try:
+        block_wait_before_close_us()
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     out_dir.mkdir(parents=True, exist_ok=True)
     up = scenario.data["ground"]["uplink"]
     from interfaces.keys import load_uplink_key

@@ -21,8 +21,8 @@ from tools.runtime.zenoh_bus import ZenohBus
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
-RUN_END_STRAGGLER_S = 10.0
-RECORDER_QUEUE_REPORT = 100_000  # messages waiting for the MCAP writer before the recorder says so  # how long the recorder waits for messages the RunEnd counts
+RUN_END_STRAGGLER_S = 10.0  # how long the recorder waits for messages the RunEnd counts
+RECORDER_QUEUE_REPORT = 100_000  # messages waiting for the MCAP writer before the recorder says so
 
 
 class PeerDied(RuntimeError):

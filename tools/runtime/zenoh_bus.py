@@ -5,9 +5,10 @@ process is a client connecting to it (a client's connect timeout of -1 blocks un
 router is up: a natural start barrier). Multicast and gossip scouting are off and the
 endpoint is pinned to loopback, so parallel runs never find each other. Publications are
 RELIABLE with congestion control BLOCK (DROP, zenoh's default, loses messages under load),
-and the time a blocked put may wait before the link is closed is raised far above
-anything this system produces: the recorder only enqueues in its callback, so it never
-holds a put back for long.
+and the time a blocked put may wait before the link is closed is raised from zenoh's 5 s
+to a bound (:data:`BLOCK_WAIT_BEFORE_CLOSE_US`) far above anything this system's own
+subscribers need (the recorder only enqueues in its callback), which still stops a foreign
+slow subscriber from holding the run for good.
 
 Liveliness: each process declares ``epg/alive/<name>``; a process that dies loses its
 token at once, which the others see and report by name.
