@@ -7,6 +7,7 @@
 * after SIGKILL of a child the log is finished (flight) or salvaged by ``epg recover`` (recorder).
 """
 import json
+import math
 import os
 import signal
 import subprocess
@@ -16,9 +17,11 @@ import time
 import pytest
 from mcap.reader import make_reader
 
+from interfaces import scenario
 from tools.cli.runargs import free_port
 from tools.runtime.mcap_io import REJECTED_TOPIC, iter_raw, read_metadata
 
+EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
 ROGUE = r"""
 import sys, threading
 from tools.runtime.zenoh_bus import ZenohBus
@@ -172,6 +175,22 @@ def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
     for topic, s in seqs.items():
         assert sorted(s) == list(range(len(s))), topic
     assert sum(map(len, seqs.values())) == n
+    # ... and they are every message delivered up to the last salvaged grant: an in-process run of
+    # the same scenario (a day longer) has as many, topic by topic, up to that log time.
+    last = max(log_ns for _, _, log_ns, _ in iter_raw(str(out)))
+    days = math.ceil((last - EPOCH_NS) / 86400e9) + 1
+    ref = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", str(days), "--in-process", "--out",
+                          str(tmp_path / "ref"), "--no-report", "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr
+    # (Strictly before that time: a delta cycle may have a second batch at the same time.)
+    def before(path):
+        counts: dict[str, int] = {}
+        for topic, _, log_ns, _ in iter_raw(str(path)):
+            if log_ns < last:
+                counts[topic] = counts.get(topic, 0) + 1
+        return counts
+
+    assert before(out) == before(tmp_path / "ref" / "log.mcap")
 
 
 SLOW = r"""

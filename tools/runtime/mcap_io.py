@@ -11,11 +11,12 @@ message is known the moment it is lost.
 
 Crash safety: the file is written unbuffered, so every finished chunk is in the operating
 system the moment it is finished (a SIGKILL of the recorder loses only the open chunk);
-chunks end at :data:`CHUNK_BYTES` of uncompressed records or when the recorder ends a batch
-(the messages one grant delivers) at least :data:`CHUNK_SPAN_NS` of simulated time after the
-chunk's first message: with the span 0, at every grant, so a crash loses only the grant in
-progress (measured on the default scenario: 65 chunks per simulated day, a file 8 % larger
-than with 1 MiB chunks; 256 KiB is about 4.5 simulated hours of traffic). Both rules depend
+chunks end when the recorder ends a batch (the messages one grant delivers) at least
+:data:`CHUNK_SPAN_NS` of simulated time after the chunk's first message: with the span 0, at
+every grant, so a crash loses only the grant in progress (measured on the default scenario:
+~70 chunks per simulated day, a file 8 % larger than with 1 MiB chunks). Copies without
+batches end a chunk every :data:`CHUNK_BYTES` of uncompressed records (about 4.5 simulated
+hours of traffic). Both rules depend
 on the messages alone, so two runs with the same messages write the same chunks. :func:`salvage` rebuilds a valid file from the complete records of a damaged one.
 """
 from __future__ import annotations

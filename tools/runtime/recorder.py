@@ -34,6 +34,7 @@ from tools.runtime.mcap_io import REJECTED_TOPIC, McapLogWriter, envelope, is_me
 #: (a lost message; the count check then reports it): bounds the memory a loss can hold.
 MAX_PENDING_GRANTS = 64
 _TRIGGERS = (topics.CLOCK, topics.RUN_END)
+CHUNK_CAP_BYTES = 64 << 20  # a chunk ends with each batch; this only caps a pathological one
 
 
 class CountMismatch(RuntimeError):
@@ -46,7 +47,8 @@ class Recorder:
 
     def __init__(self, path: str, manifest: dict[str, str] | None = None, threaded: bool = True,
                  validate: bool = True) -> None:
-        self.writer = McapLogWriter(path, manifest)
+        # Chunks end with the batches (a grant each), never inside one, so a crash loses whole grants.
+        self.writer = McapLogWriter(path, manifest, chunk_size=CHUNK_CAP_BYTES)
         self.threaded = threaded
         self.validate = validate
         self.run_end = None
