@@ -113,7 +113,7 @@ def _figures(mode: str, r: dict) -> dict:
     if "truth.precompute" in sim:
         pre = sim["truth.precompute"]["wall_s"]
         adv = sim.get("truth.advance", {}).get("wall_s", 0.0)
-        f["truth wall s integrated ahead (precompute) / on demand (advance_to)"] = f"{pre:.2f} / {adv:.2f}"
+        f["truth wall s integrated ahead (precompute) / on demand (update)"] = f"{pre:.2f} / {adv:.2f}"
         if "wait" in sim:
             f["sim wall s waiting for flight+ground (overlap left)"] = round(sim["wait"]["wall_s"], 2)
     return f

@@ -103,10 +103,12 @@ class Anomalies:
 def _decode(topic: str, payload: bytes, anomalies: Anomalies, expected: type | None = None):
     """(msg, seq, pub_ns), or None after recording why the payload was refused. Never raises."""
     try:
-        msg, seq, pub_ns = codec.decode(topic, payload)
-    except KeyError:
+        registry.type_for_topic(topic)
+    except (KeyError, TypeError):
         anomalies.add("input_unknown_topic", f"message on {topic!r}, a topic the schema does not know")
         return None
+    try:
+        msg, seq, pub_ns = codec.decode(topic, payload)
     except Exception as exc:  # noqa: BLE001 - any undecodable payload is refused, never fatal
         anomalies.add("input_undecodable", f"undecodable payload on {topic} ({type(exc).__name__}, "
                                            f"{len(payload)} bytes)")

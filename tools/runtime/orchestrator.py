@@ -21,6 +21,52 @@ from tools.cli.progress import ProgressBar
 ORDER = ("recorder", "flight", "ground", "sim")
 #: Wall seconds the simulator may take to exit once the run has ended (its RunEnd was seen).
 SIM_EXIT_AFTER_END_S = 60.0
+STOP_ORDER = ("sim", "flight", "ground", "recorder")
+STOP_GRACE_S = 20.0
+
+
+class Interrupted(RuntimeError):
+    """``epg run`` got SIGINT or SIGTERM; its children were stopped in order."""
+
+    def __init__(self, text: str, signame: str) -> None:
+        super().__init__(text)
+        self.signame = signame
+
+
+def stop_in_order(procs: dict[str, subprocess.Popen], grace_s: float = STOP_GRACE_S) -> dict[str, str]:
+    """Stop the children in :data:`STOP_ORDER`; returns how each one ended.
+
+    The simulator gets SIGTERM at once; each other one is first given a few seconds to end by
+    itself (on the RunEnd the simulator sent), then SIGTERM; whoever has not ended ``grace_s``
+    after its SIGTERM is killed.
+    """
+    how = {}
+    for name in STOP_ORDER:
+        p = procs.get(name)
+        if p is None:
+            continue
+        if p.poll() is not None:
+            how[name] = "had ended"
+            continue
+        if name == "sim":
+            p.terminate()
+            sent = True
+        else:
+            sent = False
+            try:  # flight and ground end at the RunEnd at once; the recorder, last, then has
+                # nobody left to hear from, and on SIGTERM writes all it holds and finishes the file
+                p.wait(min(grace_s, 5.0 if name != "recorder" else 2.0))
+            except subprocess.TimeoutExpired:
+                p.terminate()
+                sent = True
+        try:
+            p.wait(grace_s)
+            how[name] = "stopped (SIGTERM)" if sent else "ended by itself"
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+            how[name] = "killed (did not stop)"
+    return how
 
 
 def _describe_exit(code: int) -> str:
@@ -75,7 +121,15 @@ class _Monitor:
 
 def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int, days, seed,
                   command_line: list[str], show_progress: bool = True, timeout_s: float | None = None) -> dict:
-    """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure."""
+    """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure
+    (:class:`Interrupted` on SIGINT/SIGTERM, after every child was stopped in order)."""
+    from tools.errors import InputError
+    from tools.runtime.zenoh_bus import block_wait_before_close_us
+
+    try:
+        block_wait_before_close_us()
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     out_dir.mkdir(parents=True, exist_ok=True)
     up = scenario.config.ground.uplink
     from interfaces.keys import load_uplink_key
@@ -110,14 +164,24 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     wall0 = time.monotonic()
     logs = {name: open(out_dir / f"{name}.stderr.log", "w+") for name in ORDER}
     failure = None
+    got: list[str] = []
+
+    def on_signal(signum, frame) -> None:
+        got.append(signal.Signals(signum).name)
+
+    old_handlers = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for name in ORDER:
-            procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env)
+            procs[name] = subprocess.Popen(cmds[name], stdout=logs[name], stderr=subprocess.STDOUT, env=env,
+                                           start_new_session=True)
         with _Monitor(ZenohBus, port, creds) as mon:
             lock = threading.Lock()
 
             def on_clock(topic: str, payload: bytes) -> None:
-                g = codec.decode(topic, payload)[0]
+                try:
+                    g = codec.decode(topic, payload)[0]
+                except ValueError:
+                    return  # not a grant (junk on the bus): progress display only
                 with lock:
                     state["t_ns"], state["steps"] = g.t_ns, g.step + 1
                     now = time.monotonic()  # display and benchmark only
@@ -131,6 +195,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
             mon.subscribe(topics.CLOCK, on_clock)
             mon.subscribe(topics.RUN_END, on_run_end)
             while True:
+                if got:
+                    failure = f"interrupted by {got[0]}"
+                    break
                 codes = {n: p.poll() for n, p in procs.items()}
                 bad = [n for n, c in codes.items() if c not in (None, 0)]
                 if bad:
@@ -147,7 +214,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                     # its session (seconds on a loaded machine): give it time.
                     grace, ended = 1.0, False
                     deadline = time.monotonic() + grace
-                    while procs["sim"].poll() is None and time.monotonic() < deadline:
+                    while procs["sim"].poll() is None and time.monotonic() < deadline and not got:
                         with lock:
                             ended = "run_end_wall" in state
                         if ended and grace < SIM_EXIT_AFTER_END_S:
@@ -167,15 +234,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                         bar.update((state["t_ns"] - scenario.epoch_ns) / 86400e9, state["steps"])
                 time.sleep(0.05)
     finally:
-        if failure:
-            for p in procs.values():
-                if p.poll() is None:
-                    p.terminate()
-            for p in procs.values():
-                try:
-                    p.wait(10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+        stopped = {}
+        if failure or any(p.poll() is None for p in procs.values()):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the ordered stop
+            stopped = stop_in_order(procs)
+        for s, h in old_handlers.items():
+            signal.signal(s, h)
         if bar:
             bar.close()
         for f in logs.values():
@@ -188,7 +252,14 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
             tails[name] = text.splitlines()[-5:]
     if failure:
         detail = "; ".join(f"{n}: {' | '.join(t)}" for n, t in tails.items())
-        raise RuntimeError(f"{failure}; stopped the others. Process output: {detail}")
+        order = ", ".join(f"{n} {h}" for n, h in stopped.items())
+        text = f"{failure}; stopped in order: {order}. Process output: {detail}"
+        if got:
+            raise Interrupted(text, got[0])
+        raise RuntimeError(text)
+    for line in tails.get("sim", []):  # stalls the simulator reported (a slow subscriber)
+        if "stalled:" in line:
+            print(f"epg run: note: {line}", file=sys.stderr)
     loop = state.get("last_grant_wall", 0.0) - state.get("first_grant_wall", 0.0)
     return {"wall_s": wall, "loop_wall_s": loop, "steps": state["steps"],
             "exit_codes": {n: p.returncode for n, p in procs.items()}}

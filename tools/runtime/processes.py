@@ -6,6 +6,7 @@ never in any component's logic.
 """
 from __future__ import annotations
 
+import signal
 import struct
 import sys
 import threading
@@ -23,10 +24,57 @@ STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
 #: How long the recorder waits after RunEnd for the messages RunEnd counts (wall seconds).
 DRAIN_TIMEOUT_S = 60.0
+RECORDER_QUEUE_REPORT = 100_000  # messages waiting for the MCAP writer before the recorder says so
+STALL_REPORT_S = 5.0  # a grant that takes longer than this (wall time) is reported
 
 
 class PeerDied(RuntimeError):
     pass
+
+
+class StopSignal:
+    """SIGTERM / SIGINT only set a flag, which the loops check between steps: a signal never
+    cuts a message, a grant or the log file in half (``epg run`` stops its children in order)."""
+
+    def __init__(self) -> None:
+        self.name: str | None = None
+        for s in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(s, self._on)
+
+    def _on(self, signum, frame) -> None:
+        self.name = signal.Signals(signum).name
+
+    def __bool__(self) -> bool:
+        return self.name is not None
+
+
+def _wait_alive(bus: ZenohBus, names: set[str], timeout_s: float, stop: StopSignal) -> set[str]:
+    """``bus.wait_alive`` in short slices, so a stop signal ends the wait at once."""
+    deadline = time.monotonic() + timeout_s
+    missing = set(names)
+    while missing and not stop and time.monotonic() < deadline:
+        missing = bus.wait_alive(names, min(0.25, max(0.0, deadline - time.monotonic())))
+    return missing
+
+
+def _watch_stalls(node, stop_watch: threading.Event) -> None:
+    """Report on stderr when no grant is published for :data:`STALL_REPORT_S` (or half the
+    blocked-put bound, if less) of wall time: a slow subscriber holding zenoh's blocked puts, or
+    a participant that hangs; and when it resumes."""
+    from tools.runtime.zenoh_bus import block_wait_before_close_us
+
+    report_s = min(STALL_REPORT_S, block_wait_before_close_us() / 2e6)
+    last_step, since, reported = node.step_no, time.monotonic(), False
+    while not stop_watch.wait(0.25):
+        now = time.monotonic()
+        if node.step_no != last_step:
+            if reported:
+                _say("sim", f"stalled: grant {last_step} resumed after {now - since:.1f} s of wall time")
+            last_step, since, reported = node.step_no, now, False
+        elif not reported and now - since > report_s:
+            _say("sim", f"stalled: no grant for {report_s:.1f} s of wall time after grant {last_step} (a subscriber "
+                        f"not keeping up? zenoh closes a link blocked for {block_wait_before_close_us() / 1e6:.0f} s)")
+            reported = True
 
 
 def _say(name: str, text: str) -> None:
@@ -148,6 +196,7 @@ def _refused_is_one_line(name: str):
 def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: float = 0.0) -> int:
     """The simulator process; ``rejoin_timeout_s`` > 0: hold the clock that long for a lost
     flight or ground process to be started again (0: a lost participant ends the run)."""
+    stop = StopSignal()
     with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
         # Build the simulator (its imports and models: ~1 s) while the others start, not after.
@@ -156,28 +205,41 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)
-        missing = bus.wait_alive(set(REQUIRED), STARTUP_TIMEOUT_S)
+        missing = _wait_alive(bus, set(REQUIRED), STARTUP_TIMEOUT_S, stop)
+        if stop:
+            _say("sim", f"stopped by {stop.name} before the run started")
+            return 1
         if missing:
             _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
             return 1
         bus.announce()
+        stop_watch = threading.Event()
+        threading.Thread(target=_watch_stalls, args=(node, stop_watch), name="stall-watch", daemon=True).start()
         try:
-            while node.grant() is not None:
+            while not stop and node.grant() is not None:
                 pass
+            if stop:  # collect the answers to the last grant, so the RunEnd counts every message
+                node.collect()
         except (PeerDied, ProtocolError) as exc:
             _say("sim", f"aborting the run: {exc}")
             node.finish("aborted", str(exc))
             time.sleep(0.5)
             return 1
+        finally:
+            stop_watch.set()
+        if stop:
+            _say("sim", f"stopped by {stop.name} at grant {node.step_no}")
+            node.finish("interrupted", f"the simulator was stopped by {stop.name}")
         # Let the recorder confirm before the router (this process) goes away.
         deadline = time.monotonic() + STEP_TIMEOUT_S
         while "recorder" in bus.alive() and time.monotonic() < deadline:
             time.sleep(0.05)
-        return 0
+        return 1 if stop else 0
 
 
 @_refused_is_one_line(lambda a: a[0])
 def run_participant(name: str, scenario: Scenario, port: int, credentials=None) -> int:
+    stop = StopSignal()
     with ZenohBus(name, "client", port, credentials) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
@@ -193,8 +255,8 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
                 _say(name, f"rejoining a run in progress: {done['grants']} grants, {done['inputs']} inputs and "
                            f"{done['own']} own messages from the recorder; answering from grant {done['answered']}")
         bus.announce()
-        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
-            _say(name, f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+        if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
+            _say(name, f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
             return 1
         cv = node.inbox.lock
         try:
@@ -203,6 +265,8 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
                     while not node.grants and node.run_end is None:
                         if not cv.wait(0.25):  # grants and the run end notify; a timeout checks the sim
                             check()
+                        if stop:
+                            raise PeerDied(f"stopped by {stop.name}")
                     grant = node.grants.popleft() if node.grants else None
                 if grant is not None:
                     node.handle_grant(grant)
@@ -215,15 +279,6 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
             _say(name, f"run ended: {node.run_end.status}: {node.run_end.reason}")
             return 1
         return 0
-
-
-def _still_missing(rec: Recorder) -> bool:
-    """Some topic has fewer messages in the log than RunEnd says were published."""
-    end = rec.run_end
-    if end is None:
-        return True
-    counts = dict(rec.writer.counts)
-    return any(counts.get(t, 0) < n for t, n in end.published.items())
 
 
 def who_sent_what(check: dict) -> str:
@@ -258,31 +313,42 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
 
     from tools.runtime.credentials import HISTORY
 
+    stop = StopSignal()
+    reported_queue = False
     with ZenohBus("recorder", "client", port, credentials) as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
         if history is not None:
             bus.serve(HISTORY.format(role="*"), history.answer)
         bus.announce()
-        if bus.wait_alive({"sim"}, STARTUP_TIMEOUT_S):
-            _say("recorder", f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
-            rec.close()
+        if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
+            _say("recorder", f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
+            rec.close(interrupted=f"stopped by {stop.name}" if stop else "no simulator")
             return 1
         while not ended.wait(0.25):
+            if rec.pending() > RECORDER_QUEUE_REPORT and not reported_queue:
+                reported_queue = True  # memory only: the transport is never held back
+                _say("recorder", f"{rec.pending()} messages wait for the writer: the disk is slow")
+            if stop:
+                _say("recorder", f"stopped by {stop.name}: finishing the log")
+                break
             if "sim" not in bus.alive():
                 time.sleep(0.5)  # a RunEnd may still be in flight
                 if not ended.is_set():
                     _say("recorder", "the sim process is gone before the end of the run")
-                    rec.close()
+                    rec.close(interrupted="the sim process is gone")
                     return 1
         # RunEnd carries every publisher's totals, but only the simulator's own messages are
         # ordered before it on this link: a participant's last messages, forwarded by the
         # router, may arrive after it (the router can hand them to the simulator first, which
         # then ends the run). So wait until the log holds the announced totals (or a bound).
         deadline = time.monotonic() + DRAIN_TIMEOUT_S
-        while (rec.pending() or _still_missing(rec)) and time.monotonic() < deadline:
+        interrupted = bool(stop) and not ended.is_set()   # no RunEnd is coming: write what came
+        while (rec.pending() or (not interrupted and not rec.has_all_counted())) and time.monotonic() < deadline:
             time.sleep(0.02)
-    check = rec.close()
+    check = rec.close(interrupted=f"the recorder was stopped by {stop.name}" if stop and not ended.is_set() else None)
+    if stop and not ended.is_set():
+        return 1
     if not check["ok"]:
         _say("recorder", f"MESSAGES LOST OR DUPLICATED: {who_sent_what(check)}")
         return 1

@@ -123,7 +123,7 @@ def _cpu(category: str):
 
 
 def _component(cls, category: str) -> None:
-    for attr in ("reset", "on_message", "update", "next_wakeup_ns", "advance_to", "precompute", "next_event_ns"):
+    for attr in ("reset", "on_message", "update", "next_wakeup_ns", "precompute"):
         if attr in cls.__dict__:
             _patch(cls, attr, _cpu(category))
 
@@ -178,7 +178,7 @@ def _truth() -> None:
     from sim.truth import TruthSimulator
 
     _component(TruthSimulator, "truth")
-    _patch(TruthSimulator, "advance_to", lambda fn: wall_timed("truth.advance", fn))
+    _patch(TruthSimulator, "update", lambda fn: wall_timed("truth.advance", fn))
     _patch(TruthSimulator, "precompute", lambda fn: wall_timed("truth.precompute", fn))
 
 

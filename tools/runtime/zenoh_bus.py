@@ -7,8 +7,10 @@ the router authenticates each client and lets it put only on the topics it owns.
 Multicast and gossip scouting are off and the endpoint is pinned to loopback, so parallel
 runs never find each other. Publications are RELIABLE (zenoh's default) with congestion
 control BLOCK (DROP, zenoh's default, loses messages under load), and the time a blocked
-put may wait before the link is closed is raised far above anything this system
-produces: the recorder only enqueues in its callback, so it never holds a put back long.
+put may wait before the link is closed is raised from zenoh's 5 s to a bound
+(:data:`BLOCK_WAIT_BEFORE_CLOSE_US`) far above anything this system's own subscribers need
+(the recorder only enqueues in its callback), which still stops a foreign slow subscriber
+from holding the run for good.
 
 No writer-side filtering: every message goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
@@ -26,6 +28,7 @@ token at once, which the others see and report by name.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import threading
 from typing import Callable
@@ -38,7 +41,13 @@ from interfaces.topics import ALIVE
 #: A client waits this long for its router (started in any order), or for the router to
 #: accept its credentials: a refused client fails after it, naming the port and its name.
 CONNECT_TIMEOUT_S = 120.0
-BLOCK_WAIT_BEFORE_CLOSE_US = 600_000_000  # 10 min: a put is never dropped by a closing link in practice
+#: Bound on how long one blocked put may hold the run (a subscriber too slow to keep up, e.g.
+#: 50 ms per message, stalled a run for good with 10 min here): zenoh then closes that
+#: subscriber's link and the run goes on. Never a silent loss: a participant whose link is
+#: closed loses its liveliness token, which stops the run naming it; the simulator reports
+#: every stall longer than a few seconds. ``$EPG_ZENOH_BLOCK_BOUND_S`` overrides it (seconds).
+BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
+BLOCK_BOUND_ENV = "EPG_ZENOH_BLOCK_BOUND_S"
 
 
 def make_config(mode: str, port: int, credentials=None, role: str | None = None,
@@ -57,7 +66,7 @@ def make_config(mode: str, port: int, credentials=None, role: str | None = None,
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
-                      str(BLOCK_WAIT_BEFORE_CLOSE_US))
+                      str(block_wait_before_close_us()))
     if credentials is not None:
         from tools.runtime import credentials as cred
 
@@ -70,6 +79,20 @@ def make_config(mode: str, port: int, credentials=None, role: str | None = None,
 
 class BusRefused(RuntimeError):
     """The session could not open: no router, or the router refused our credentials."""
+
+
+def block_wait_before_close_us() -> int:
+    """The blocked-put bound in microseconds (``$EPG_ZENOH_BLOCK_BOUND_S``, else the default)."""
+    text = os.environ.get(BLOCK_BOUND_ENV, "").strip()
+    if not text:
+        return BLOCK_WAIT_BEFORE_CLOSE_US
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0.01 <= value <= 86_400:
+        raise ValueError(f"${BLOCK_BOUND_ENV}={text!r}: give seconds between 0.01 and 86400")
+    return int(value * 1e6)
 
 
 class ZenohBus:

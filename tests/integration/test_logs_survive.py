@@ -1,0 +1,245 @@
+"""Logs survive (issue 9 item 3), with the real processes over zenoh and simulated time.
+
+* junk from a rogue zenoh client (on epg/sim/clock, the uplink, an unknown topic) goes to
+  ``epg/_rejected`` and the log keeps every published message;
+* SIGINT / SIGTERM to ``epg run`` stops every child in order and the log is finished
+  (it opens with its summary; the count check says the run was interrupted and nothing is missing);
+* after SIGKILL of a child the log is finished (flight) or salvaged by ``epg recover`` (recorder).
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from interfaces import scenario
+from tools.cli.runargs import free_port
+from tools.runtime.mcap_io import REJECTED_TOPIC, iter_raw, read_metadata
+
+EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
+#: An insider: a client holding ground's bus credentials (the router refuses anyone without
+#: credentials, and drops what a role may not put: tests/integration/test_bus_security.py), so
+#: only its junk on ground's own topic reaches the recorder; the rest the router drops.
+ROGUE = r"""
+import pathlib, sys, threading, time
+from tools.runtime import credentials
+from tools.runtime.zenoh_bus import ZenohBus
+users = pathlib.Path(sys.argv[2]) / credentials.USERS_FILE
+deadline = time.monotonic() + 120
+while not users.exists() and time.monotonic() < deadline:
+    time.sleep(0.05)
+time.sleep(0.2)  # written by a hard link: complete once it exists
+seen, n = threading.Event(), [0]
+def on_clock(topic, payload):
+    n[0] += 1
+    if n[0] >= 20:
+        seen.set()
+with ZenohBus("ground", "client", int(sys.argv[1]), credentials.load(sys.argv[2])) as bus:
+    bus.subscribe("epg/sim/clock", on_clock)
+    assert seen.wait(300), "no grants seen"
+    valid = b'{"seq":0,"pub_ns":1717200000000000000,"t_ns":1717200000000000000}'
+    for _ in range(3):
+        bus.publish("epg/sim/clock", b"\x00\xffjunk")      # not ground's: the router drops it
+        bus.publish("epg/ground/uplink", b"\x00\xffjunk")  # ground's own topic: reaches the recorder
+        bus.publish("epg/evil/topic", valid)               # no one's: the router drops it
+print("sent", flush=True)
+"""
+
+
+def _start_run(tmp_path, days, port):
+    return subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "--days", str(days), "--out", str(tmp_path / "r"),
+                             "--no-report", "--quiet", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+
+def _child_pids(port, cmd=None):
+    pattern = f"tools.cli {cmd} .*--port {port}" if cmd else f"tools.cli (sim|flight|ground|record) .*--port {port}"
+    out = subprocess.run(["pgrep", "-f", pattern], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+def _wait_for_grants(p, log, size=200_000):
+    """Wait until the log holds ``size`` bytes (grants flow; a chunk is written per grant)."""
+    deadline = time.monotonic() + 300
+    while not (log.exists() and log.stat().st_size > size) and time.monotonic() < deadline:
+        if p.poll() is not None:
+            pytest.fail(f"epg run ended early: {p.communicate()[1]}")
+        time.sleep(0.1)
+    assert p.poll() is None, "the run ended before the test could act"
+
+
+def _check(path):
+    return {k: json.loads(v) for k, v in read_metadata(str(path))["count_check"].items()}
+
+
+def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
+    port = free_port()
+    run = _start_run(tmp_path, 3, port)
+    rogue = subprocess.run([sys.executable, "-c", ROGUE, str(port), str(tmp_path / "r" / "credentials")],
+                           capture_output=True, text=True, timeout=300)
+    _, err = run.communicate(timeout=600)
+    assert rogue.returncode == 0 and "sent" in rogue.stdout, rogue.stderr
+    log = tmp_path / "r" / "log.mcap"
+    check = _check(log)
+    assert check["ok"] and check["differences"] == {}, err  # every published message recorded
+    rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(log), [REJECTED_TOPIC])]
+    assert sorted({r["topic"] for r in rejected}) == ["epg/ground/uplink"]
+    assert len(rejected) == 3 and sum(check["rejected"].values()) == 3
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, sig):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        children = _child_pids(port)
+        assert len(children) == 4
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 128 + sig, err
+    assert f"interrupted by {signal.Signals(sig).name}" in err and "stopped in order: sim" in err
+    assert _child_pids(port) == [], "children left running"
+    log = tmp_path / "r" / "log.mcap"
+    with open(log, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and summary.statistics.message_count > 1000
+    check = _check(log)
+    assert check["run_end_status"] == "interrupted" and check["ok"], check
+    info = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
+    assert info.returncode == 0 and "run         interrupted" in info.stdout
+
+
+@pytest.mark.parametrize("victim", ["flight", "sim"])
+def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, victim)[0], signal.SIGKILL)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and f"{victim} process failed (killed by SIGKILL)" in err
+    assert _child_pids(port) == []
+    check = _check(tmp_path / "r" / "log.mcap")
+    if victim == "flight":  # the simulator ends the run and says why
+        assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
+        # nothing counted is missing (ground's answer to the last grant may be recorded beyond the counts)
+        assert all(d["recorded"] >= d["published"] for d in check["differences"].values()), check["differences"]
+    else:  # no RunEnd: the recorder says it saw the simulator go
+        assert check["run_end_status"] == "interrupted" and "sim" in check["run_end_reason"]
+    assert check["recorded"]["epg/sim/clock"] > 10
+
+
+def test_sigterm_of_the_recorder_alone_finishes_its_log(tmp_path):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, "record")[0], signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "recorder process failed" in err
+    check = _check(tmp_path / "r" / "log.mcap")
+    assert check["run_end_status"] == "interrupted" and "SIGTERM" in check["run_end_reason"]
+    assert check["recorded"]["epg/sim/clock"] > 10
+
+
+def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        os.kill(_child_pids(port, "record")[0], signal.SIGKILL)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1 and "recorder process failed (killed by SIGKILL)" in err
+    log = tmp_path / "r" / "log.mcap"
+    bare = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
+    assert bare.returncode == 2 and "--recover" in bare.stderr
+    out = tmp_path / "saved.mcap"
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    n = int(r.stdout.split("salvaged ")[1].split()[0])
+    assert n > 1000 and f"messages    {n}" in r.stdout
+    # Every topic's messages are complete from seq 0 on: nothing in the middle is lost.
+    seqs: dict[str, list[int]] = {}
+    for topic, payload, log_ns, pub_ns in iter_raw(str(out)):
+        assert pub_ns <= log_ns
+        seqs.setdefault(topic, []).append(json.loads(payload)["seq"])
+    for topic, s in seqs.items():
+        assert sorted(s) == list(range(len(s))), topic
+    assert sum(map(len, seqs.values())) == n
+    # ... and they are every message delivered up to the last salvaged grant: an in-process run of
+    # the same scenario (a day longer) has as many, topic by topic, up to that log time.
+    last = max(log_ns for _, _, log_ns, _ in iter_raw(str(out)))
+    days = math.ceil((last - EPOCH_NS) / 86400e9) + 1
+    ref = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", str(days), "--in-process", "--out",
+                          str(tmp_path / "ref"), "--no-report", "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr
+    # (Strictly before that time: a delta cycle may have a second batch at the same time.)
+    def before(path):
+        counts: dict[str, int] = {}
+        for topic, _, log_ns, _ in iter_raw(str(path)):
+            if log_ns < last:
+                counts[topic] = counts.get(topic, 0) + 1
+        return counts
+
+    assert before(out) == before(tmp_path / "ref" / "log.mcap")
+
+
+SLOW = r"""
+import pathlib, sys, time
+from tools.runtime import credentials
+from tools.runtime.zenoh_bus import ZenohBus
+users = pathlib.Path(sys.argv[3]) / credentials.USERS_FILE
+deadline = time.monotonic() + 120
+while not users.exists() and time.monotonic() < deadline:
+    time.sleep(0.02)
+time.sleep(0.1)
+n = [0]
+def on_any(topic, payload):
+    n[0] += 1
+    time.sleep(0.05)  # 50 ms per message: far slower than the run publishes
+with ZenohBus("slow", "client", int(sys.argv[1]), credentials.load(sys.argv[3])) as bus:   # an observer
+    bus.subscribe("epg/**", on_any)
+    time.sleep(float(sys.argv[2]))
+print("received", n[0], flush=True)
+"""
+
+
+def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
+    """Without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day run
+    for good (measured: still stalled after 180 s)."""
+    port = free_port()
+    env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
+    slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials")],
+                            stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    try:
+        t0 = time.monotonic()
+        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "6", "--out", str(tmp_path / "r"),
+                              "--no-report", "--quiet", "--port", str(port)],
+                             capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+        wall = time.monotonic() - t0
+    finally:
+        slow.kill()
+        slow.communicate()
+    assert run.returncode == 0, run.stderr
+    assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr
+    assert wall < 150
+    assert _check(tmp_path / "r" / "log.mcap")["ok"]
