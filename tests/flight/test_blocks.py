@@ -160,11 +160,15 @@ def test_paper_e_cor_operation_changes_e_by_2f_te_over_v_with_no_net_delta_a():
     assert abs(e1["ey"] - e0["ey"]) < 0.03 * 2e-4
 
 
-def test_raan_hold_level_closes_the_along_track_offset_in_the_linear_model():
+def _raan_hold_case():
+    """A chaser 2.65 km high and 11 000 km behind, the linear drift gain k = -3/2 n and 30 days to close."""
     rel = rel_for(da=2650.0)
     rel = type(rel)(**{**{k: getattr(rel, k) for k in rel.__slots__}, "along_track_m": -11_000e3})
-    k = -1.5 * N
-    T = 30 * 86400.0
+    return rel, -1.5 * N, 30 * 86400.0
+
+
+def test_raan_hold_level_closes_the_along_track_offset_in_the_linear_model():
+    rel, k, T = _raan_hold_case()
     da_h = raan_cor.hold_level_m(rel, -25e3, T, k, 20e3)
     y_end = rel.along_track_m + (rel.drift_m_s + k * (da_h - rel.da_m)) * T
     assert y_end == pytest.approx(-25e3, abs=1.0)
@@ -179,10 +183,7 @@ def test_j2_raan_rate_sensitivity_to_a_is_minus_seven_halves():
 
 
 def test_raan_hold_goes_deeper_only_when_its_firings_must_also_build_the_e_vector():
-    rel = rel_for(da=2650.0)
-    rel = type(rel)(**{**{k: getattr(rel, k) for k in rel.__slots__}, "along_track_m": -11_000e3})
-    k = -1.5 * N
-    T = 30 * 86400.0
+    rel, k, T = _raan_hold_case()
     shallow = raan_cor.hold_level_m(rel, -25e3, T, k, 20e3)
     h, t = raan_cor.plan_hold(rel, -25e3, T, k, 20e3, 0.0, lambda coast: (1e-5, 0.0), N)
     assert h == pytest.approx(shallow) and t == pytest.approx(T, rel=1e-6)

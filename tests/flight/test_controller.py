@@ -86,12 +86,19 @@ def test_no_firing_and_an_event_when_uplinked_data_is_stale(setup):
     assert tm.firing_inhibited
 
 
-def test_raan_phase_starts_after_commissioning_and_lowers_a_higher_chaser(setup):
-    fc, ep = setup
+def _raan_ready(fc, ep):
+    """Feed the controller, 30 days after the epoch, a sunlit sample, a fresh fix and an uplink of a chaser
+    2.65 km high; returns that time (ns)."""
     t = ep + 30 * DAY
     fc.on_message(IlluminationMsg(t - 60 * S, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
     fc.on_message(fix(t - 60 * S))
     fc.on_message(frame(ep, t - 600 * S, 1, da=2650.0, du=-1.64, draan=0.0043))
+    return t
+
+
+def test_raan_phase_starts_after_commissioning_and_lowers_a_higher_chaser(setup):
+    fc, ep = setup
+    t = _raan_ready(fc, ep)
     outs = fc.update(t)
     ph = of(outs, PhaseChangeMsg)
     assert ph and ph[0].to_phase == "raan" and ph[0].reason
@@ -105,10 +112,7 @@ def test_raan_phase_starts_after_commissioning_and_lowers_a_higher_chaser(setup)
 
 def test_second_firing_waits_one_full_orbit_after_the_first(setup):
     fc, ep = setup
-    t = ep + 30 * DAY
-    fc.on_message(IlluminationMsg(t - 60 * S, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
-    fc.on_message(fix(t - 60 * S))
-    fc.on_message(frame(ep, t - 600 * S, 1, da=2650.0, du=-1.64, draan=0.0043))
+    t = _raan_ready(fc, ep)
     first = of(fc.update(t), ThrustCommandMsg)[0]
     from interfaces.messages import ThrusterEventMsg
 

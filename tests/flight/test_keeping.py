@@ -150,14 +150,20 @@ def _inputs(fc, ep, t, **rel):
     fc.on_message(GnssFixMsg(t - 60 * S, "chaser", tuple(np.asarray(r)), tuple(np.asarray(v)), 5.0, 0.05))
 
 
-def test_controller_sends_the_guard_event_and_the_avoidance_firing():
-    from interfaces.messages import EventMsg, ThrustCommandMsg
-
-    fc, ep = _controller({"enabled": True})
+def _circumnavigating_200_m_along_track(keeping):
+    """A controller with flight.keeping ``keeping``, in circumnavigation 60 days after the epoch, fed the
+    chaser 200 m along-track of the target (y = 200 m); returns it, that time (ns) and its outputs then."""
+    fc, ep = _controller(keeping)
     t = ep + 60 * 86400 * S
     _enter_circumnavigation(fc, t)
     _inputs(fc, ep, t, y_m=200.0)
-    outs = fc.update(t)
+    return fc, t, fc.update(t)
+
+
+def test_controller_sends_the_guard_event_and_the_avoidance_firing():
+    from interfaces.messages import EventMsg, ThrustCommandMsg
+
+    fc, t, outs = _circumnavigating_200_m_along_track({"enabled": True})
     assert any(isinstance(m, EventMsg) and m.event_id == "collision_risk" for m in outs)
     cmd = [m for m in outs if isinstance(m, ThrustCommandMsg)]
     assert len(cmd) == 1 and cmd[0].block == "keeping" and cmd[0].axis == "S" and cmd[0].sign == -1
@@ -167,11 +173,7 @@ def test_controller_sends_the_guard_event_and_the_avoidance_firing():
 def test_keeping_disabled_never_fires_in_circumnavigation():
     from interfaces.messages import EventMsg, ThrustCommandMsg
 
-    fc, ep = _controller({"enabled": False})
-    t = ep + 60 * 86400 * S
-    _enter_circumnavigation(fc, t)
-    _inputs(fc, ep, t, y_m=200.0)
-    outs = fc.update(t)
+    fc, t, outs = _circumnavigating_200_m_along_track({"enabled": False})
     assert fc.guidance is None and not fc.machine.may_fire
     assert not [m for m in outs if isinstance(m, ThrustCommandMsg)]
     assert not [m for m in outs if isinstance(m, EventMsg) and m.event_id.startswith("collision")]
