@@ -1,8 +1,6 @@
 """Replay benchmark: log reading (iter_raw + decode) and `--fast` republishing to a live zenoh subscriber."""
 from __future__ import annotations
 
-import pathlib
-import tempfile
 import threading
 import time
 
@@ -12,17 +10,15 @@ DAYS = 2.0
 
 
 def run(args) -> dict:
-    from interfaces import codec, scenario
-    from tools.runtime.inprocess import run_in_process
+    from interfaces import codec
+    from tools.bench import in_process_run
     from tools.runtime.mcap_io import iter_raw
     from tools.runtime.replay import republish, selected
     from tools.cli.runargs import free_port
     from tools.runtime.zenoh_bus import ZenohBus
 
-    sc = scenario.load(scenario.default_path()).with_overrides(days=DAYS)
-    with tempfile.TemporaryDirectory() as tmp:
-        run_in_process(sc, pathlib.Path(tmp), ["epg", "bench", "replay"])
-        log = str(pathlib.Path(tmp) / "log.mcap")
+    with in_process_run(DAYS, command_line=["epg", "bench", "replay"]) as (_, tmp, _):
+        log = str(tmp / "log.mcap")
 
         t0 = time.perf_counter()
         n_raw = sum(1 for _ in iter_raw(log))

@@ -1,24 +1,18 @@
 """SIL loop benchmark: simulated days per wall second over zenoh and in-process."""
 from __future__ import annotations
 
-import pathlib
-import tempfile
-
 NAME = "sil"
 HELP = "SIL loop on the short scenario: sim days per wall second over zenoh and in-process, grants, ratio"
 DAYS = 3.0
 
 
 def run(args) -> dict:
-    from interfaces import scenario
-    from tools.runtime.inprocess import run_in_process
+    from tools.bench import in_process_run
     from tools.runtime.orchestrator import run_processes
     from tools.cli.runargs import free_port
 
-    sc = scenario.load(scenario.default_path()).with_overrides(days=DAYS)
-    with tempfile.TemporaryDirectory() as tmp:
-        inproc = run_in_process(sc, pathlib.Path(tmp) / "i")
-        z = run_processes("ep_gemini", sc, pathlib.Path(tmp) / "z", free_port(), DAYS, None, ["epg", "bench", "sil"],
+    with in_process_run(DAYS, "i") as (sc, tmp, inproc):
+        z = run_processes("ep_gemini", sc, tmp / "z", free_port(), DAYS, None, ["epg", "bench", "sil"],
                           show_progress=False)
     msgs = sum(inproc["published"].values())
     return {
