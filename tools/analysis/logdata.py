@@ -54,8 +54,30 @@ class Burn:
     thrust_n: float
 
 
+class PhaseTimeline:
+    """Days since the epoch and the phase at a time, for a class with ``epoch_ns`` (UTC ns),
+    ``phase_changes`` ([(t_ns, from, to, reason)] in time order) and ``tm`` (telemetry field -> array)."""
+
+    def days(self, t_ns) -> np.ndarray:
+        return (np.asarray(t_ns, dtype=np.int64) - self.epoch_ns) / NS_PER_DAY
+
+    def initial_phase(self) -> str:
+        if self.phase_changes:
+            return self.phase_changes[0][1]
+        if len(self.tm.get("phase", [])):
+            return str(self.tm["phase"][0])
+        return "commissioning"
+
+    def phase_at(self, t_ns) -> np.ndarray:
+        """Phase name at each time (a change applies from its own time on)."""
+        names = [self.initial_phase()] + [c[2] for c in self.phase_changes]
+        times = np.array([c[0] for c in self.phase_changes], dtype=np.int64)
+        idx = np.searchsorted(times, np.asarray(t_ns, dtype=np.int64), side="right")
+        return np.array(names, dtype=object)[idx]
+
+
 @dataclasses.dataclass
-class LogData:
+class LogData(PhaseTimeline):
     """Everything the analysis reads from a log, in SI and UTC ns."""
 
     manifest: dict
@@ -85,23 +107,6 @@ class LogData:
         if "scenario_text" not in self.manifest:
             return None
         return scenario_mod.parse(self.manifest["scenario_text"], self.manifest.get("scenario_path", "<manifest>"))
-
-    def days(self, t_ns) -> np.ndarray:
-        return (np.asarray(t_ns, dtype=np.int64) - self.epoch_ns) / NS_PER_DAY
-
-    def initial_phase(self) -> str:
-        if self.phase_changes:
-            return self.phase_changes[0][1]
-        if len(self.tm.get("phase", [])):
-            return str(self.tm["phase"][0])
-        return "commissioning"
-
-    def phase_at(self, t_ns) -> np.ndarray:
-        """Phase name at each time (a change applies from its own time on)."""
-        names = [self.initial_phase()] + [c[2] for c in self.phase_changes]
-        times = np.array([c[0] for c in self.phase_changes], dtype=np.int64)
-        idx = np.searchsorted(times, np.asarray(t_ns, dtype=np.int64), side="right")
-        return np.array(names, dtype=object)[idx]
 
     def phase_start(self, name: str) -> int | None:
         return next((c[0] for c in self.phase_changes if c[2] == name), None)

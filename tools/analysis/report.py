@@ -40,6 +40,7 @@ import numpy as np
 from interfaces import topics
 from interfaces.timeutil import NS_PER_DAY, ns_to_iso
 from tools.analysis import paper
+from tools.analysis.logdata import PhaseTimeline
 
 #: The paper's phase colours (AAS 23-296 figures); commissioning is not in the paper's plots.
 PHASE_COLOURS = {
@@ -61,8 +62,9 @@ class ReportUnavailable(RuntimeError):
 
 # ------------------------------------------------------------------------------ data
 @dataclasses.dataclass
-class Series:
-    """What the plots need, in SI and UTC ns (converted to km/days only when drawn)."""
+class Series(PhaseTimeline):
+    """What the plots need, in SI and UTC ns (converted to km/days only when drawn); days and phases
+    as in the log data (:class:`tools.analysis.logdata.PhaseTimeline`)."""
 
     epoch_ns: int
     end_ns: int | None
@@ -77,23 +79,6 @@ class Series:
     desired: dict              # flight.desired of the scenario (km, deg as in the YAML)
     scenario_name: str
     dense: object = None       # tools.analysis.dense.DenseRelative after the approach, if computed
-
-    def days(self, t_ns) -> np.ndarray:
-        return (np.asarray(t_ns, dtype=np.int64) - self.epoch_ns) / NS_PER_DAY
-
-    def initial_phase(self) -> str:
-        if self.phase_changes:
-            return self.phase_changes[0][1]
-        if len(self.tm.get("phase", [])):
-            return str(self.tm["phase"][0])
-        return "commissioning"
-
-    def phase_at(self, t_ns: np.ndarray) -> np.ndarray:
-        """Phase name at each time (the change applies from its own time on)."""
-        names = [self.initial_phase()] + [c[2] for c in self.phase_changes]
-        times = np.array([c[0] for c in self.phase_changes], dtype=np.int64)
-        idx = np.searchsorted(times, np.asarray(t_ns, dtype=np.int64), side="right")
-        return np.array(names, dtype=object)[idx]
 
 
 def series(data, dense=None) -> Series:
@@ -257,6 +242,16 @@ def _trajectory_3d(plt, s: Series, mask, title: str):
     return fig
 
 
+def _time_plot(plt, title: str, ylabel: str, height_in: float = 4.5, grid: str = "major"):
+    """One 11 in wide figure with a single axis of time since epoch (days), titled and gridded."""
+    fig, ax = plt.subplots(figsize=(11, height_in))
+    ax.set_title(title)
+    ax.set_xlabel("time since epoch (days)")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3, which=grid)
+    return fig, ax
+
+
 def _range(plt, s: Series):
     fig, ax = plt.subplots(figsize=(11, 4.5))
     ax.set_title("Relative distance chaser–target")
@@ -317,11 +312,8 @@ def _delta_oe(plt, s: Series):
 def _separation(plt, s: Series, summary: dict):
     """Radial–cross-track separation sqrt(R² + W²) after the approach: the dense truth (minimum per
     600 s interval, so no dip is lost at this scale) beside the 600 s samples."""
-    fig, ax = plt.subplots(figsize=(11, 4.5))
-    ax.set_title("Radial–cross-track separation √(R² + W²) after the approach (passive safety)")
-    ax.set_xlabel("time since epoch (days)")
-    ax.set_ylabel("separation (km)")
-    ax.grid(alpha=0.3, which="both")
+    fig, ax = _time_plot(plt, "Radial–cross-track separation √(R² + W²) after the approach (passive safety)",
+                         "separation (km)", grid="both")
     d = s.dense
     if d is None or not len(d.t_ns):
         _no_data(ax, "approach not finished")
@@ -377,11 +369,7 @@ def _thrust(plt, s: Series):
 
 
 def _dv(plt, s: Series):
-    fig, ax = plt.subplots(figsize=(11, 4.5))
-    ax.set_title("Cumulative ΔV")
-    ax.set_xlabel("time since epoch (days)")
-    ax.set_ylabel("ΔV (m/s)")
-    ax.grid(alpha=0.3)
+    fig, ax = _time_plot(plt, "Cumulative ΔV", "ΔV (m/s)")
     if not len(s.stopped_t) and not len(s.tm.get("dv_used_m_s", [])):
         _no_data(ax, "no burns")
         return fig
@@ -401,11 +389,7 @@ def _dv(plt, s: Series):
 
 
 def _soc(plt, s: Series):
-    fig, ax = plt.subplots(figsize=(11, 4))
-    ax.set_title("Battery state of charge (telemetry)")
-    ax.set_xlabel("time since epoch (days)")
-    ax.set_ylabel("SoC (%)")
-    ax.grid(alpha=0.3)
+    fig, ax = _time_plot(plt, "Battery state of charge (telemetry)", "SoC (%)", height_in=4.0)
     if not len(s.tm.get("soc", [])):
         _no_data(ax, "no telemetry")
         return fig
