@@ -133,16 +133,21 @@ def test_loader_on_mutations_of_the_real_scenario(raw):
         _all_finite(s.config, "")
 
 
-def _all_finite(value, dotted):
+def _all_finite(config, dotted):
+    for path, v in _leaves(config, dotted):
+        assert not isinstance(v, float) or math.isfinite(v), path
+
+
+def _leaves(value, dotted):
+    """``(dotted path, value)`` of every leaf of a typed config (sections by key, tuples by index)."""
     from interfaces.scenario_config import Section
     if isinstance(value, Section):
-        for key, v in value.items():
-            _all_finite(v, f"{dotted}.{key}")
+        children = [(f"{dotted}.{key}", v) for key, v in value.items()]
     elif isinstance(value, tuple):
-        for j, v in enumerate(value):
-            _all_finite(v, f"{dotted}[{j}]")
-    elif isinstance(value, float):
-        assert math.isfinite(value), dotted
+        children = [(f"{dotted}[{j}]", v) for j, v in enumerate(value)]
+    else:
+        return [(dotted, value)]
+    return [leaf for path, v in children for leaf in _leaves(v, path)]
 
 
 @settings(FUZZ, max_examples=300)
@@ -209,13 +214,10 @@ def test_codec_on_random_bytes(topic, payload):
     _decodes(topic, payload)
 
 
-@settings(FUZZ, max_examples=800)
-@given(st.sampled_from(range(len(VALID))),
-       st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 2), st.integers(0, 255)), min_size=1, max_size=6))
-def test_codec_on_byte_edits_of_valid_payloads(k, edits):
-    _count("codec edit")
-    topic, payload = VALID[k]
-    b = bytearray(payload)
+def _edited(data: bytes, edits) -> bytes:
+    """``data`` after the byte edits ``(pos, op, byte)`` in turn (pos taken modulo len + 1): op 0
+    overwrites the byte at pos, op 1 inserts ``byte`` before it, op 2 deletes it (0 and 2 do nothing at the end)."""
+    b = bytearray(data)
     for pos, op, byte in edits:
         pos %= len(b) + 1
         if op == 0 and pos < len(b):
@@ -224,7 +226,16 @@ def test_codec_on_byte_edits_of_valid_payloads(k, edits):
             b.insert(pos, byte)
         elif pos < len(b):
             del b[pos]
-    _decodes(topic, bytes(b))
+    return bytes(b)
+
+
+@settings(FUZZ, max_examples=800)
+@given(st.sampled_from(range(len(VALID))),
+       st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 2), st.integers(0, 255)), min_size=1, max_size=6))
+def test_codec_on_byte_edits_of_valid_payloads(k, edits):
+    _count("codec edit")
+    topic, payload = VALID[k]
+    _decodes(topic, _edited(payload, edits))
 
 
 @settings(FUZZ, max_examples=500)
@@ -296,18 +307,10 @@ def test_frame_parser_on_random_bytes(frame):
                 min_size=1, max_size=4))
 def test_frame_parser_on_edits_of_a_genuine_frame(edits):
     _count("frame edit")
-    b = bytearray(FRAME)
-    for pos, op, byte in edits:
-        pos %= len(b) + 1
-        if op == 0 and pos < len(b):
-            b[pos] = byte
-        elif op == 1:
-            b.insert(pos, byte)
-        elif pos < len(b):
-            del b[pos]
-    _frame_parses(bytes(b))
-    ok, reason, _ = _verifier().verify(bytes(b), 1717200000000000000)
-    assert ok == (bytes(b) == FRAME) and reason
+    b = _edited(FRAME, edits)
+    _frame_parses(b)
+    ok, reason, _ = _verifier().verify(b, 1717200000000000000)
+    assert ok == (b == FRAME) and reason
 
 
 @settings(FUZZ, max_examples=500)
