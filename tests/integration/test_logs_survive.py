@@ -73,6 +73,26 @@ def _wait_for_grants(p, log, size=200_000):
     assert p.poll() is None, "the run ended before the test could act"
 
 
+def _signal_mid_run(tmp_path, sig, victim=None):
+    """Start a 60-day ``epg run``, wait until grants flow, then send ``sig`` to its child ``victim``
+    (sim, flight, ground, record) or, with None, to ``epg run`` itself. Returns the exit code, stderr,
+    the port and the children's pids seen just before the signal."""
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        children = _child_pids(port)
+        if victim is None:
+            p.send_signal(sig)
+        else:
+            os.kill(_child_pids(port, victim)[0], sig)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    return p.returncode, err, port, children
+
+
 def _check(path):
     return {k: json.loads(v) for k, v in read_metadata(str(path))["count_check"].items()}
 
@@ -94,18 +114,9 @@ def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, sig):
-    port = free_port()
-    p = _start_run(tmp_path, 60, port)
-    try:
-        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
-        children = _child_pids(port)
-        assert len(children) == 4
-        p.send_signal(sig)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 128 + sig, err
+    code, err, port, children = _signal_mid_run(tmp_path, sig)
+    assert len(children) == 4
+    assert code == 128 + sig, err
     assert f"interrupted by {signal.Signals(sig).name}" in err and "stopped in order: sim" in err
     assert _child_pids(port) == [], "children left running"
     log = tmp_path / "r" / "log.mcap"
@@ -120,16 +131,8 @@ def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, si
 
 @pytest.mark.parametrize("victim", ["flight", "sim"])
 def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
-    port = free_port()
-    p = _start_run(tmp_path, 60, port)
-    try:
-        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
-        os.kill(_child_pids(port, victim)[0], signal.SIGKILL)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 1 and f"{victim} process failed (killed by SIGKILL)" in err
+    code, err, port, _ = _signal_mid_run(tmp_path, signal.SIGKILL, victim)
+    assert code == 1 and f"{victim} process failed (killed by SIGKILL)" in err
     assert _child_pids(port) == []
     check = _check(tmp_path / "r" / "log.mcap")
     if victim == "flight":  # the simulator ends the run and says why
@@ -142,32 +145,16 @@ def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
 
 
 def test_sigterm_of_the_recorder_alone_finishes_its_log(tmp_path):
-    port = free_port()
-    p = _start_run(tmp_path, 60, port)
-    try:
-        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
-        os.kill(_child_pids(port, "record")[0], signal.SIGTERM)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 1 and "recorder process failed" in err
+    code, err, port, _ = _signal_mid_run(tmp_path, signal.SIGTERM, "record")
+    assert code == 1 and "recorder process failed" in err
     check = _check(tmp_path / "r" / "log.mcap")
     assert check["run_end_status"] == "interrupted" and "SIGTERM" in check["run_end_reason"]
     assert check["recorded"]["epg/sim/clock"] > 10
 
 
 def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
-    port = free_port()
-    p = _start_run(tmp_path, 60, port)
-    try:
-        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
-        os.kill(_child_pids(port, "record")[0], signal.SIGKILL)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 1 and "recorder process failed (killed by SIGKILL)" in err
+    code, err, port, _ = _signal_mid_run(tmp_path, signal.SIGKILL, "record")
+    assert code == 1 and "recorder process failed (killed by SIGKILL)" in err
     log = tmp_path / "r" / "log.mcap"
     bare = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
     assert bare.returncode == 2 and "--recover" in bare.stderr
