@@ -44,22 +44,49 @@ def _connect(name, port, creds, timeout_s=20.0):
     return ZenohBus(name, "client", port, creds, connect_timeout_s=timeout_s)
 
 
+def _start_sim(base):
+    """Credentials in ``base`` and the simulator of a ``short_setup`` run over zenoh (DAYS days, a free
+    port) started with them; returns the port, the scenario, the credentials, the arguments common to
+    the four commands and {"sim": process}."""
+    port = free_port()
+    creds = credentials.create(base / "credentials")
+    common = ["short_setup", "--days", repr(DAYS), "--port", str(port), "--credentials", str(creds.directory)]
+    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", *common], stderr=subprocess.PIPE,
+                           text=True, cwd=base)
+    return port, load(resolve("short_setup")).with_overrides(days=DAYS), creds, common, {"sim": sim}
+
+
+def _start_the_others(procs, common, base):
+    """Start the recorder (to ``base/log.mcap``), flight and ground of the run whose simulator is procs["sim"]."""
+    exe = [sys.executable, "-m", "tools.cli"]
+    procs["recorder"] = subprocess.Popen(exe + ["record", *common, "--out", str(base / "log.mcap")],
+                                         stderr=subprocess.PIPE, text=True, cwd=base)
+    for name in ("flight", "ground"):
+        procs[name] = subprocess.Popen(exe + [name, *common], stderr=subprocess.PIPE, text=True, cwd=base)
+
+
+def _finished(procs) -> dict:
+    """Each process's stderr once it has ended (10 minutes at most each)."""
+    return {name: p.communicate(timeout=600)[1] for name, p in procs.items()}
+
+
+def _kill_left(procs) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+
+
 @pytest.fixture(scope="module")
 def attacked_run(tmp_path_factory):
     """The standalone processes of a SIL run sharing one credentials directory (--credentials)."""
     base = tmp_path_factory.mktemp("rogue")
-    port = free_port()
-    sc = load(resolve("short_setup")).with_overrides(days=DAYS)
-    creds = credentials.create(base / "credentials")
-    common = ["short_setup", "--days", repr(DAYS), "--port", str(port), "--credentials", str(creds.directory)]
-    exe = [sys.executable, "-m", "tools.cli"]
-    procs = {"sim": subprocess.Popen(exe + ["sim", *common], stderr=subprocess.PIPE, text=True, cwd=base)}
+    port, sc, creds, common, procs = _start_sim(base)
     tried: dict[str, int] = {}
     forged_alive: set[str] = set()
     genuine_alive: set[str] = set()
     refused: dict[str, bool] = {}
     seen_forged: list[tuple[str, bytes]] = []
-    errs = {}
     try:
         first_grant = threading.Event()
         with _connect("rogue-witness", port, creds, timeout_s=120.0) as witness:
@@ -94,11 +121,7 @@ def attacked_run(tmp_path_factory):
             try:
                 for round_ in ("before the run", "during the run"):
                     if round_ == "during the run":
-                        procs["recorder"] = subprocess.Popen(exe + ["record", *common, "--out", str(base / "log.mcap")],
-                                                             stderr=subprocess.PIPE, text=True, cwd=base)
-                        for name in ("flight", "ground"):
-                            procs[name] = subprocess.Popen(exe + [name, *common], stderr=subprocess.PIPE, text=True,
-                                                           cwd=base)
+                        _start_the_others(procs, common, base)
                         assert first_grant.wait(180), "the run never started"
                         genuine_alive = witness.alive()
                     for name, bus in sessions.items():
@@ -112,13 +135,9 @@ def attacked_run(tmp_path_factory):
             finally:
                 for bus in sessions.values():
                     bus.close()
-            for name, p in procs.items():
-                errs[name] = p.communicate(timeout=600)[1]
+            errs = _finished(procs)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.communicate()
+        _kill_left(procs)
     return {"codes": {n: p.returncode for n, p in procs.items()}, "err": errs, "log": base / "log.mcap",
             "tried": tried, "refused": refused, "seen": seen_forged, "scenario": sc, "forged_alive": forged_alive,
             "genuine_alive": genuine_alive}
@@ -165,12 +184,7 @@ def insider_run(tmp_path_factory):
     """Flight's own credentials in a rogue's hands: the router lets it publish on flight's topics,
     so the simulator itself must refuse what does not fit."""
     base = tmp_path_factory.mktemp("insider")
-    port = free_port()
-    sc = load(resolve("short_setup")).with_overrides(days=DAYS)
-    creds = credentials.create(base / "credentials")
-    common = ["short_setup", "--days", repr(DAYS), "--port", str(port), "--credentials", str(creds.directory)]
-    exe = [sys.executable, "-m", "tools.cli"]
-    procs = {"sim": subprocess.Popen(exe + ["sim", *common], stderr=subprocess.PIPE, text=True, cwd=base)}
+    port, sc, creds, common, procs = _start_sim(base)
     t = sc.epoch_ns
     thrust = ThrustCommandMsg(t_ns=t, burn_id=MARK, start_ns=t, stop_ns=t + 900 * 10**9, axis="R", sign=1,
                               thrust_n=0.006, block="u_cor")
@@ -179,26 +193,18 @@ def insider_run(tmp_path_factory):
     bad = [(topics.THRUST, b'{"seq":0,"pub_ns":%d,"t_ns":%d,"burn_id":"x"}' % (t, t)),  # does not decode
            (topics.THRUST, codec.encode(thrust, 10**6, t)),  # seq far ahead
            (topics.TIME_REQUEST["flight"], codec.encode(TimeRequestMsg(t, "flight", MARK, -1, 0, {}), 0, t))]
-    errs = {}
     try:
         with _connect("flight", port, creds, timeout_s=120.0) as rogue, \
                 _connect("rogue-witness", port, creds) as witness:
             started = threading.Event()
             witness.subscribe(topics.CLOCK, lambda topic, payload: started.set())
-            procs["recorder"] = subprocess.Popen(exe + ["record", *common, "--out", str(base / "log.mcap")],
-                                                 stderr=subprocess.PIPE, text=True, cwd=base)
-            for name in ("flight", "ground"):
-                procs[name] = subprocess.Popen(exe + [name, *common], stderr=subprocess.PIPE, text=True, cwd=base)
+            _start_the_others(procs, common, base)
             assert started.wait(180), "the run never started"
             for topic, payload in bad:
                 rogue.publish(topic, payload)
-            for name, p in procs.items():
-                errs[name] = p.communicate(timeout=600)[1]
+            errs = _finished(procs)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.kill()
-                p.communicate()
+        _kill_left(procs)
     return {"codes": {n: p.returncode for n, p in procs.items()}, "err": errs, "log": base / "log.mcap",
             "scenario": sc}
 
