@@ -21,6 +21,8 @@ from tools.cli.progress import ProgressBar
 ORDER = ("recorder", "flight", "ground", "sim")
 #: Wall seconds the simulator may take to exit once the run has ended (its RunEnd was seen).
 SIM_EXIT_AFTER_END_S = 60.0
+#: The monitor's zenoh open is tried in slices this long (wall seconds), see :class:`_Monitor`.
+MONITOR_CONNECT_SLICE_S = 1.0
 STOP_ORDER = ("sim", "flight", "ground", "recorder")
 STOP_GRACE_S = 20.0
 
@@ -83,24 +85,36 @@ class _Monitor:
 
     A client's open blocks until it reaches the router (the simulator); on a busy machine
     a short run can end, and its router leave, before that, and a blocking open would hang
-    ``epg run`` after every process has exited."""
+    ``epg run`` after every process has exited. So the thread tries in short slices
+    (:data:`MONITOR_CONNECT_SLICE_S`) until it is connected or closed, and closing joins it:
+    no thread is ever left inside zenoh's open at interpreter exit (that aborted the
+    process: "FATAL: exception not rethrown", exit -6, after a finished run)."""
 
     def __init__(self, bus_cls, port: int, creds=None) -> None:
         self._lock = threading.Lock()
         self._subs: list = []
         self._bus = None
-        self._closed = False
-        threading.Thread(target=self._open, args=(bus_cls, port, creds), name="monitor-open", daemon=True).start()
+        self._closed = threading.Event()
+        self._thread = threading.Thread(target=self._open, args=(bus_cls, port, creds), name="monitor-open",
+                                        daemon=True)
+        self._thread.start()
 
     def _open(self, bus_cls, port: int, creds) -> None:
-        bus = bus_cls("monitor", "client", port, creds)
-        with self._lock:
-            if self._closed:
-                bus.close()
-                return
-            for key, cb in self._subs:
-                bus.subscribe(key, cb)
-            self._bus = bus
+        from tools.runtime.zenoh_bus import BusRefused
+
+        while not self._closed.is_set():
+            try:
+                bus = bus_cls("monitor", "client", port, creds, connect_timeout_s=MONITOR_CONNECT_SLICE_S)
+            except BusRefused:
+                continue  # the router is not up yet (or gone): try again unless closed
+            with self._lock:
+                if self._closed.is_set():
+                    bus.close()
+                    return
+                for key, cb in self._subs:
+                    bus.subscribe(key, cb)
+                self._bus = bus
+            return
 
     def subscribe(self, key_expr: str, callback) -> None:
         with self._lock:
@@ -113,10 +127,11 @@ class _Monitor:
 
     def __exit__(self, *exc) -> None:
         with self._lock:
-            self._closed = True
+            self._closed.set()
             bus, self._bus = self._bus, None
         if bus is not None:
             bus.close()
+        self._thread.join(4 * MONITOR_CONNECT_SLICE_S + 5.0)
 
 
 def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int, days, seed,
