@@ -88,7 +88,9 @@ class FiringScheduler:
 
     def firing_done(self, stop_ns: int) -> None:
         self.last_stop_ns = stop_ns if self.last_stop_ns is None else max(self.last_stop_ns, stop_ns)
-        if self.pending is not None and self.pending.stop_ns <= stop_ns:
+        # ">= start": a firing cut short by the thruster (issue 11) ends before its commanded
+        # stop, and only one firing is ever pending
+        if self.pending is not None and self.pending.start_ns <= stop_ns:
             self.pending = None
 
     def _no(self, rule: str, text: str) -> Verdict:

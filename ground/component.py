@@ -70,13 +70,76 @@ def initial_mean_elements(data: dict) -> dict[str, me.MeanElements]:
     return out
 
 
+class GroundFaults:
+    """Ground-side fault injection (issue 11): which contacts are missed, what happens to a frame.
+
+    Draws are counter streams of (run seed, contact index / frame sequence number)
+    (``interfaces.faults``), so they do not consume the contact generator's numbers.
+    Each injected fault is an event (``fault_injected``).
+    """
+
+    def __init__(self, plan, epoch_ns: int) -> None:
+        from interfaces import faults as F
+
+        self.F = F
+        self.plan = plan
+        fp = plan.faults if plan is not None else F.FaultPlan()
+        self.outages = [F.window_ns(epoch_ns, f.start_days, f.start_days + f.duration_days)
+                        for f in fp.of(F.GroundOutage)]
+        self.missed_faults = fp.of(F.MissedContacts)
+        self.uplink_faults = fp.of(F.UplinkErrors)
+
+    def in_outage(self, t_ns: int) -> bool:
+        return any(a <= t_ns < b for a, b in self.outages)
+
+    def missed(self, k: int, start_ns: int, out: list) -> bool:
+        """Whether contact ``k`` (schedule order) starting at ``start_ns`` does not happen."""
+        if self.in_outage(start_ns):
+            out.append(EventMsg(start_ns, "ground", "warning", "fault_injected",
+                                f"contact {k}: ground outage, no contact"))
+            return True
+        for f in self.missed_faults:
+            if k in f.contacts or (f.probability and float(self.F.counter_uniform(
+                    self.plan.seed, self.F.STREAM_CONTACT, k)) < f.probability):
+                out.append(EventMsg(start_ns, "ground", "warning", "fault_injected", f"contact {k}: missed"))
+                return True
+        return False
+
+    def uplink(self, t_ns: int, seq: int, frame: bytes, out: list) -> list[bytes]:
+        """The frames that really go up for one built frame: none, one (maybe corrupted) or two."""
+        F = self.F
+        if self.in_outage(t_ns):
+            out.append(EventMsg(t_ns, "ground", "warning", "fault_injected", f"uplink seq {seq}: ground outage, not sent"))
+            return []
+        frames = [frame]
+        for f in self.uplink_faults:
+            u = [float(F.counter_uniform(self.plan.seed, F.STREAM_UPLINK * 10 + j, seq)) for j in range(3)]
+            if u[0] < f.drop_probability:
+                out.append(EventMsg(t_ns, "ground", "warning", "fault_injected", f"uplink seq {seq}: frame dropped"))
+                return []
+            if u[1] < f.bitflip_probability:
+                bit = int(F.counter_uniform(self.plan.seed, F.STREAM_UPLINK_BIT, seq) * len(frame) * 8)
+                b = bytearray(frames[0])
+                b[bit // 8] ^= 1 << (bit % 8)
+                frames = [bytes(b)]
+                out.append(EventMsg(t_ns, "ground", "warning", "fault_injected", f"uplink seq {seq}: bit {bit} flipped"))
+            if u[2] < f.duplicate_probability:
+                frames = frames + frames[:1]
+                out.append(EventMsg(t_ns, "ground", "warning", "fault_injected", f"uplink seq {seq}: frame duplicated"))
+        return frames
+
+
 class GroundSegment:
     name = "ground"
     inputs = (GnssFixMsg,)
     outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
 
-    def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes | None = None) -> None:
+    def __init__(self, data: dict, epoch_ns: int, rng: np.random.Generator, key: bytes | None = None,
+                 plan=None) -> None:
+        """``plan``: the run's faults (``interfaces.faults.RunPlan``; None: nominal): ground outages,
+        missed contacts and uplink-frame errors are injected here (issue 11)."""
         g = data["ground"]
+        self.faults = GroundFaults(plan, epoch_ns)
         c = g["contacts"]
         self.mode = c["mode"]
         self.epoch_ns = epoch_ns
@@ -104,6 +167,7 @@ class GroundSegment:
         self.passes: list = []  # (start_ns, end_ns, station, spacecraft), predicted, sorted
         self.last_pass_end: dict[str, int] = {}
         self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass
+        self._pass_k = 0
         if self.mode == "cadence":
             self._cadence_k = 0
             self._set_next_cadence()
@@ -155,6 +219,13 @@ class GroundSegment:
     def _station_pass(self, t_ns: int, out: list) -> None:
         start, end, station, sc = self.passes.pop(0)
         self.last_pass_end[sc] = end
+        self._pass_k += 1
+        if self.faults.missed(self._pass_k - 1, start, out):
+            if t_ns >= self.plan_until_ns or not self.passes:
+                self._replan(max(t_ns, start))
+            else:
+                self.next_contact_ns = self.passes[0][0]
+            return
         out.append(ContactMsg(start, end, station, sc))
         fixes = [f for f in self.store[sc] if f.t_ns <= start]
         self.store[sc] = [f for f in self.store[sc] if f.t_ns > start]
@@ -193,7 +264,10 @@ class GroundSegment:
             self._send_uplink(t_ns, out)
             out.sort(key=lambda m: m.t_ns)
             return out
-        if t_ns >= self.next_contact_ns:
+        if t_ns >= self.next_contact_ns and self.faults.missed(self._cadence_k, self.next_contact_ns, out):
+            self._cadence_k += 1
+            self._set_next_cadence()
+        elif t_ns >= self.next_contact_ns:
             contact = self.cadence[self._cadence_k]
             t_c = contact.start_ns
             out.append(ContactMsg(t_c, contact.end_ns, contact.station, "both"))
@@ -222,7 +296,7 @@ class GroundSegment:
         if self.pending_uplink is not None and t_ns >= self.pending_uplink[0]:
             t_u, ests = self.pending_uplink
             seq, frame = self.builder.build(t_u, ests["target"], ests["chaser"])
-            out.append(UplinkFrameMsg(t_u, seq, frame.hex()))
+            out.extend(UplinkFrameMsg(t_u, seq, f.hex()) for f in self.faults.uplink(t_u, seq, frame, out))
             self.pending_uplink = None
 
     def next_wakeup_ns(self) -> int | None:

@@ -55,6 +55,9 @@ def build(scenario, command_line: list[str] | None = None, mode: str = "zenoh", 
 
         m["uplink_key_id"] = up["key_id"]
         m["uplink_key_fingerprint"] = key_fingerprint(load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file")))
+    from interfaces.faults import manifest_entries  # issue 11: drawn dispersions and faults
+
+    m.update(manifest_entries(scenario))
     for k, v in (extra or {}).items():
         m[k] = v if isinstance(v, str) else json.dumps(v)
     return m

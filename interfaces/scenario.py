@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 import yaml
 
+from interfaces import faults as _faults
 from interfaces.timeutil import NS_PER_DAY, iso_to_ns
 
 
@@ -331,12 +332,14 @@ def parse(text: str, path: str = "<string>", kind: str | None = None) -> Scenari
                 "mission": "a mission scenario (run it with epg run)"}
         raise ScenarioError(f"{path}: this is {what[found]}, not {what[kind].split(' (')[0]}")
     schema = CASE_SCHEMA if kind == "case" else MISSION_SCHEMA
+    extras = _faults.split_extras(data, path, ScenarioError) if kind == "mission" else {}  # issue 11
     errors: list[str] = []
     _check(schema, data, "", errors)
     if not errors:
         errors = _cross_checks(data)
     if errors:
         raise ScenarioError(f"{path}: {errors[0]}")
+    data.update(extras)  # issue 11: faults:, dispersions: (interfaces/faults.py)
     return Scenario(path=str(path), text=text, data=data, kind=kind)
 
 

@@ -39,9 +39,11 @@ SPACECRAFT = ("target", "chaser")
 
 @dataclasses.dataclass
 class _Burn:
-    cmd: ThrustCommandMsg
+    cmd: ThrustCommandMsg         # what the truth flies (faults applied: level, stop)
     started: bool = False
     dv_m_s: float = 0.0
+    isp_s: float | None = None    # truth Isp (None: nominal)
+    direction_rsw: tuple | None = None  # truth thrust direction (None: exactly along the axis)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,8 +78,12 @@ class TruthSimulator:
     inputs = (ThrustCommandMsg,)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
 
-    def __init__(self, data: dict, epoch_ns: int, rngs: dict[str, np.random.Generator], propagators: dict) -> None:
+    def __init__(self, data: dict, epoch_ns: int, rngs: dict[str, np.random.Generator], propagators: dict,
+                 plan=None) -> None:
+        """``plan``: the run's faults and drawn dispersions (``interfaces.faults.RunPlan``; None: nominal);
+        ``data`` is then ``plan.truth_data``."""
         self.data = data
+        self.plan = plan
         self.epoch_ns = epoch_ns
         self.rng = rngs
         self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
@@ -93,6 +99,11 @@ class TruthSimulator:
         self.max_firing_ns = round(th["max_firing_s"] * NS_PER_S)
         self.dry_mass_kg = data["chaser"]["mass_kg"] - th["total_impulse_n_s"] / (th["isp_s"] * G0_M_S2)
         self.burns: list[_Burn] = []
+        from sim.thruster_faults import ThrusterTruth
+
+        self.thruster = ThrusterTruth(plan, epoch_ns, self.isp_s)
+        self.outliers = [] if plan is None else [
+            (k, f) for k, f in enumerate(plan.faults.faults) if type(f).__name__ == "GnssOutliers"]
         self.reset(epoch_ns)
 
     # ------------------------------------------------------------------ protocol
@@ -102,7 +113,8 @@ class TruthSimulator:
         self.y = initial_states(self.data)
         self.burns = []
         self._started = False
-        self._events: list = []
+        self._events: list = [EventMsg(t_ns, "sim", "info", "fault_planned" if ":" in line else "dispersion_drawn", line)
+                              for line in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
         self._snapshots: list[_Snapshot] = []
 
@@ -165,10 +177,16 @@ class TruthSimulator:
             return self._refuse(cmd, f"not enough propellant ({self._propellant_kg():.4f} kg left)")
         if cmd.start_ns < self.t_end:
             self._roll_back(cmd.start_ns)
-        self.burns.append(_Burn(cmd))
+        ex = self.thruster.execute(cmd)
+        true_cmd = cmd if ex.notes == () and ex.thrust_n == cmd.thrust_n else dataclasses.replace(
+            cmd, thrust_n=ex.thrust_n, stop_ns=ex.stop_ns)
+        self.burns.append(_Burn(true_cmd, isp_s=ex.isp_s, direction_rsw=ex.direction_rsw))
         self.burns.sort(key=lambda b: b.cmd.start_ns)
-        self._events.append(ThrusterEventMsg(max(cmd.t_ns, self.now_ns), cmd.burn_id, "accepted", "", 0.0,
+        t = max(cmd.t_ns, self.now_ns)
+        self._events.append(ThrusterEventMsg(t, cmd.burn_id, "accepted", "", 0.0,
                                              self._propellant_kg(), float(self.y["chaser"][6])))
+        self._events += [EventMsg(t, "sim", "warning", "fault_injected", f"burn {cmd.burn_id}: {note}")
+                         for note in ex.notes]
 
     # ------------------------------------------------------------------ propagation
     def _grid(self, t0: int, t1: int, step: int) -> list[int]:
@@ -229,10 +247,11 @@ class TruthSimulator:
             thrust = None
             if name == "chaser" and burn is not None:
                 c = burn.cmd
-                thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=self.isp_s)
+                thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=burn.isp_s or self.isp_s,
+                                    direction_rsw=burn.direction_rsw)
             y1, ys = self.prop[name].propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
             if name == "chaser" and burn is not None:
-                burn.dv_m_s += self.isp_s * G0_M_S2 * math.log(self.y[name][6] / y1[6])
+                burn.dv_m_s += (burn.isp_s or self.isp_s) * G0_M_S2 * math.log(self.y[name][6] / y1[6])
             self.y[name] = np.asarray(y1, float)
             samples[name] = ys
         if burn is not None and not burn.started and burn.cmd.start_ns == t0:
@@ -246,6 +265,24 @@ class TruthSimulator:
             self.burns.remove(burn)
         # a burn that starts exactly at t1 starts in the next segment; one that started at t0 is marked there
         return out
+
+    def _add_outliers(self, name: str, times: list[int], r: np.ndarray) -> np.ndarray:
+        """GNSS outliers (issue 11): a fix is off by ``error_m`` in a random direction with
+        ``probability``, from counter streams of the fix index (the same fixes whatever the grants)."""
+        from interfaces import faults as F
+
+        idx = (np.asarray(times, dtype=np.int64) - self.epoch_ns) // self.gnss_step_ns
+        sc = SPACECRAFT.index(name)
+        for k, f in self.outliers:
+            if f.spacecraft not in (name, "both"):
+                continue
+            base = F.STREAM_OUTLIER + 10 * k + 3 * sc
+            hit = F.counter_uniform(self.plan.seed, base, idx) < f.probability
+            if hit.any():
+                d = np.stack([F.counter_normal(self.plan.seed, base + j, idx[hit]) for j in (1, 2, 3)], axis=1)
+                r = r.copy()
+                r[hit] += f.error_m * d / np.linalg.norm(d, axis=1)[:, None]
+        return r
 
     def _batch_messages(self, times: list[int], ys: dict) -> list:
         """GNSS fixes, illumination, truth and relative states at sample times (vectorised per batch).
@@ -269,7 +306,10 @@ class TruthSimulator:
                     continue
                 y = ys[name][keep]
                 nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
-                r = (y[:, :3] + self.sigma_r * nr[:, :3]).tolist()
+                r = y[:, :3] + self.sigma_r * nr[:, :3]
+                if self.outliers:
+                    r = self._add_outliers(name, [times[k] for k in keep], r)
+                r = r.tolist()
                 v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
                 for j, k in enumerate(keep):
                     rows[k].append(GnssFixMsg(times[k], name, tuple(r[j]), tuple(v[j]), self.sigma_r, self.sigma_v))

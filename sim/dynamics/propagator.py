@@ -19,6 +19,7 @@ Earth orientation: IAU 2006/2000A, UT1 = UTC and no polar motion (``interfaces.a
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,8 @@ class ThrustSpec:
     sign: int          # +1 or -1
     thrust_n: float
     isp_s: float
+    #: actual unit vector in RSW (a pointing error); None: exactly sign * e_axis
+    direction_rsw: tuple[float, float, float] | None = None
 
 
 def _require(section: dict, key: str, prefix: str):
@@ -261,6 +264,13 @@ class Propagator:
             fp[cp.P_MDOT] = thrust.thrust_n / (thrust.isp_s * G0_M_S2)
             fp[cp.P_AXIS] = thrust.axis
             fp[cp.P_SIGN] = thrust.sign
+            d = [0.0, 0.0, 0.0]
+            d[thrust.axis] = float(thrust.sign)
+            if thrust.direction_rsw is not None:
+                d = [float(x) for x in thrust.direction_rsw]
+                if not abs(math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - 1.0) < 1e-9:
+                    raise ValueError("thrust: direction_rsw must be a unit vector")
+            fp[cp.P_DIR_R], fp[cp.P_DIR_S], fp[cp.P_DIR_W] = d
         if t1 == t0:
             samples[:] = y
             return y, samples

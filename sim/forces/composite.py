@@ -44,7 +44,8 @@ P_MU_SUN, P_MU_MOON = 19, 20
 P_THRUST_N, P_MDOT, P_AXIS, P_SIGN = 21, 22, 23, 24
 P_NODE_STEP = 25
 P_DAY_INDEX = 26   # UTC day of the current segment, counted from the epoch's day (0, 1, ...)
-P_SIZE = 27
+P_DIR_R, P_DIR_S, P_DIR_W = 27, 28, 29   # thrust unit vector in the spacecraft's RSW frame
+P_SIZE = 30
 
 
 @nb.njit(cache=True, inline="always")
@@ -116,7 +117,7 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
             accel_third_body(r, r_moon, fp[P_MU_MOON], acc)
     dmdt = 0.0
     if fp[P_THRUST_N] > 0.0:
-        accel_thrust(r, v, mass, int(fp[P_AXIS]), fp[P_SIGN], fp[P_THRUST_N], tmp)
+        accel_thrust(r, v, mass, fp[P_DIR_R], fp[P_DIR_S], fp[P_DIR_W], fp[P_THRUST_N], tmp)
         acc += tmp
         dmdt = -fp[P_MDOT]
     dy[0] = y[3]

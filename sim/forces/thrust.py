@@ -1,7 +1,10 @@
-"""Constant thrust along ±R, ±S or ±W of the spacecraft's own RSW frame, with mass flow.
+"""Constant thrust along a fixed direction of the spacecraft's own RSW frame, with mass flow.
 
-a = sign F/m e_axis, with R = r/|r|, W = r×v/|r×v|, S = W×R (GCRF); dm/dt = -F/(Isp g0).
-Units SI (N, s, kg). The direction follows the instantaneous state (a steered burn).
+a = F/m (d_R R + d_S S + d_W W), with R = r/|r|, W = r×v/|r×v|, S = W×R (GCRF) and
+d = (d_R, d_S, d_W) a unit vector in RSW: ±R, ±S or ±W for a nominal firing (d = sign e_axis,
+bit-identical to scaling one axis), tilted by the thruster's pointing error otherwise;
+dm/dt = -F/(Isp g0). Units SI (N, s, kg). The direction follows the instantaneous state
+(a steered burn).
 """
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ import numba as nb
 
 
 @nb.njit(cache=True)
-def accel_thrust(r, v, mass_kg, axis, sign, thrust_n, out):
+def accel_thrust(r, v, mass_kg, d_r, d_s, d_w, thrust_n, out):
     nr = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
     rx = r[0] / nr
     ry = r[1] / nr
@@ -23,15 +26,10 @@ def accel_thrust(r, v, mass_kg, axis, sign, thrust_n, out):
     wx = hx / nh
     wy = hy / nh
     wz = hz / nh
-    if axis == 0:
-        ex, ey, ez = rx, ry, rz
-    elif axis == 2:
-        ex, ey, ez = wx, wy, wz
-    else:
-        ex = wy * rz - wz * ry
-        ey = wz * rx - wx * rz
-        ez = wx * ry - wy * rx
-    k = sign * thrust_n / mass_kg
-    out[0] = k * ex
-    out[1] = k * ey
-    out[2] = k * ez
+    sx = wy * rz - wz * ry
+    sy = wz * rx - wx * rz
+    sz = wx * ry - wy * rx
+    k = thrust_n / mass_kg
+    out[0] = k * (d_r * rx + d_s * sx + d_w * wx)
+    out[1] = k * (d_r * ry + d_s * sy + d_w * wy)
+    out[2] = k * (d_r * rz + d_s * sz + d_w * wz)

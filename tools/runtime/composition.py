@@ -12,7 +12,7 @@ from interfaces.scenario import Scenario
 
 PARTICIPANTS = ("flight", "ground")
 #: Fixed spawn keys: never renumber (it would change every seeded run).
-RNG_KEYS = {"gnss_target": 0, "gnss_chaser": 1, "ground": 2, "flight": 3}
+RNG_KEYS = {"gnss_target": 0, "gnss_chaser": 1, "ground": 2, "flight": 3, "dispersions": 4}
 HEARTBEAT_NS = 6 * 3600 * 10**9
 
 
@@ -20,22 +20,32 @@ def rng_for(seed: int, consumer: str) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(RNG_KEYS[consumer],))))
 
 
+def run_plan(scenario: Scenario):
+    """The run's faults and drawn dispersions (issue 11; ``interfaces.faults``), or None when it has none."""
+    from interfaces.faults import run_plan as plan_of
+
+    if not (scenario.data.get("faults") or scenario.data.get("dispersions")):
+        return None
+    return plan_of(scenario.data, scenario.seed, rng_for(scenario.seed, "dispersions"), scenario.path)
+
+
 def build_sim(scenario: Scenario):
     from sim.truth import TruthSimulator, physical
 
     from sim.dynamics.propagator import Propagator
-    d = scenario.data
+    plan = run_plan(scenario)
+    d = scenario.data if plan is None else plan.truth_data   # the truth flies the drawn values
     props = {n: Propagator(d["force_model"], d["integrator"], scenario.epoch_ns, physical(d, n))
              for n in ("target", "chaser")}
     rngs = {n: rng_for(scenario.seed, f"gnss_{n}") for n in ("target", "chaser")}
-    return TruthSimulator(d, scenario.epoch_ns, rngs, props)
+    return TruthSimulator(d, scenario.epoch_ns, rngs, props, plan=plan)
 
 
 def build_participant(name: str, scenario: Scenario):
     d = scenario.data
     cls = participant_class(name)
     if name == "ground":
-        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"))
+        return cls(d, scenario.epoch_ns, rng_for(scenario.seed, "ground"), plan=run_plan(scenario))
     return cls(d, rng_for(scenario.seed, "flight"))
 
 

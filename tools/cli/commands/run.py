@@ -18,6 +18,8 @@ def register(sub) -> None:
     p.add_argument("--port", type=int, default=0, help="zenoh router port (default: a free one)")
     p.add_argument("--no-report", action="store_true", help="skip the summary and plots at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--campaign-index", type=int, default=None, metavar="K",
+                   help="re-fly run K of a campaign: seed = --seed (the campaign seed) + K")
     p.set_defaults(func=_run)
 
 
@@ -50,8 +52,14 @@ def _run(args) -> int:
         from tools.runtime.orchestrator import run_processes
 
         port = args.port or free_port()
+        scenario_arg, days_arg, seed_arg = args.scenario or "ep_gemini", args.days, args.seed
+        if args.faults or args.campaign_index is not None:
+            # the processes load the exact text that runs (profile merged, seed and days applied)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "scenario.yaml").write_text(sc.text)
+            scenario_arg, days_arg, seed_arg = str((out / "scenario.yaml").resolve()), None, None
         try:
-            facts = run_processes(args.scenario or "ep_gemini", sc, out, port, args.days, args.seed, cmdline,
+            facts = run_processes(scenario_arg, sc, out, port, days_arg, seed_arg, cmdline,
                                   show_progress=not args.quiet)
         except RuntimeError as exc:
             print(f"epg run: {exc}", file=sys.stderr)

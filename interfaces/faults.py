@@ -1,0 +1,568 @@
+"""Faults and dispersions of a mission scenario (issue 11): schema, typed plan, seeded draws.
+
+Two optional top-level sections of a mission scenario (or of a fault profile in
+``scenarios/faults/``, merged in by ``epg run --faults NAME``):
+
+``faults:`` a list of given (deterministic or seeded) off-nominal events, each a mapping
+with a ``kind``; times in days from the scenario epoch::
+
+    faults:
+      - {kind: misfire, burns: [3], probability: 0.0}         # accepted, never executed
+      - {kind: cut_short, burns: [5], fraction: 0.5}           # stops after half the commanded time
+      - {kind: stuck_off, start_days: 10.0, end_days: 12.0}    # no thrust in the window
+      - {kind: degraded, start_days: 5.0, level_fraction: 0.7} # 70 % of the commanded thrust from then on
+      - {kind: thruster_loss, start_days: 40.0}                # no thrust ever again
+      - {kind: drag_area, spacecraft: chaser, drag_area_m2: 0.045}   # attitude difference
+      - {kind: solar_activity, f107_sfu: 230.0, f107a_sfu: 230.0, ap: 15.0}
+      - {kind: gnss_outage, spacecraft: chaser, start_days: 2.0, end_days: 2.5}
+      - {kind: gnss_random_outages, spacecraft: both, per_day: 0.5, duration_min: 120.0}
+      - {kind: gnss_outliers, spacecraft: both, probability: 0.001, error_m: 500.0}
+      - {kind: ground_outage, start_days: 31.0, duration_days: 3.0}
+      - {kind: missed_contacts, probability: 0.1, contacts: [4, 5]}
+      - {kind: uplink_errors, drop_probability: 0.05, duplicate_probability: 0.05, bitflip_probability: 0.05}
+
+``dispersions:`` random values drawn once per run (``per_run``; dotted keys of the
+scenario, plus the thruster's error terms) and the thruster's per-firing noise
+(``per_firing``, one-sigma values)::
+
+    dispersions:
+      per_run:
+        chaser.mass_kg: {sigma: 0.04}                 # nominal + N(0, sigma), clipped at 3 sigma
+        chaser.drag_area_m2: {sigma_fraction: 0.15}   # nominal * (1 + N(0, f)), clipped at 3 sigma
+        force_model.drag.f107_f107a_sfu: {uniform: [70.0, 250.0]}   # F10.7 = F10.7A, one draw
+        thruster.level_bias_fraction: {sigma: 0.02}   # thrust = commanded * (1 + bias)
+      per_firing:
+        thruster.level_sigma_fraction: 0.03
+        thruster.pointing_sigma_deg: 0.5
+
+Everything here is the truth's: the flight software and the ground keep the nominal
+values (they do not know the drawn mass, area or thrust error), the simulator and the
+ground segment inject them (``sim.truth``, ``ground.component``).
+
+Randomness: the per-run draws come from a dedicated generator spawned from the run seed
+(``tools.runtime.composition.rng_for(seed, "dispersions")``) and always consume the same
+numbers per known key, in the fixed order of :data:`PER_RUN_KEYS`, whether a key is
+dispersed or not: adding a dispersion never changes another's value, nor any other
+component's numbers. Per-firing, per-contact, per-uplink and per-fix draws use
+counter-based streams of (seed, stream, index), so they do not depend on the order in
+which a run happens to ask for them (the truth rolls back and re-integrates).
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from interfaces.timeutil import NS_PER_DAY
+
+SPACECRAFT = ("target", "chaser")
+WHO = ("target", "chaser", "both")
+
+
+class FaultSpecError(ValueError):
+    """A bad ``faults:`` / ``dispersions:`` entry (the loader passes its ScenarioError instead)."""
+
+
+# ---------------------------------------------------------------------------------- faults
+@dataclasses.dataclass(frozen=True)
+class Misfire:
+    """Firings accepted by the thruster but never executed (zero thrust; events as usual)."""
+
+    burns: tuple[int, ...] = ()
+    probability: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class CutShort:
+    """Firings that stop after ``fraction`` of the commanded duration."""
+
+    fraction: float
+    burns: tuple[int, ...] = ()
+    probability: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class StuckOff:
+    """No thrust between ``start_days`` and ``end_days`` (a firing there is accepted, flies nothing)."""
+
+    start_days: float
+    end_days: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Degraded:
+    """Thrust ``level_fraction`` of the commanded one for firings starting from ``start_days``."""
+
+    start_days: float
+    level_fraction: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ThrusterLoss:
+    """The thruster produces nothing from ``start_days`` on (a firing in progress stops there)."""
+
+    start_days: float
+
+
+@dataclasses.dataclass(frozen=True)
+class DragArea:
+    """Truth drag area of one spacecraft (e.g. an attitude the flight software does not model)."""
+
+    spacecraft: str
+    drag_area_m2: float
+
+
+@dataclasses.dataclass(frozen=True)
+class SolarActivity:
+    """Truth NRLMSISE-00 inputs: constant F10.7, 81-day F10.7A (sfu) and Ap."""
+
+    f107_sfu: float
+    f107a_sfu: float
+    ap: float = 15.0
+
+
+@dataclasses.dataclass(frozen=True)
+class GnssOutage:
+    """No GNSS fix of ``spacecraft`` in [start_days, end_days)."""
+
+    spacecraft: str
+    start_days: float
+    end_days: float
+
+
+@dataclasses.dataclass(frozen=True)
+class GnssRandomOutages:
+    """Outages of ``duration_min`` starting as a Poisson process of ``per_day`` per day."""
+
+    spacecraft: str
+    per_day: float
+    duration_min: float
+
+
+@dataclasses.dataclass(frozen=True)
+class GnssOutliers:
+    """A fix is an outlier with ``probability``: position off by ``error_m`` in a random direction."""
+
+    spacecraft: str
+    probability: float
+    error_m: float
+
+
+@dataclasses.dataclass(frozen=True)
+class GroundOutage:
+    """No contact (no downlink, no uplink) for ``duration_days`` from ``start_days``."""
+
+    start_days: float
+    duration_days: float
+
+
+@dataclasses.dataclass(frozen=True)
+class MissedContacts:
+    """Contacts that do not happen: the given indices (0-based, in schedule order) and/or at random."""
+
+    probability: float = 0.0
+    contacts: tuple[int, ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class UplinkErrors:
+    """Each uplink frame is dropped, duplicated or has one bit flipped, with these probabilities."""
+
+    drop_probability: float = 0.0
+    duplicate_probability: float = 0.0
+    bitflip_probability: float = 0.0
+
+
+#: kind -> (class, {field: (type, lo, hi, required)}); times/probabilities bounded.
+_P = ("number", 0.0, 1.0)
+_DAYS = ("number", 0.0, 3650.0)
+FAULT_KINDS: dict[str, tuple[type, dict]] = {
+    "misfire": (Misfire, {"burns": ("burns",), "probability": _P}),
+    "cut_short": (CutShort, {"fraction": ("number", 0.0, 1.0, True), "burns": ("burns",), "probability": _P}),
+    "stuck_off": (StuckOff, {"start_days": _DAYS + (True,), "end_days": _DAYS + (True,)}),
+    "degraded": (Degraded, {"start_days": _DAYS + (True,), "level_fraction": ("number", 0.0, 1.0, True)}),
+    "thruster_loss": (ThrusterLoss, {"start_days": _DAYS + (True,)}),
+    "drag_area": (DragArea, {"spacecraft": ("sc", True), "drag_area_m2": ("number", 0.0, 10.0, True)}),
+    "solar_activity": (SolarActivity, {"f107_sfu": ("number", 0.0, 400.0, True),
+                                       "f107a_sfu": ("number", 0.0, 400.0, True), "ap": ("number", 0.0, 400.0)}),
+    "gnss_outage": (GnssOutage, {"spacecraft": ("who", True), "start_days": _DAYS + (True,),
+                                 "end_days": _DAYS + (True,)}),
+    "gnss_random_outages": (GnssRandomOutages, {"spacecraft": ("who", True), "per_day": ("number", 0.0, 100.0, True),
+                                                "duration_min": ("number", 0.0, 14400.0, True)}),
+    "gnss_outliers": (GnssOutliers, {"spacecraft": ("who", True), "probability": _P + (True,),
+                                     "error_m": ("number", 0.0, 1.0e7, True)}),
+    "ground_outage": (GroundOutage, {"start_days": _DAYS + (True,), "duration_days": ("number", 0.0, 3650.0, True)}),
+    "missed_contacts": (MissedContacts, {"probability": _P, "contacts": ("burns",)}),
+    "uplink_errors": (UplinkErrors, {"drop_probability": _P, "duplicate_probability": _P,
+                                     "bitflip_probability": _P}),
+}
+
+THRUSTER_FAULTS = (Misfire, CutShort, StuckOff, Degraded, ThrusterLoss)
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultPlan:
+    """The validated ``faults:`` list, in file order."""
+
+    faults: tuple = ()
+
+    def of(self, *classes) -> list:
+        return [f for f in self.faults if isinstance(f, classes)]
+
+    def __bool__(self) -> bool:
+        return bool(self.faults)
+
+
+def _fail(error, where: str, key: str, msg: str):
+    raise error(f"{where}: {key}: {msg}")
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def parse_faults(raw: Any, where: str, error: type = FaultSpecError) -> FaultPlan:
+    """Validate a ``faults:`` list into a :class:`FaultPlan`; one-line ``error`` naming the key."""
+    if raw is None:
+        return FaultPlan()
+    if not isinstance(raw, list):
+        _fail(error, where, "faults", f"must be a list of mappings with a kind, got {raw!r}")
+    out = []
+    for k, entry in enumerate(raw):
+        key = f"faults[{k}]"
+        if not isinstance(entry, dict) or "kind" not in entry:
+            _fail(error, where, key, f"must be a mapping with a kind (one of {', '.join(FAULT_KINDS)}), got {entry!r}")
+        kind = entry["kind"]
+        if kind not in FAULT_KINDS:
+            _fail(error, where, f"{key}.kind", f"must be one of {', '.join(FAULT_KINDS)}, got {kind!r}")
+        cls, fields = FAULT_KINDS[kind]
+        args = {}
+        for name in entry:
+            if name != "kind" and name not in fields:
+                _fail(error, where, f"{key}.{name}", f"unknown key for kind {kind} (known: {', '.join(fields)})")
+        for name, spec in fields.items():
+            dotted = f"{key}.{name}"
+            required = spec[-1] is True
+            if name not in entry:
+                if required:
+                    _fail(error, where, dotted, "missing")
+                continue
+            v = entry[name]
+            if spec[0] == "number":
+                if not _number(v):
+                    _fail(error, where, dotted, f"must be a number, got {v!r}")
+                if not spec[1] <= v <= spec[2]:
+                    _fail(error, where, dotted, f"must be in [{spec[1]}, {spec[2]}], got {v}")
+                args[name] = float(v)
+            elif spec[0] == "burns":
+                if not (isinstance(v, list) and all(isinstance(b, int) and not isinstance(b, bool) and b >= 0
+                                                    for b in v)):
+                    _fail(error, where, dotted, f"must be a list of integers >= 0, got {v!r}")
+                args[name] = tuple(v)
+            elif spec[0] in ("sc", "who"):
+                choices = SPACECRAFT if spec[0] == "sc" else WHO
+                if v not in choices:
+                    _fail(error, where, dotted, f"must be one of {', '.join(choices)}, got {v!r}")
+                args[name] = v
+        if "end_days" in args and args["end_days"] <= args["start_days"]:
+            _fail(error, where, f"{key}.end_days", f"must be > start_days ({args['start_days']}), got {args['end_days']}")
+        out.append(cls(**args))
+    return FaultPlan(tuple(out))
+
+
+# ---------------------------------------------------------------------------------- dispersions
+#: Every per-run key, in the fixed draw order (append only: never reorder, it changes every run),
+#: with the bounds a drawn value is clipped to (physical limits).
+PER_RUN_KEYS: dict[str, tuple[float, float]] = {
+    "target.mass_kg": (0.1, 100.0), "target.drag_area_m2": (0.0, 10.0), "target.cd": (0.0, 10.0),
+    "target.srp_area_m2": (0.0, 10.0), "target.cr": (0.0, 2.0),
+    "chaser.mass_kg": (0.1, 100.0), "chaser.drag_area_m2": (0.0, 10.0), "chaser.cd": (0.0, 10.0),
+    "chaser.srp_area_m2": (0.0, 10.0), "chaser.cr": (0.0, 2.0),
+    "chaser.separation.delta_a_km": (-100.0, 100.0), "chaser.separation.delta_e": (-0.1, 0.1),
+    "force_model.drag.f107_sfu": (0.0, 400.0), "force_model.drag.f107a_sfu": (0.0, 400.0),
+    "force_model.drag.f107_f107a_sfu": (0.0, 400.0),  # one draw for both F10.7 and F10.7A
+    "force_model.drag.ap": (0.0, 400.0),
+    "gnss.sigma_pos_m": (0.0, 1.0e4), "gnss.sigma_vel_m_s": (0.0, 100.0),
+    "thruster.level_bias_fraction": (-1.0, 1.0),  # truth thrust = commanded * (1 + bias)
+    "thruster.isp_bias_fraction": (-0.9, 1.0),    # truth Isp = nominal * (1 + bias)
+    "thruster.pointing_bias_deg": (0.0, 90.0),    # cone angle of the thrust axis (per run)
+}
+#: Drawn alongside the pointing bias: its clock angle about the commanded axis, uniform.
+POINTING_CLOCK_KEY = "thruster.pointing_bias_clock_deg"
+#: Nominal values of the thruster error terms (they are not scenario keys).
+THRUSTER_NOMINAL = {"thruster.level_bias_fraction": 0.0, "thruster.isp_bias_fraction": 0.0,
+                    "thruster.pointing_bias_deg": 0.0}
+PER_FIRING_KEYS = {"thruster.level_sigma_fraction": (0.0, 1.0), "thruster.pointing_sigma_deg": (0.0, 30.0)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Dist:
+    """One per-run distribution: ``normal`` (nominal + N(0, a)), ``normal_fraction``
+    (nominal (1 + N(0, a))), both clipped at 3 sigma, or ``uniform`` on [a, b]."""
+
+    kind: str
+    a: float
+    b: float = 0.0
+
+    def value(self, nominal: float, z: float, u: float) -> float:
+        zc = max(-3.0, min(3.0, z))
+        if self.kind == "normal":
+            return nominal + self.a * zc
+        if self.kind == "normal_fraction":
+            return nominal * (1.0 + self.a * zc)
+        return self.a + (self.b - self.a) * u
+
+
+@dataclasses.dataclass(frozen=True)
+class Dispersions:
+    """The validated ``dispersions:`` section."""
+
+    per_run: tuple[tuple[str, Dist], ...] = ()
+    per_firing: tuple[tuple[str, float], ...] = ()
+
+    def firing_sigma(self, key: str) -> float:
+        return dict(self.per_firing).get(key, 0.0)
+
+    def __bool__(self) -> bool:
+        return bool(self.per_run or self.per_firing)
+
+
+def parse_dispersions(raw: Any, where: str, error: type = FaultSpecError) -> Dispersions:
+    """Validate a ``dispersions:`` section; one-line ``error`` naming the dotted key."""
+    if raw is None:
+        return Dispersions()
+    if not isinstance(raw, dict):
+        _fail(error, where, "dispersions", f"must be a mapping with per_run and/or per_firing, got {raw!r}")
+    for k in raw:
+        if k not in ("per_run", "per_firing"):
+            _fail(error, where, f"dispersions.{k}", "unknown key (known here: per_firing, per_run)")
+    per_run = []
+    pr = raw.get("per_run") or {}
+    if not isinstance(pr, dict):
+        _fail(error, where, "dispersions.per_run", f"must be a mapping of dotted keys, got {pr!r}")
+    for key, spec in pr.items():
+        dotted = f"dispersions.per_run.{key}"
+        if key not in PER_RUN_KEYS:
+            _fail(error, where, dotted, f"unknown key (known: {', '.join(PER_RUN_KEYS)})")
+        if not (isinstance(spec, dict) and len(spec) == 1):
+            _fail(error, where, dotted, f"must be one of {{sigma: S}}, {{sigma_fraction: F}}, {{uniform: [LO, HI]}}, got {spec!r}")
+        (name, val), = spec.items()
+        lo, hi = PER_RUN_KEYS[key]
+        if name in ("sigma", "sigma_fraction"):
+            if not (_number(val) and val >= 0):
+                _fail(error, where, f"{dotted}.{name}", f"must be a number >= 0, got {val!r}")
+            if name == "sigma_fraction" and val > 1.0 / 3.0:
+                _fail(error, where, f"{dotted}.{name}", f"must be <= 1/3 (3 sigma keeps the sign), got {val}")
+            per_run.append((key, Dist("normal" if name == "sigma" else "normal_fraction", float(val))))
+        elif name == "uniform":
+            if not (isinstance(val, list) and len(val) == 2 and all(_number(x) for x in val) and val[0] <= val[1]):
+                _fail(error, where, f"{dotted}.uniform", f"must be [LO, HI] with LO <= HI, got {val!r}")
+            if not (lo <= val[0] and val[1] <= hi):
+                _fail(error, where, f"{dotted}.uniform", f"must lie in [{lo}, {hi}], got {val!r}")
+            per_run.append((key, Dist("uniform", float(val[0]), float(val[1]))))
+        else:
+            _fail(error, where, f"{dotted}.{name}", "unknown distribution (known: sigma, sigma_fraction, uniform)")
+    if "force_model.drag.f107_f107a_sfu" in pr and ({"force_model.drag.f107_sfu", "force_model.drag.f107a_sfu"} & set(pr)):
+        _fail(error, where, "dispersions.per_run.force_model.drag.f107_f107a_sfu",
+              "sets F10.7 and F10.7A together: do not also disperse f107_sfu or f107a_sfu")
+    pf = raw.get("per_firing") or {}
+    if not isinstance(pf, dict):
+        _fail(error, where, "dispersions.per_firing", f"must be a mapping, got {pf!r}")
+    per_firing = []
+    for key, val in pf.items():
+        dotted = f"dispersions.per_firing.{key}"
+        if key not in PER_FIRING_KEYS:
+            _fail(error, where, dotted, f"unknown key (known: {', '.join(PER_FIRING_KEYS)})")
+        lo, hi = PER_FIRING_KEYS[key]
+        if not (_number(val) and lo <= val <= hi):
+            _fail(error, where, dotted, f"must be a number in [{lo}, {hi}], got {val!r}")
+        per_firing.append((key, float(val)))
+    return Dispersions(tuple(per_run), tuple(per_firing))
+
+
+def _get(data: dict, dotted: str) -> float:
+    if dotted in THRUSTER_NOMINAL:
+        return THRUSTER_NOMINAL[dotted]
+    if dotted == "force_model.drag.f107_f107a_sfu":
+        dotted = "force_model.drag.f107_sfu"
+    node = data
+    for part in dotted.split("."):
+        node = node[part]
+    return float(node)
+
+
+def draw(dispersions: Dispersions, rng: np.random.Generator, data: dict | None = None) -> dict[str, float]:
+    """Per-run values {dotted key: value} (only the dispersed keys, plus the pointing clock angle).
+
+    ``data`` gives the nominal values (a validated mission scenario's data); draws use
+    two numbers per known key in :data:`PER_RUN_KEYS` order, dispersed or not, so a key's
+    value depends only on the seed and its own distribution.
+    """
+    specs = dict(dispersions.per_run)
+    out: dict[str, float] = {}
+    for key, (lo, hi) in PER_RUN_KEYS.items():
+        z, u = float(rng.standard_normal()), float(rng.random())
+        if key not in specs:
+            continue
+        nominal = _get(data, key) if data is not None else THRUSTER_NOMINAL.get(key, 0.0)
+        val = min(hi, max(lo, specs[key].value(nominal, z, u)))
+        if key == "thruster.pointing_bias_deg":
+            val = abs(val)
+            out[key] = val
+            # clock angle about the commanded axis, uniform: the unused one of the two numbers
+            free = u if specs[key].kind != "uniform" else 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+            out[POINTING_CLOCK_KEY] = 360.0 * free
+        else:
+            out[key] = val
+    return out
+
+
+# ---------------------------------------------------------------------------------- counter streams
+_M64 = (1 << 64) - 1
+
+
+def counter_uniform(seed: int, stream: int, index) -> np.ndarray:
+    """Uniform [0, 1) numbers that depend only on (seed, stream, index) (SplitMix64 finaliser).
+
+    ``index`` is an int or an integer array (a firing id, a contact index, a fix index):
+    the value never depends on which other indices were asked for, or in which order.
+    """
+    idx = np.asarray(index, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        x = (np.uint64(seed & _M64) * np.uint64(0x9E3779B97F4A7C15)
+             + np.uint64((stream * 0xD1B54A32D192ED03) & _M64) + idx * np.uint64(0xBF58476D1CE4E5B9))
+        x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        x = x ^ (x >> np.uint64(31))
+    return (x >> np.uint64(11)).astype(np.float64) / float(1 << 53)
+
+
+def counter_normal(seed: int, stream: int, index) -> np.ndarray:
+    """Standard normal numbers from two counter streams (Box-Muller; streams of their own)."""
+    u1 = counter_uniform(seed, 1000 + 2 * stream, index)
+    u2 = counter_uniform(seed, 1001 + 2 * stream, index)
+    return np.sqrt(-2.0 * np.log1p(-u1)) * np.cos(2.0 * math.pi * u2)
+
+
+#: Counter streams (never renumber: it changes every seeded run).
+STREAM_MISFIRE, STREAM_CUT, STREAM_LEVEL, STREAM_POINT_CONE, STREAM_POINT_CLOCK = 1, 2, 3, 4, 5
+STREAM_CONTACT, STREAM_UPLINK, STREAM_UPLINK_BIT = 6, 7, 8
+STREAM_OUTLIER = 10      # + 10 * fault index + 3 * spacecraft index (+0 pick, +1..3 direction)
+STREAM_GNSS_OUTAGE = 500  # + fault index
+
+
+# ---------------------------------------------------------------------------------- the run plan
+@dataclasses.dataclass(frozen=True)
+class RunPlan:
+    """What a run injects: the fault plan, the dispersions, the drawn values, the truth data."""
+
+    seed: int
+    faults: FaultPlan
+    dispersions: Dispersions
+    drawn: dict
+    truth_data: dict        # the scenario data the simulator flies (drawn values and given faults applied)
+
+    @property
+    def thruster(self) -> dict:
+        """Per-run thruster error terms (nominal 0 when not dispersed)."""
+        return {k: self.drawn.get(k, v) for k, v in {**THRUSTER_NOMINAL, POINTING_CLOCK_KEY: 0.0}.items()}
+
+    def describe(self) -> list[str]:
+        """One line per drawn value and per fault (for events and the manifest)."""
+        lines = [f"{k} = {v:.6g}" for k, v in self.drawn.items()]
+        lines += [f"{type(f).__name__}: " + ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(f).items())
+                  for f in self.faults.faults]
+        return lines
+
+    def manifest(self) -> dict:
+        return {"dispersions_drawn": dict(self.drawn),
+                "faults": [{"kind": _kind_of(f), **dataclasses.asdict(f)} for f in self.faults.faults]}
+
+
+def _kind_of(fault) -> str:
+    return next(k for k, (cls, _) in FAULT_KINDS.items() if isinstance(fault, cls))
+
+
+def random_gnss_outages(fault: GnssRandomOutages, seed: int, index: int, duration_days: float) -> list[dict]:
+    """A Poisson schedule of outages over the run (exponential gaps from counter streams)."""
+    out = []
+    if fault.per_day <= 0:
+        return out
+    t, k = 0.0, 0
+    while True:
+        u = float(counter_uniform(seed, STREAM_GNSS_OUTAGE + index, k))
+        t += -math.log1p(-u) / fault.per_day
+        if t >= duration_days:
+            return out
+        out.append({"start_days": t, "end_days": t + fault.duration_min / 1440.0, "spacecraft": fault.spacecraft})
+        t += fault.duration_min / 1440.0
+        k += 1
+
+
+def run_plan(data: dict, seed: int, rng: np.random.Generator, where: str = "scenario") -> RunPlan:
+    """The plan of one run from a validated mission scenario's data and its seed.
+
+    ``rng`` is the dispersions' own generator (``composition.rng_for(seed, "dispersions")``).
+    """
+    faults = parse_faults(data.get("faults"), where)
+    disp = parse_dispersions(data.get("dispersions"), where)
+    drawn = draw(disp, rng, data)
+    d = copy.deepcopy(data)
+    for key, val in drawn.items():
+        if key.startswith("thruster.") or key == POINTING_CLOCK_KEY:
+            continue
+        if key == "force_model.drag.f107_f107a_sfu":
+            d["force_model"]["drag"]["f107_sfu"] = d["force_model"]["drag"]["f107a_sfu"] = val
+            continue
+        parts = key.split(".")
+        node = d
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = val
+    for f in faults.of(DragArea):
+        d[f.spacecraft]["drag_area_m2"] = f.drag_area_m2
+    for f in faults.of(SolarActivity):
+        if d["force_model"].get("drag"):
+            d["force_model"]["drag"].update(f107_sfu=f.f107_sfu, f107a_sfu=f.f107a_sfu, ap=f.ap)
+    outages = list(d["gnss"].get("outages", []))
+    outages += [{"start_days": f.start_days, "end_days": f.end_days, "spacecraft": f.spacecraft}
+                for f in faults.of(GnssOutage)]
+    for k, f in enumerate(faults.of(GnssRandomOutages)):
+        outages += random_gnss_outages(f, seed, k, float(d["scenario"]["duration_days"]))
+    if outages:
+        d["gnss"]["outages"] = outages
+    return RunPlan(seed, faults, disp, drawn, d)
+
+
+#: The dispersions' spawn key under the run seed (``tools.runtime.composition.RNG_KEYS["dispersions"]``).
+DISPERSIONS_SPAWN_KEY = 4
+
+
+def dispersion_rng(seed: int) -> np.random.Generator:
+    """The dispersions' own generator (same as ``composition.rng_for(seed, "dispersions")``)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(DISPERSIONS_SPAWN_KEY,))))
+
+
+def manifest_entries(scenario) -> dict[str, str]:
+    """Manifest keys of a run with faults or dispersions: the drawn values and the fault list (JSON)."""
+    import json
+
+    if not (scenario.data.get("faults") or scenario.data.get("dispersions")):
+        return {}
+    plan = run_plan(scenario.data, scenario.seed, dispersion_rng(scenario.seed), scenario.path)
+    return {k: json.dumps(v) for k, v in plan.manifest().items()}
+
+
+def split_extras(data: dict, where: str, error: type = FaultSpecError) -> dict:
+    """Loader hook: take ``faults``/``dispersions`` out of ``data`` (validated), to put back after the schema check."""
+    extras = {k: data.pop(k) for k in ("faults", "dispersions") if k in data}
+    parse_faults(extras.get("faults"), where, error)
+    parse_dispersions(extras.get("dispersions"), where, error)
+    return extras
+
+
+def window_ns(epoch_ns: int, start_days: float, end_days: float) -> tuple[int, int]:
+    return epoch_ns + round(start_days * NS_PER_DAY), epoch_ns + round(end_days * NS_PER_DAY)

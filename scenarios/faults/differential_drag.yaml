@@ -1,0 +1,7 @@
+# Fault profile (issue 11): the chaser flies with 1.5x the target's drag area (0.045 m^2
+# instead of 0.03: an attitude difference the flight software does not model), the case
+# of issue 11: the ellipse is set up but drifts along-track afterwards (no ellipse keeping
+# yet: ~70 km by day 60).
+# Run: epg run ep_gemini --faults differential_drag
+faults:
+  - {kind: drag_area, spacecraft: chaser, drag_area_m2: 0.045}

@@ -1,0 +1,7 @@
+# Fault profile (issue 11): the thruster is lost for good at day 40 (in the RAAN phase of
+# ep_gemini). Firings are still accepted but produce nothing: the ellipse is never set up.
+# Expected: no rule broken, no firing on stale or rejected data; the flight software does
+# not yet notice (see the campaign report to the lead).
+# Run: epg run ep_gemini --faults thruster_loss
+faults:
+  - {kind: thruster_loss, start_days: 40.0}
