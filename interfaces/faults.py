@@ -408,15 +408,15 @@ def draw(dispersions: Dispersions, rng: np.random.Generator, data: dict | None =
         if key not in specs:
             continue
         nominal = _get(data, key) if data is not None else THRUSTER_NOMINAL.get(key, 0.0)
-        val = min(hi, max(lo, specs[key].value(nominal, z, u)))
+        val = specs[key].value(nominal, z, u)
         if key == "thruster.pointing_bias_deg":
-            val = abs(val)
+            val = min(hi, abs(val))    # a cone angle: |N(0, sigma)|
             out[key] = val
             # clock angle about the commanded axis, uniform: the unused one of the two numbers
             free = u if specs[key].kind != "uniform" else 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
             out[POINTING_CLOCK_KEY] = 360.0 * free
         else:
-            out[key] = val
+            out[key] = min(hi, max(lo, val))
     return out
 
 

@@ -3,4 +3,5 @@ import sys
 
 from tools.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when a spawned process (Dask worker, multiprocessing) re-imports it
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""interfaces.faults: schema errors name file and key; draws are seeded, independent, distributed as declared."""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from interfaces import faults as F
+from interfaces.scenario import ScenarioError, default_path, parse
+
+MISSION = default_path().read_text()
+
+
+def _with(extra: str) -> str:
+    return MISSION + "\n" + extra
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("faults: [{kind: warp_drive}]", "x.yaml: faults[0].kind: must be one of"),
+    ("faults: [{kind: degraded, start_days: 1.0}]", "x.yaml: faults[0].level_fraction: missing"),
+    ("faults: [{kind: degraded, start_days: 1.0, level_fraction: 1.5}]",
+     "x.yaml: faults[0].level_fraction: must be in [0.0, 1.0], got 1.5"),
+    ("faults: [{kind: stuck_off, start_days: 2.0, end_days: 1.0}]", "x.yaml: faults[0].end_days: must be > start_days"),
+    ("faults: [{kind: misfire, burns: [1], colour: red}]", "x.yaml: faults[0].colour: unknown key for kind misfire"),
+    ("faults: [{kind: misfire, burns: [-1]}]", "x.yaml: faults[0].burns: must be a list of integers >= 0"),
+    ("faults: [{kind: gnss_outage, spacecraft: moon, start_days: 0, end_days: 1}]", "faults[0].spacecraft: must be one of"),
+    ("faults: {kind: misfire}", "x.yaml: faults: must be a list"),
+    ("dispersions: {per_run: {chaser.colour: {sigma: 1}}}", "x.yaml: dispersions.per_run.chaser.colour: unknown key"),
+    ("dispersions: {per_run: {chaser.mass_kg: {sigma: -1}}}", "dispersions.per_run.chaser.mass_kg.sigma: must be a number >= 0"),
+    ("dispersions: {per_run: {chaser.cd: {sigma_fraction: 0.5}}}", "chaser.cd.sigma_fraction: must be <= 1/3"),
+    ("dispersions: {per_run: {force_model.drag.f107_sfu: {uniform: [250, 70]}}}", "f107_sfu.uniform: must be [LO, HI]"),
+    ("dispersions: {per_run: {force_model.drag.f107_sfu: {uniform: [10, 900]}}}", "f107_sfu.uniform: must lie in [0.0, 400.0]"),
+    ("dispersions: {per_run: {chaser.cd: {poisson: 3}}}", "chaser.cd.poisson: unknown distribution"),
+    ("dispersions: {per_firing: {thruster.pointing_sigma_deg: 45}}", "thruster.pointing_sigma_deg: must be a number in [0.0, 30.0]"),
+    ("dispersions: {per_lunar_cycle: {}}", "x.yaml: dispersions.per_lunar_cycle: unknown key"),
+])
+def test_bad_entries_are_one_line_errors_naming_file_and_key(extra, message):
+    with pytest.raises(ScenarioError) as exc:
+        parse(_with(extra), "x.yaml")
+    text = str(exc.value)
+    assert message in text and "\n" not in text
+
+
+def test_the_loader_keeps_valid_sections_and_their_typed_plan():
+    sc = parse(_with("faults: [{kind: misfire, burns: [2, 3]}, {kind: thruster_loss, start_days: 40.0}]\n"
+                     "dispersions: {per_run: {chaser.mass_kg: {sigma: 0.04}}, per_firing: {thruster.level_sigma_fraction: 0.03}}"),
+               "x.yaml")
+    plan = F.parse_faults(sc.data["faults"], "x.yaml")
+    assert plan.faults == (F.Misfire(burns=(2, 3)), F.ThrusterLoss(40.0))
+    d = F.parse_dispersions(sc.data["dispersions"], "x.yaml")
+    assert d.per_run == (("chaser.mass_kg", F.Dist("normal", 0.04)),)
+    assert d.firing_sigma("thruster.level_sigma_fraction") == 0.03
+    # --seed keeps them (the text is re-parsed)
+    assert sc.with_overrides(seed=7).data["faults"] == sc.data["faults"]
+
+
+def test_composition_and_manifest_use_the_same_dispersion_generator():
+    from tools.runtime import composition
+
+    assert composition.RNG_KEYS["dispersions"] == F.DISPERSIONS_SPAWN_KEY
+    a = composition.rng_for(11, "dispersions").random(4)
+    b = F.dispersion_rng(11).random(4)
+    assert np.array_equal(a, b)
+
+
+def _data():
+    return parse(MISSION, "x.yaml").data
+
+
+def test_a_keys_value_does_not_depend_on_the_other_keys():
+    data = _data()
+    one = F.parse_dispersions({"per_run": {"chaser.mass_kg": {"sigma": 0.04}}}, "x")
+    two = F.parse_dispersions({"per_run": {"target.cd": {"sigma_fraction": 0.05}, "chaser.mass_kg": {"sigma": 0.04},
+                                           "force_model.drag.ap": {"uniform": [4.0, 30.0]}}}, "x")
+    a = F.draw(one, F.dispersion_rng(5), data)
+    b = F.draw(two, F.dispersion_rng(5), data)
+    assert a["chaser.mass_kg"] == b["chaser.mass_kg"]
+    assert F.draw(two, F.dispersion_rng(5), data) == b          # seeded: the same again
+    assert F.draw(two, F.dispersion_rng(6), data) != b
+
+
+def test_draws_follow_the_declared_distributions():
+    """Over 2000 seeds: normal mean/sigma, clipping at 3 sigma, uniform bounds (KS test), pointing cone |N|."""
+    data = _data()
+    d = F.parse_dispersions({"per_run": {
+        "chaser.mass_kg": {"sigma": 0.04}, "chaser.drag_area_m2": {"sigma_fraction": 0.1},
+        "force_model.drag.f107_f107a_sfu": {"uniform": [70.0, 250.0]}, "thruster.pointing_bias_deg": {"sigma": 1.0}}}, "x")
+    rows = [F.draw(d, F.dispersion_rng(s), data) for s in range(2000)]
+    m = np.array([r["chaser.mass_kg"] for r in rows])
+    assert abs(m.mean() - 4.0) < 4 * 0.04 / math.sqrt(2000)
+    assert 0.04 * 0.93 < m.std() < 0.04 * 1.05        # clipping at 3 sigma removes 0.3 % of the tail
+    assert m.min() >= 4.0 - 3 * 0.04 - 1e-12 and m.max() <= 4.0 + 3 * 0.04 + 1e-12
+    area = np.array([r["chaser.drag_area_m2"] for r in rows])
+    assert abs(area.std() / 0.03 - 0.1) < 0.01
+    f = np.array([r["force_model.drag.f107_f107a_sfu"] for r in rows])
+    assert stats.kstest((f - 70.0) / 180.0, "uniform").pvalue > 1e-3
+    cone = np.array([r["thruster.pointing_bias_deg"] for r in rows])
+    assert stats.kstest(cone, stats.halfnorm(scale=1.0).cdf).pvalue > 1e-3
+    clock = np.array([r[F.POINTING_CLOCK_KEY] for r in rows])
+    assert stats.kstest(clock / 360.0, "uniform").pvalue > 1e-3
+
+
+def test_counter_streams_are_uniform_and_order_free():
+    idx = np.arange(20000)
+    u = F.counter_uniform(3, F.STREAM_MISFIRE, idx)
+    assert stats.kstest(u, "uniform").pvalue > 1e-3
+    assert F.counter_uniform(3, F.STREAM_MISFIRE, 17) == u[17]          # asked alone: the same number
+    assert not np.array_equal(u, F.counter_uniform(4, F.STREAM_MISFIRE, idx))
+    assert not np.array_equal(u, F.counter_uniform(3, F.STREAM_CUT, idx))
+    z = F.counter_normal(3, F.STREAM_LEVEL, idx)
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+
+
+def test_run_plan_applies_given_faults_to_the_truth_data_only():
+    data = parse(_with("faults: [{kind: drag_area, spacecraft: chaser, drag_area_m2: 0.045},\n"
+                       "  {kind: solar_activity, f107_sfu: 230.0, f107a_sfu: 220.0, ap: 20.0},\n"
+                       "  {kind: gnss_outage, spacecraft: chaser, start_days: 2.0, end_days: 2.5}]"), "x.yaml").data
+    plan = F.run_plan(data, 1, F.dispersion_rng(1))
+    t = plan.truth_data
+    assert t["chaser"]["drag_area_m2"] == 0.045 and data["chaser"]["drag_area_m2"] == 0.03
+    assert (t["force_model"]["drag"]["f107_sfu"], t["force_model"]["drag"]["f107a_sfu"], t["force_model"]["drag"]["ap"]) \
+        == (230.0, 220.0, 20.0)
+    assert t["gnss"]["outages"] == [{"start_days": 2.0, "end_days": 2.5, "spacecraft": "chaser"}]
+    assert len(plan.describe()) == 3 and plan.manifest()["faults"][0]["kind"] == "drag_area"
+
+
+def test_random_gnss_outages_are_a_poisson_schedule():
+    f = F.GnssRandomOutages("both", per_day=2.0, duration_min=30.0)
+    counts = [len(F.random_gnss_outages(f, s, 0, 50.0)) for s in range(300)]
+    # a renewal process: exponential gap (mean 1/rate) then the outage: ~T / (1/rate + duration) outages
+    expected = 50.0 / (1 / 2.0 + 30.0 / 1440.0)
+    assert abs(np.mean(counts) - expected) < 4 * math.sqrt(expected / 300)
+    o = F.random_gnss_outages(f, 1, 0, 50.0)
+    assert all(b["start_days"] >= a["end_days"] for a, b in zip(o, o[1:]))
