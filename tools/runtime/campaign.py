@@ -143,7 +143,7 @@ def prepare(out: pathlib.Path, spec: dict) -> None:
     """Create or check DIR/campaign.json: re-running resumes only the same campaign."""
     out.mkdir(parents=True, exist_ok=True)
     f = out / "campaign.json"
-    ident = {k: spec[k] for k in ("text_sha256", "seed", "days", "faults")}
+    ident = {k: spec[k] for k in ("seed", "days", "faults", "text_sha256")}
     if f.exists():
         old = json.loads(f.read_text())
         diff = [k for k in ident if old.get(k) != ident[k]]
