@@ -89,9 +89,11 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 early = [n for n, c in codes.items() if c == 0 and n in ("flight", "ground", "recorder")
                          and codes["sim"] is None]
                 if early and time.monotonic() - wall0 > 1 and codes["sim"] is None:
-                    # A participant that ends before the simulator did not see a completed run.
-                    time.sleep(1.0)
-                    if procs["sim"].poll() is None:
+                    # A participant exits 0 only after a completed RunEnd; the simulator follows once
+                    # the recorder has left (seconds on a loaded machine). One that never does is a failure.
+                    try:
+                        procs["sim"].wait(30.0)
+                    except subprocess.TimeoutExpired:
                         failure = f"the {early[0]} process exited before the end of the run"
                         break
                 if timeout_s is not None and time.monotonic() - wall0 > timeout_s:

@@ -1,0 +1,183 @@
+"""Every fault profile of scenarios/faults/ on the short scenario (issue 11): the outcome (ellipse, or a
+documented safe stop), the firing rules, the events, and that no firing is commanded on stale data.
+
+The profiles' times are for the 101-day default mission (e.g. a ground outage from day 33);
+here each given fault is moved to the start of the short scenario's ellipse setup (day 0.4
+or 0.5), durations kept. One profile also runs with the real processes and faked
+(simulated) time (`epg run short_setup --faults ...`, zenoh) and must give the flight
+software's messages of the in-process run, message for message.
+"""
+import math
+import pathlib
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from interfaces.scenario import default_path, load
+from tools.analysis.summary import compute_summary
+from tools.cli.runargs import with_fault_profile
+from tools.runtime.inprocess import run_in_process
+from tools.runtime.mcap_io import read_messages
+
+SCEN = default_path().parent
+PROFILES = sorted(p.stem for p in (SCEN / "faults").glob("*.yaml"))
+#: profile -> (day the given faults move to, days flown)
+SHORT = {"thruster_degraded": (0.0, 6.0), "ground_outage_3d": (0.4, 6.0), "gnss_outages": (0.5, 4.0),
+         "differential_drag": (None, 3.0), "misfires": (None, 5.0), "link_errors": (None, 4.0),
+         "thruster_loss": (0.5, 3.0)}
+ORBIT_S = 2 * math.pi * math.sqrt((6925.68e3) ** 3 / 3.986004418e14)
+DAY_NS = 86400 * 10**9
+
+
+def shifted_profile(name: str, start_days, folder: pathlib.Path) -> pathlib.Path:
+    raw = yaml.safe_load((SCEN / "faults" / f"{name}.yaml").read_text())
+    for f in raw["faults"]:
+        if start_days is not None and "start_days" in f:
+            off = start_days - f["start_days"]
+            f["start_days"] += off
+            if "end_days" in f:
+                f["end_days"] += off
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def test_every_profile_has_a_short_case():
+    assert set(PROFILES) == set(SHORT)
+    assert {"thruster_degraded", "ground_outage_3d", "gnss_outages", "differential_drag", "misfires"} <= set(PROFILES)
+
+
+class Run:
+    def __init__(self, out: pathlib.Path, sc) -> None:
+        self.sc = sc
+        self.summary = compute_summary(str(out / "log.mcap"))
+        self.log: dict = {}
+        for topic, msg, _ in read_messages(str(out / "log.mcap")):
+            self.log.setdefault(topic, []).append(msg)
+
+    def events(self, source: str, event_id: str | None = None) -> list:
+        return [m for m in self.log.get(f"epg/{source}/event", []) if event_id is None or m.event_id == event_id]
+
+    def day(self, t_ns: int) -> float:
+        return (t_ns - self.sc.epoch_ns) / DAY_NS
+
+    def stopped(self) -> list:
+        return [m for m in self.log.get("epg/sim/thruster", []) if m.kind == "stopped"]
+
+
+def _fly(name: str, tmp: pathlib.Path) -> Run:
+    start, days = SHORT[name]
+    prof = shifted_profile(name, start, tmp)
+    sc = with_fault_profile(load(SCEN / "short_setup.yaml"), str(prof)).with_overrides(days=days)
+    run_in_process(sc, tmp / "run")
+    return Run(tmp / "run", sc)
+
+
+@pytest.fixture(scope="module", params=PROFILES)
+def run(request, tmp_path_factory):
+    return request.param, _fly(request.param, tmp_path_factory.mktemp(request.param))
+
+
+def test_rules_kept_faults_logged_and_no_firing_on_stale_data(run):
+    name, r = run
+    s = r.summary
+    assert s["max_burn_s"] <= 900.0
+    assert s["min_gap_between_burns_s"] is None or s["min_gap_between_burns_s"] >= ORBIT_S
+    assert s["min_soc"] >= 0.3
+    assert len(r.events("sim", "fault_planned")) == len(r.sc.data["faults"])
+    # every command: uplinked elements younger than the stale limit (from their contact epoch),
+    # and a chaser GNSS fix younger than two orbits (the flight software's timing rule)
+    latency_ns = round(r.sc.data["ground"]["processing_latency_s"] * 1e9)
+    limit_ns = round(r.sc.data["flight"]["stale_data_limit_min"] * 60e9)
+    frames = {f.frame_seq: f for f in r.log.get("epg/ground/uplink", [])}
+    accepted = [frames[x.frame_seq].t_ns - latency_ns for x in r.log.get("epg/flight/tc_response", []) if x.accepted]
+    fixes = [f.t_ns for f in r.log["epg/sim/gnss/chaser"]]
+    for cmd in r.log.get("epg/flight/thrust", []):
+        epochs = [t for t in accepted if t <= cmd.t_ns]
+        assert epochs and cmd.t_ns - max(epochs) <= limit_ns, (name, r.day(cmd.t_ns))
+        assert cmd.t_ns - max(t for t in fixes if t <= cmd.t_ns) <= 2 * 5736 * 10**9, (name, r.day(cmd.t_ns))
+
+
+def test_outcome(run):
+    name, r = run
+    s = r.summary
+    stopped = r.stopped()
+    injected = r.events("sim", "fault_injected")
+    if name == "thruster_degraded":
+        # 70 % of the commanded level from day 0: every firing's truth delta-v is 0.7 F t / m
+        assert s["ellipse_established"], s["phase_end_days"]
+        starts = {m.burn_id: m.t_ns for m in r.log["epg/sim/thruster"] if m.kind == "started"}
+        for m in stopped:
+            dur = (m.t_ns - starts[m.burn_id]) / 1e9
+            assert m.dv_m_s == pytest.approx(0.7 * 0.006 * dur / m.mass_kg, rel=2e-3)
+        assert len(injected) == len(stopped)
+    elif name == "ground_outage_3d":
+        # documented safe stop: firing stops when the elements go stale, resumes with fresh ones
+        a, b = r.sc.epoch_ns + 0.4 * DAY_NS, r.sc.epoch_ns + 3.4 * DAY_NS
+        assert not [c for c in r.log["epg/ground/contact"] if a <= c.t_ns < b]
+        (stale,) = r.events("flight", "firing_inhibited_stale_data")
+        (resumed,) = r.events("flight", "firing_resumed")
+        assert a < stale.t_ns < b < resumed.t_ns
+        cmds = [c.t_ns for c in r.log["epg/flight/thrust"]]
+        assert not [t for t in cmds if stale.t_ns <= t < resumed.t_ns]
+        assert [t for t in cmds if t >= resumed.t_ns]                           # it fires again
+    elif name == "gnss_outages":
+        assert r.events("flight", "firing_inhibited_no_gnss") and r.events("flight", "gnss_resumed")
+        assert r.events("ground", "too_few_fixes")
+        # the chaser's receiver is silent over the given outage
+        a, b = r.sc.epoch_ns + 0.5 * DAY_NS, r.sc.epoch_ns + 1.5 * DAY_NS
+        assert not [f for f in r.log["epg/sim/gnss/chaser"] if a <= f.t_ns < b]
+        assert [c for c in r.log["epg/flight/thrust"] if c.t_ns > b]           # and firing resumes
+    elif name == "differential_drag":
+        assert s["ellipse_established"]
+        assert "drag_area_m2=0.045" in r.events("sim", "fault_planned")[0].text
+    elif name == "misfires":
+        assert s["ellipse_established"], s["phase_end_days"]
+        misfired = {int(m.text.split()[1].rstrip(":")) for m in injected if "misfire" in m.text}
+        cut = {int(m.text.split()[1].rstrip(":")) for m in injected if "cut short" in m.text}
+        assert misfired and cut
+        cmds = {c.burn_id: c for c in r.log["epg/flight/thrust"]}
+        starts = {m.burn_id: m.t_ns for m in r.log["epg/sim/thruster"] if m.kind == "started"}
+        for m in stopped:
+            if m.burn_id in misfired:
+                assert m.dv_m_s == 0.0
+            if m.burn_id in cut:
+                c = cmds[m.burn_id]
+                assert m.t_ns - starts[m.burn_id] == pytest.approx((c.stop_ns - c.start_ns) / 2, abs=1e9)
+    elif name == "link_errors":
+        assert s["ellipse_established"]
+        ground = r.events("ground", "fault_injected")
+        dup = [m for m in ground if "duplicated" in m.text]
+        flip = [m for m in ground if "flipped" in m.text]
+        assert dup or flip
+        assert s["tc_rejected"] == len(dup) + len(flip)
+    elif name == "thruster_loss":
+        # the thruster is gone from day 0.5: the ellipse is not set up; no firing after that flies
+        assert not s["ellipse_established"]
+        lost = r.sc.epoch_ns + 0.5 * DAY_NS
+        starts = {m.burn_id: m.t_ns for m in r.log["epg/sim/thruster"] if m.kind == "started"}
+        after = [m for m in stopped if starts[m.burn_id] >= lost]
+        assert after and all(m.dv_m_s == 0.0 for m in after)
+    else:
+        raise AssertionError(f"no outcome for profile {name}")
+
+
+def test_a_profile_with_the_real_processes_and_faked_time(tmp_path):
+    """ground_outage_3d from day 0.4 over 3 days, zenoh: the safe stop, and the in-process run's flight messages."""
+    prof = shifted_profile("ground_outage_3d", 0.4, tmp_path)
+    p = subprocess.run([sys.executable, "-m", "tools.cli", "run", "short_setup", "--faults", str(prof), "--out",
+                        str(tmp_path / "zenoh"), "--no-report", "--quiet"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=900)
+    assert p.returncode == 0, p.stderr
+    sc = with_fault_profile(load(SCEN / "short_setup.yaml"), str(prof))
+    run_in_process(sc, tmp_path / "inproc")
+    z, i = Run(tmp_path / "zenoh", sc), Run(tmp_path / "inproc", sc)
+    (stale,) = z.events("flight", "firing_inhibited_stale_data")
+    assert not z.events("flight", "firing_resumed")                           # the outage lasts past the end
+    assert not [c for c in z.log["epg/flight/thrust"] if c.t_ns >= stale.t_ns]
+    assert z.events("ground", "fault_injected") and z.events("sim", "fault_planned")
+    for topic in ("epg/flight/thrust", "epg/flight/event", "epg/flight/telemetry", "epg/ground/uplink",
+                  "epg/sim/thruster"):
+        assert z.log.get(topic) == i.log.get(topic), topic
