@@ -213,9 +213,14 @@ def run_campaign(spec: dict, out: pathlib.Path, runs: int, workers: int | None =
             held.extend(open_client(workers, scheduler))
         return held[0]
 
+    def each(d: int, f: int, total: int) -> None:   # results.csv is current after every run
+        write_results(out, [rows[k] for k in range(runs) if k in rows])
+        if progress:
+            progress(d, f, total)
+
     try:
         if todo:
-            _fly(client(), jobs_for(spec, out, todo, keep_logs), rows, runs, done, failed, progress)
+            _fly(client(), jobs_for(spec, out, todo, keep_logs), rows, runs, done, failed, each)
         worst = [] if keep_logs else [
             r["index"] for r in worst_rows([rows[k] for k in range(runs) if k in rows], keep_worst)
             if r.get("status") == "ok" and not r.get("log")]
