@@ -464,22 +464,26 @@ class RunPlan:
     dispersions: Dispersions
     drawn: dict
     truth_data: dict        # the scenario data the simulator flies (drawn values and given faults applied)
+    gnss_outages_drawn: tuple = ()   # the random GNSS outages' schedule ({start_days, end_days, spacecraft})
 
     @property
     def thruster(self) -> dict:
         """Per-run thruster error terms (nominal 0 when not dispersed)."""
         return {k: self.drawn.get(k, v) for k, v in {**THRUSTER_NOMINAL, POINTING_CLOCK_KEY: 0.0}.items()}
 
-    def describe(self) -> list[str]:
-        """One line per drawn value and per fault (for events and the manifest)."""
-        lines = [f"{k} = {v:.6g}" for k, v in self.drawn.items()]
-        lines += [f"{type(f).__name__}: " + ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(f).items())
+    def describe(self) -> list[tuple[str, str]]:
+        """(event id, text): one per drawn value, per fault and per drawn GNSS outage (the run's events)."""
+        lines = [("dispersion_drawn", f"{k} = {v:.6g}") for k, v in self.drawn.items()]
+        lines += [("fault_planned", f"{type(f).__name__}: " + ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(f).items()))
                   for f in self.faults.faults]
+        lines += [("gnss_outage_drawn", f"spacecraft={o['spacecraft']}, days {o['start_days']:.4f}-{o['end_days']:.4f}")
+                  for o in self.gnss_outages_drawn]
         return lines
 
     def manifest(self) -> dict:
         return {"dispersions_drawn": dict(self.drawn),
-                "faults": [{"kind": _kind_of(f), **dataclasses.asdict(f)} for f in self.faults.faults]}
+                "faults": [{"kind": _kind_of(f), **dataclasses.asdict(f)} for f in self.faults.faults],
+                "gnss_outages_drawn": list(self.gnss_outages_drawn)}
 
 
 def _kind_of(fault) -> str:
@@ -530,11 +534,12 @@ def run_plan(data: dict, seed: int, rng: np.random.Generator, where: str = "scen
     outages = list(d["gnss"].get("outages", []))
     outages += [{"start_days": f.start_days, "end_days": f.end_days, "spacecraft": f.spacecraft}
                 for f in faults.of(GnssOutage)]
-    for k, f in enumerate(faults.of(GnssRandomOutages)):
-        outages += random_gnss_outages(f, seed, k, float(d["scenario"]["duration_days"]))
+    randoms = [o for k, f in enumerate(faults.of(GnssRandomOutages))
+               for o in random_gnss_outages(f, seed, k, float(d["scenario"]["duration_days"]))]
+    outages += randoms
     if outages:
         d["gnss"]["outages"] = outages
-    return RunPlan(seed, faults, disp, drawn, d)
+    return RunPlan(seed, faults, disp, drawn, d, tuple(randoms))
 
 
 #: The dispersions' spawn key under the run seed (``tools.runtime.composition.RNG_KEYS["dispersions"]``).

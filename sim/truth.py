@@ -113,8 +113,8 @@ class TruthSimulator:
         self.y = initial_states(self.data)
         self.burns = []
         self._started = False
-        self._events: list = [EventMsg(t_ns, "sim", "info", "fault_planned" if ":" in line else "dispersion_drawn", line)
-                              for line in (self.plan.describe() if self.plan is not None else [])]
+        self._events: list = [EventMsg(t_ns, "sim", "info", event_id, text)   # issue 11: what this run injects
+                              for event_id, text in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
         self._snapshots: list[_Snapshot] = []
 

@@ -126,6 +126,13 @@ def test_outcome(run):
     elif name == "gnss_outages":
         assert r.events("flight", "firing_inhibited_no_gnss") and r.events("flight", "gnss_resumed")
         assert r.events("ground", "too_few_fixes")
+        drawn = r.events("sim", "gnss_outage_drawn")
+        assert len(drawn) >= 2                     # ~1 a day over 4 days (Poisson)
+        for ev in drawn:                           # each drawn outage silences both receivers
+            lo, hi = (float(x) for x in ev.text.split("days ")[1].split("-"))
+            for sc_ in ("target", "chaser"):
+                assert not [f for f in r.log[f"epg/sim/gnss/{sc_}"]
+                            if lo * DAY_NS + 60e9 < f.t_ns - r.sc.epoch_ns < hi * DAY_NS - 60e9]
         # the chaser's receiver is silent over the given outage
         a, b = r.sc.epoch_ns + 0.5 * DAY_NS, r.sc.epoch_ns + 1.5 * DAY_NS
         assert not [f for f in r.log["epg/sim/gnss/chaser"] if a <= f.t_ns < b]

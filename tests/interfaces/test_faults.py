@@ -121,7 +121,8 @@ def test_run_plan_applies_given_faults_to_the_truth_data_only():
     assert (t["force_model"]["drag"]["f107_sfu"], t["force_model"]["drag"]["f107a_sfu"], t["force_model"]["drag"]["ap"]) \
         == (230.0, 220.0, 20.0)
     assert t["gnss"]["outages"] == [{"start_days": 2.0, "end_days": 2.5, "spacecraft": "chaser"}]
-    assert len(plan.describe()) == 3 and plan.manifest()["faults"][0]["kind"] == "drag_area"
+    assert [e for e, _ in plan.describe()] == ["fault_planned"] * 3
+    assert plan.manifest()["faults"][0]["kind"] == "drag_area"
 
 
 def test_random_gnss_outages_are_a_poisson_schedule():
