@@ -48,7 +48,7 @@ def sensitivities(rows: list[dict], outcomes=("total_dv_mps", "rpo_days")) -> li
     from scipy.stats import spearmanr
 
     ok = [r for r in rows if r.get("status") == "ok"]
-    keys = sorted({k for r in ok for k in r if k.startswith("drawn.")})
+    keys = sorted({k for r in ok for k in r if k.startswith(("drawn.", "derived."))})
     out = []
     for key in keys:
         rhos = {}
@@ -59,7 +59,7 @@ def sensitivities(rows: list[dict], outcomes=("total_dv_mps", "rpo_days")) -> li
                 if np.ptp(x) > 0 and np.ptp(y) > 0:
                     rhos[o] = float(spearmanr(x, y).statistic)
         if rhos:
-            out.append((key[len("drawn."):], rhos))
+            out.append((key.split(".", 1)[1] if key.startswith("drawn.") else key, rhos))
     out.sort(key=lambda kv: -max(abs(v) for v in kv[1].values()))
     return out
 
@@ -138,7 +138,8 @@ def _plots(out: pathlib.Path, rows: list[dict]) -> list[tuple[str, str]]:
         for j, (key, rho) in enumerate(sens):
             for i, (o, label) in enumerate((("total_dv_mps", "ΔV (m/s)"), ("rpo_days", "RPO (d)"))):
                 ax = axes[i][j]
-                pts = [(r.get("drawn." + key), r.get(o), success(r)) for r in ok]
+                col = key if key.startswith("derived.") else "drawn." + key
+                pts = [(r.get(col), r.get(o), success(r)) for r in ok]
                 pts = [p for p in pts if isinstance(p[0], (int, float)) and isinstance(p[1], (int, float))]
                 if pts:
                     x, y, s = zip(*pts)

@@ -99,6 +99,10 @@ def fly_one(job: dict) -> dict:
         sc = parse(job["text"], job["path"], kind="mission").with_overrides(seed=seed)
         plan = composition.run_plan(sc)
         row.update({f"drawn.{key}": v for key, v in (plan.drawn if plan else {}).items()})
+        if plan is not None:   # differential drag: the chaser's ballistic coefficient over the target's, - 1
+            b = {n: plan.truth_data[n]["cd"] * plan.truth_data[n]["drag_area_m2"] / plan.truth_data[n]["mass_kg"]
+                 for n in ("target", "chaser")}
+            row["derived.differential_ballistic_fraction"] = b["chaser"] / b["target"] - 1.0
         facts = run_in_process(sc, run_dir, command_line=job["reproduce"].split())
         if not facts["count_check"]["ok"]:
             raise RuntimeError("messages lost between the bus and the recorder")
