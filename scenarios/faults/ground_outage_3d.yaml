@@ -1,8 +1,9 @@
-# Fault profile (issue 11): the ground segment is down for 3 days from day 33 (in the RAAN
-# phase of ep_gemini): no contact, no downlink, no uplink. The onboard elements go stale
-# after flight.stale_data_limit_min (700 min): the flight software stops firing
-# (event firing_inhibited_stale_data) and resumes after the first fresh uplink
-# (firing_resumed). The fixes stored on board are downlinked at the first contact after.
+# Fault profile (issue 11): the ground segment is down for 3 days from day 55.5 (the
+# ellipse setup of ep_gemini, seed 1, starts at day 55.4): no contact, no downlink, no
+# uplink. The onboard elements go stale after flight.stale_data_limit_min (700 min): the
+# flight software stops firing (event firing_inhibited_stale_data) and resumes after the
+# first fresh uplink (firing_resumed). The fixes stored on board are downlinked at the
+# first contact after.
 # Run: epg run ep_gemini --faults ground_outage_3d
 faults:
-  - {kind: ground_outage, start_days: 33.0, duration_days: 3.0}
+  - {kind: ground_outage, start_days: 55.5, duration_days: 3.0}
