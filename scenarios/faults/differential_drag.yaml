@@ -2,6 +2,7 @@
 # instead of 0.03: an attitude difference the flight software does not model), the case
 # of issue 11: the ellipse is set up but drifts along-track afterwards (no ellipse keeping
 # yet: ~70 km by day 60).
+# Measured (ep_gemini, seed 1): ellipse set up, RPO 21.9 d, 8.37 m/s (then drifts: issue 11).
 # Run: epg run ep_gemini --faults differential_drag
 faults:
   - {kind: drag_area, spacecraft: chaser, drag_area_m2: 0.045}
