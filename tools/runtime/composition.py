@@ -13,12 +13,23 @@ from interfaces.timeutil import NS_PER_S
 
 PARTICIPANTS = ("flight", "ground")
 #: Fixed spawn keys: never renumber (it would change every seeded run).
-RNG_KEYS = {"gnss_target": 0, "gnss_chaser": 1, "ground": 2, "flight": 3}
+RNG_KEYS = {"gnss_target": 0, "gnss_chaser": 1, "ground": 2, "flight": 3, "dispersions": 4}
 HEARTBEAT_NS = 6 * 3600 * 10**9
 
 
 def rng_for(seed: int, consumer: str) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(RNG_KEYS[consumer],))))
+
+
+def run_plan(scenario: Scenario):
+    """The run's faults and drawn dispersions (issue 11; ``interfaces.faults``), or None when it has none."""
+    from interfaces.faults import run_plan as plan_of
+
+    ext = scenario.config.extensions
+    if not (ext.get("faults") or ext.get("dispersions")):
+        return None
+    return plan_of(scenario.config, scenario.data, scenario.seed, rng_for(scenario.seed, "dispersions"),
+                   scenario.path)
 
 
 def build_sim(scenario: Scenario):
@@ -29,12 +40,13 @@ def build_sim(scenario: Scenario):
 
     from sim.dynamics.propagator import Propagator
     from sim.environment.context import EnvironmentContext
-    cfg = scenario.config
+    plan = run_plan(scenario)
+    cfg = scenario.config if plan is None else plan.truth_config   # the truth flies the drawn values
     env = EnvironmentContext.from_force_model(cfg.epoch_ns, cfg.force_model)
     props = {n: Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, physical(cfg, n), env=env)
              for n in ("target", "chaser")}
     rngs = {n: rng_for(cfg.seed, f"gnss_{n}") for n in ("target", "chaser")}
-    return TruthSimulator(cfg, cfg.epoch_ns, rngs, props)
+    return TruthSimulator(cfg, cfg.epoch_ns, rngs, props, plan=plan)
 
 
 def uplink_key(scenario: Scenario) -> bytes:
@@ -53,7 +65,7 @@ def build_participant(name: str, scenario: Scenario, key: bytes | None = None):
     cls = participant_class(name)
     key = uplink_key(scenario) if key is None else key
     if name == "ground":
-        return cls(cfg, cfg.epoch_ns, rng_for(cfg.seed, "ground"), key=key)
+        return cls(cfg, cfg.epoch_ns, rng_for(cfg.seed, "ground"), key=key, plan=run_plan(scenario))
     from flight.telecommand import UplinkVerifier
 
     up = cfg.ground.uplink
