@@ -398,5 +398,9 @@ def resolve(name_or_path: str | None) -> pathlib.Path:
     raise ScenarioError(f"{shown}: no such scenario file (shipped ones: {_shipped()})")
 
 
-# Sections owned by other modules register here (``register_section``), e.g.:
-# from interfaces import faults  # noqa: E402,F401  (campaign: faults:/dispersions:)
+# Sections owned by other modules register here (``register_section``):
+
+from interfaces import faults as _faults  # noqa: E402  (issue 11: faults:, dispersions:)
+
+register_section("faults", _faults.validate_faults)
+register_section("dispersions", _faults.validate_dispersions)

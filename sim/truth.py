@@ -41,9 +41,11 @@ SPACECRAFT = ("target", "chaser")
 
 @dataclasses.dataclass
 class _Burn:
-    cmd: ThrustCommandMsg
+    cmd: ThrustCommandMsg         # what the truth flies (faults applied: level, stop)
     started: bool = False
     dv_m_s: float = 0.0
+    isp_s: float | None = None    # truth Isp (None: nominal)
+    direction_rsw: tuple | None = None  # truth thrust direction (None: exactly along the axis)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,11 +81,14 @@ class TruthSimulator:
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
-                 propagators: dict) -> None:
+                 propagators: dict, plan=None) -> None:
+        """``plan``: the run's faults and drawn dispersions (``interfaces.faults.RunPlan``; None:
+        nominal); ``config`` is then ``plan.truth_config`` (the drawn values)."""
         self.config = config
+        self.plan = plan
         self.epoch_ns = epoch_ns
         self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
-        self.gnss = GnssReceivers.from_scenario(config.gnss, epoch_ns, rngs)
+        self.gnss = GnssReceivers.from_scenario(config.gnss, epoch_ns, rngs, plan=plan)
         self.gnss_step_ns = self.gnss.step_ns
         self.truth_step_ns = round(config.truth_log.rate_s * NS_PER_S)
         th = config.chaser.thruster
@@ -92,6 +97,9 @@ class TruthSimulator:
         self.max_firing_ns = round(th.max_firing_s * NS_PER_S)
         self.dry_mass_kg = config.chaser.mass_kg - th.total_impulse_n_s / (th.isp_s * G0_M_S2)
         self.burns: list[_Burn] = []
+        from sim.thruster_faults import ThrusterTruth
+
+        self.thruster = ThrusterTruth(plan, epoch_ns, self.isp_s)
         self.reset(epoch_ns)
 
     # ------------------------------------------------------------------ protocol
@@ -101,7 +109,8 @@ class TruthSimulator:
         self.y = initial_states(self.config)
         self.burns = []
         self._started = False
-        self._events: list = []
+        self._events: list = [EventMsg(t_ns, "sim", "info", event_id, text)   # issue 11: what this run injects
+                              for event_id, text in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
         self._snapshots: list[_Snapshot] = []
 
@@ -164,10 +173,16 @@ class TruthSimulator:
             return self._refuse(cmd, f"not enough propellant ({self._propellant_kg():.4f} kg left)")
         if cmd.start_ns < self.t_end:
             self._roll_back(cmd.start_ns)
-        self.burns.append(_Burn(cmd))
+        ex = self.thruster.execute(cmd)
+        true_cmd = cmd if ex.notes == () and ex.thrust_n == cmd.thrust_n else dataclasses.replace(
+            cmd, thrust_n=ex.thrust_n, stop_ns=ex.stop_ns)
+        self.burns.append(_Burn(true_cmd, isp_s=ex.isp_s, direction_rsw=ex.direction_rsw))
         self.burns.sort(key=lambda b: b.cmd.start_ns)
-        self._events.append(ThrusterEventMsg(max(cmd.t_ns, self.now_ns), cmd.burn_id, "accepted", "", 0.0,
+        t = max(cmd.t_ns, self.now_ns)
+        self._events.append(ThrusterEventMsg(t, cmd.burn_id, "accepted", "", 0.0,
                                              self._propellant_kg(), float(self.y["chaser"][6])))
+        self._events += [EventMsg(t, "sim", "warning", "fault_injected", f"burn {cmd.burn_id}: {note}")
+                         for note in ex.notes]
 
     # ------------------------------------------------------------------ propagation
     def _grid(self, t0: int, t1: int, step: int) -> list[int]:
@@ -224,10 +239,11 @@ class TruthSimulator:
             thrust = None
             if name == "chaser" and burn is not None:
                 c = burn.cmd
-                thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=self.isp_s)
+                thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=burn.isp_s or self.isp_s,
+                                    direction_rsw=burn.direction_rsw)
             y1, ys = self.prop[name].propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
             if name == "chaser" and burn is not None:
-                burn.dv_m_s += self.isp_s * G0_M_S2 * math.log(self.y[name][6] / y1[6])
+                burn.dv_m_s += (burn.isp_s or self.isp_s) * G0_M_S2 * math.log(self.y[name][6] / y1[6])
             self.y[name] = np.asarray(y1, float)
             samples[name] = ys
         if burn is not None and not burn.started and burn.cmd.start_ns == t0:

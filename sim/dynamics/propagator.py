@@ -23,6 +23,7 @@ unless ``earth_orientation`` or an ``eop`` table says otherwise.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +62,8 @@ class ThrustSpec:
     sign: int          # +1 or -1
     thrust_n: float
     isp_s: float
+    #: actual unit vector in RSW (a pointing error); None: exactly sign * e_axis
+    direction_rsw: tuple[float, float, float] | None = None
 
 
 class Propagator:
@@ -210,6 +213,13 @@ class Propagator:
             fp[cp.P_MDOT] = thrust.thrust_n / (thrust.isp_s * G0_M_S2)
             fp[cp.P_AXIS] = thrust.axis
             fp[cp.P_SIGN] = thrust.sign
+            d = [0.0, 0.0, 0.0]
+            d[thrust.axis] = float(thrust.sign)
+            if thrust.direction_rsw is not None:
+                d = [float(x) for x in thrust.direction_rsw]
+                if not abs(math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2) - 1.0) < 1e-9:
+                    raise ValueError("thrust: direction_rsw must be a unit vector")
+            fp[cp.P_DIR_R], fp[cp.P_DIR_S], fp[cp.P_DIR_W] = d
         if t1 == t0:
             samples[:] = y
             return y, samples

@@ -11,6 +11,12 @@ noise of a batch is drawn in one call, six normals per fix in time order (3 posi
 velocity), so the numbers depend only on the seed and the fix grid, never on how the run was
 split into grants. The truth simulator saves and restores :meth:`GnssReceivers.rng_states`
 at its rollback points, so a re-integrated segment draws the same noise for the same fix.
+
+Outliers (issue 11, ``interfaces.faults.GnssOutliers``): with ``probability`` a fix's
+position is off by ``error_m`` in a uniformly random direction, on top of the noise. Whether
+and which way come from counter streams of (run seed, fix index on the grid), not from the
+receivers' generators: a nominal run draws exactly the same noise, and the same fixes are
+outliers however the run is split or rolled back.
 """
 from __future__ import annotations
 
@@ -41,19 +47,27 @@ class GnssReceivers:
     """
 
     def __init__(self, rate_s: float, sigma_pos_m: float, sigma_vel_m_s: float,
-                 outages: list[tuple[int, int, str]], rngs: dict[str, np.random.Generator]) -> None:
+                 outages: list[tuple[int, int, str]], rngs: dict[str, np.random.Generator],
+                 epoch_ns: int = 0, plan=None) -> None:
         self.step_ns = round(rate_s * NS_PER_S)
         self.sigma_r, self.sigma_v = sigma_pos_m, sigma_vel_m_s
         self.outages = list(outages)
         self.rng = rngs
+        self.epoch_ns = epoch_ns
+        self.plan = plan   # interfaces.faults.RunPlan (None: nominal): its GnssOutliers faults
+        #: (index of the fault in the plan, fault): the index names the fault's counter streams
+        self.outliers = [] if plan is None else [
+            (k, f) for k, f in enumerate(plan.faults.faults) if type(f).__name__ == "GnssOutliers"]
 
     @classmethod
-    def from_scenario(cls, gnss: "Gnss", epoch_ns: int, rngs: dict[str, np.random.Generator]) -> "GnssReceivers":
+    def from_scenario(cls, gnss: "Gnss", epoch_ns: int, rngs: dict[str, np.random.Generator],
+                      plan=None) -> "GnssReceivers":
         """From the scenario's typed ``gnss`` section (``rate_s``, ``sigma_pos_m``, ``sigma_vel_m_s``,
-        ``outages: [{start_days, end_days, spacecraft}]``, days from ``epoch_ns``)."""
+        ``outages: [{start_days, end_days, spacecraft}]``, days from ``epoch_ns``) and the run's
+        fault plan (``plan``, None: nominal)."""
         outages = [(epoch_ns + round(o.start_days * NS_PER_DAY), epoch_ns + round(o.end_days * NS_PER_DAY),
                     o.spacecraft) for o in gnss.outages]
-        return cls(gnss.rate_s, gnss.sigma_pos_m, gnss.sigma_vel_m_s, outages, rngs)
+        return cls(gnss.rate_s, gnss.sigma_pos_m, gnss.sigma_vel_m_s, outages, rngs, epoch_ns, plan)
 
     def in_outage(self, t_ns: int, name: str) -> bool:
         return any(a <= t_ns < b and who in (name, "both") for a, b, who in self.outages)
@@ -67,10 +81,32 @@ class GnssReceivers:
             return []
         y = states[keep]
         nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
-        r = (y[:, :3] + self.sigma_r * nr[:, :3]).tolist()
+        r = y[:, :3] + self.sigma_r * nr[:, :3]
+        if self.outliers:
+            r = self._add_outliers(name, [times[j] for j in keep], r)
+        r = r.tolist()
         v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
         return [(j, GnssFixMsg(times[j], name, tuple(r[i]), tuple(v[i]), self.sigma_r, self.sigma_v))
                 for i, j in enumerate(keep)]
+
+    def _add_outliers(self, name: str, times: list[int], r: np.ndarray) -> np.ndarray:
+        """Outliers of ``name``'s fixes at ``times`` (positions ``r``, m, GCRF): a hit (counter
+        uniform of the fix index < ``probability``) moves the fix by ``error_m`` along a unit
+        vector from three counter normals (isotropic)."""
+        from interfaces import faults as F
+
+        idx = (np.asarray(times, dtype=np.int64) - self.epoch_ns) // self.step_ns
+        sc = ("target", "chaser").index(name)
+        for k, f in self.outliers:
+            if f.spacecraft not in (name, "both"):
+                continue
+            base = F.STREAM_OUTLIER + 10 * k + 3 * sc
+            hit = F.counter_uniform(self.plan.seed, base, idx) < f.probability
+            if hit.any():
+                d = np.stack([F.counter_normal(self.plan.seed, base + j, idx[hit]) for j in (1, 2, 3)], axis=1)
+                r = r.copy()
+                r[hit] += f.error_m * d / np.linalg.norm(d, axis=1)[:, None]
+        return r
 
     def rng_states(self) -> dict:
         """The generators' states (a rollback point)."""
