@@ -4,7 +4,7 @@
 # an outage have fewer fixes (fewer than 10: no estimate, no uplink); without a fix for
 # two orbits the flight software stops firing (firing_inhibited_no_gnss) and resumes with
 # the next fix (gnss_resumed).
-# Measured (ep_gemini, seed 1): ellipse set up, RPO 24.6 d, 8.33 m/s; every rule kept.
+# Measured before ellipse keeping and the merges of 2026-12-15 (ep_gemini, seed 1; to re-measure): ellipse set up, RPO 24.6 d, 8.33 m/s; every rule kept.
 # Run: epg run ep_gemini --faults gnss_outages
 faults:
   - {kind: gnss_random_outages, spacecraft: both, per_day: 1.0, duration_min: 90.0}
