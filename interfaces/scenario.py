@@ -159,6 +159,8 @@ def _yaml(text: str, path: str) -> Any:
         line = getattr(mark, "line", None)
         where = f" (line {line + 1})" if line is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if "nesting depth" in str(problem):  # PyYAML >= 6.0.4 (libyaml's own limit) can refuse it first
+            raise ScenarioError(f"{path}: nested deeper than {MAX_DEPTH} levels{where}") from None
         raise ScenarioError(f"{path}: not valid YAML{where}: {one_line(problem)}") from None
     except (ValueError, OverflowError, TypeError) as exc:  # e.g. a timestamp 2024-13-45, a 5000-digit int
         raise ScenarioError(f"{path}: not valid YAML: {one_line(str(exc))}") from None

@@ -66,8 +66,10 @@ def test_summary_keys_and_values():
     assert e["radial"] == pytest.approx(2 * a_de, rel=0.01)
     assert e["along_track"] == pytest.approx(4 * a_de, rel=0.01)
     assert e["cross_track"] == pytest.approx(2 * a_di, rel=0.01)
-    assert s["safety_windows"] == pytest.approx({"after_approach": [32, 40], "circumnavigation": [33, 40],
-                                                 "first3d": [33, 36]})
+    expected_windows = {"after_approach": [32, 40], "circumnavigation": [33, 40], "first3d": [33, 36]}
+    assert set(s["safety_windows"]) == set(expected_windows)
+    for name, window in expected_windows.items():   # pytest.approx takes no nested containers
+        assert s["safety_windows"][name] == pytest.approx(window), name
     # parallel e/i vectors: sqrt(R^2 + W^2) bottoms out at a di (W's amplitude, where R = 0)
     for key in ("min_rw_separation_km", "min_rw_separation_circumnavigation_km", "min_rw_separation_first3d_km"):
         assert s[key] == pytest.approx(a_di, rel=0.01), key
