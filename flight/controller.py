@@ -77,7 +77,7 @@ class FlightController:
     inputs = (GnssFixMsg, IlluminationMsg, UplinkFrameMsg, ThrusterEventMsg)
     outputs = (ThrustCommandMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
 
-    def __init__(self, scenario_data: dict, rng: np.random.Generator, verifier=None) -> None:
+    def __init__(self, scenario_data: dict, rng: np.random.Generator, *, verifier) -> None:
         self.data = scenario_data
         self.rng = rng
         f = scenario_data["flight"]
@@ -98,14 +98,7 @@ class FlightController:
         self.mass0_kg = ch["mass_kg"]
         self.propellant0_kg = th["total_impulse_n_s"] / (th["isp_s"] * G0_M_S2)
         self.bparams = BatteryParams.from_scenario(ch)
-        if verifier is None:
-            from flight.telecommand import UplinkVerifier
-            from interfaces.keys import load_uplink_key
-
-            up = scenario_data["ground"]["uplink"]
-            key = load_uplink_key(env_var=up["key_env"], key_file=up.get("key_file"))
-            max_age_s = up.get("max_age_s", self.stale_limit_s)
-            verifier = UplinkVerifier(key, up.get("window", 64), int(max_age_s * NS_PER_S), key_id=up["key_id"])
+        #: the uplink verifier, with the run's key, from the composition (flight reads no key itself)
         self.verifier = verifier
         self.reset(self.epoch_ns)
 
