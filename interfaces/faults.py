@@ -16,13 +16,15 @@ with a ``kind``; times in days from the scenario epoch::
       - {kind: degraded, start_days: 5.0, level_fraction: 0.7} # 70 % of the commanded thrust from then on
       - {kind: thruster_loss, start_days: 40.0}                # no thrust ever again
       - {kind: drag_area, spacecraft: chaser, drag_area_m2: 0.045}   # attitude difference
+      - {kind: attitude_drag, spacecraft: chaser, charging_drag_area_m2: 0.039, firing_drag_area_m2: 0.01}
       - {kind: solar_activity, f107_sfu: 230.0, f107a_sfu: 230.0, ap: 15.0}
       - {kind: gnss_outage, spacecraft: chaser, start_days: 2.0, end_days: 2.5}
       - {kind: gnss_random_outages, spacecraft: both, per_day: 0.5, duration_min: 120.0}
       - {kind: gnss_outliers, spacecraft: both, probability: 0.001, error_m: 500.0}
       - {kind: ground_outage, start_days: 31.0, duration_days: 3.0}
       - {kind: missed_contacts, probability: 0.1, contacts: [4, 5]}
-      - {kind: uplink_errors, drop_probability: 0.05, duplicate_probability: 0.05, bitflip_probability: 0.05}
+      - {kind: uplink_errors, drop_probability: 0.05, duplicate_probability: 0.05, bitflip_probability: 0.05,
+         delay_probability: 0.05, delay_max_s: 20000.0}
 
 ``dispersions:`` random values drawn once per run (``per_run``; dotted keys of the
 scenario, plus the thruster's error terms) and the thruster's per-firing noise
@@ -37,6 +39,8 @@ scenario, plus the thruster's error terms) and the thruster's per-firing noise
       per_firing:
         thruster.level_sigma_fraction: 0.03
         thruster.pointing_sigma_deg: 0.5
+      per_contact:                                    # one-sigma, drawn per contact
+        ground.contact_start_sigma_s: 60.0            # contact k starts N(0, sigma) (3-sigma clip) late
 
 Everything here is the truth's: the flight software and the ground keep the nominal
 values (they do not know the drawn mass, area or thrust error), the simulator and the
@@ -120,6 +124,33 @@ class DragArea:
 
 
 @dataclasses.dataclass(frozen=True)
+class AttitudeDrag:
+    """Truth drag (and SRP) area of the chaser by attitude mode: sun-pointing while charging,
+    thrust-pointing while a firing executes (the truth knows its burns; the flight software
+    and the ground keep the nominal scenario area).
+
+    Physics: the drag force is -1/2 rho Cd A |v_rel| v_rel with A the area projected on the
+    plane normal to the relative wind; the SRP force uses the area projected towards the Sun.
+    For a 3U box (10 x 10 x 34 cm): 0.01 m^2 end face, 0.034 m^2 (~0.03) side face, 0.042 m^2
+    two side faces at 45 deg (0.03 sqrt 2), 0.039 m^2 averaged over all attitudes (Cauchy: a
+    convex body's mean projected area is its surface / 4, 0.156 / 4). Thrust-pointing along
+    +-S puts the nozzle's end face into the flow (0.01 m^2); sun-pointing lets the velocity
+    sweep over the body once per orbit (between the side face and the diagonal).
+
+    The area is constant per integration segment (the truth splits at every firing start and
+    stop): the firing area over the executed firing (to its true stop: a cut-short firing
+    stops early), the charging area otherwise. SRP areas: the charging one defaults to the
+    scenario's, the firing one to the charging one (no SRP change with mode).
+    """
+
+    spacecraft: str
+    charging_drag_area_m2: float
+    firing_drag_area_m2: float
+    charging_srp_area_m2: float | None = None
+    firing_srp_area_m2: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
 class SolarActivity:
     """Truth NRLMSISE-00 inputs: constant F10.7, 81-day F10.7A (sfu) and Ap."""
 
@@ -173,11 +204,19 @@ class MissedContacts:
 
 @dataclasses.dataclass(frozen=True)
 class UplinkErrors:
-    """Each uplink frame is dropped, duplicated or has one bit flipped, with these probabilities."""
+    """Each uplink frame is dropped, duplicated or has one bit flipped, with these probabilities;
+    or delayed (``delay_probability``): it goes up ``d`` after its creation time, d uniform
+    on (0, delay_max_s] (held in a station queue, sent later in the pass or at a later one).
+    The flight software accepts a delayed authentic frame if it is still within its validity
+    (sequence number above the last accepted one, age <= the uplink max age) and rejects it
+    with an event otherwise (``tc_rejected_replay`` when a newer frame came first,
+    ``tc_rejected_stale`` when too old)."""
 
     drop_probability: float = 0.0
     duplicate_probability: float = 0.0
     bitflip_probability: float = 0.0
+    delay_probability: float = 0.0
+    delay_max_s: float = 0.0
 
 
 #: kind -> (class, {field: (type, lo, hi, required)}); times/probabilities bounded.
@@ -190,6 +229,10 @@ FAULT_KINDS: dict[str, tuple[type, dict]] = {
     "degraded": (Degraded, {"start_days": _DAYS + (True,), "level_fraction": ("number", 0.0, 1.0, True)}),
     "thruster_loss": (ThrusterLoss, {"start_days": _DAYS + (True,)}),
     "drag_area": (DragArea, {"spacecraft": ("sc", True), "drag_area_m2": ("number", 0.0, 10.0, True)}),
+    "attitude_drag": (AttitudeDrag, {"spacecraft": ("sc", True), "charging_drag_area_m2": ("number", 0.0, 10.0, True),
+                                     "firing_drag_area_m2": ("number", 0.0, 10.0, True),
+                                     "charging_srp_area_m2": ("number", 0.0, 10.0),
+                                     "firing_srp_area_m2": ("number", 0.0, 10.0)}),
     "solar_activity": (SolarActivity, {"f107_sfu": ("number", 0.0, 400.0, True),
                                        "f107a_sfu": ("number", 0.0, 400.0, True), "ap": ("number", 0.0, 400.0)}),
     "gnss_outage": (GnssOutage, {"spacecraft": ("who", True), "start_days": _DAYS + (True,),
@@ -201,7 +244,8 @@ FAULT_KINDS: dict[str, tuple[type, dict]] = {
     "ground_outage": (GroundOutage, {"start_days": _DAYS + (True,), "duration_days": ("number", 0.0, 3650.0, True)}),
     "missed_contacts": (MissedContacts, {"probability": _P, "contacts": ("burns",)}),
     "uplink_errors": (UplinkErrors, {"drop_probability": _P, "duplicate_probability": _P,
-                                     "bitflip_probability": _P}),
+                                     "bitflip_probability": _P, "delay_probability": _P,
+                                     "delay_max_s": ("number", 0.0, 30.0 * 86400.0)}),
 }
 
 THRUSTER_FAULTS = (Misfire, CutShort, StuckOff, Degraded, ThrusterLoss)
@@ -285,6 +329,10 @@ def validate_faults(raw: Any, key: str = "faults") -> FaultPlan:
                 if v not in choices:
                     _fail(dotted, f"must be one of {', '.join(choices)}, got {v!r}")
                 args[name] = v
+        if kind == "attitude_drag" and args["spacecraft"] != "chaser":
+            _fail(f"{key}.spacecraft", f"must be chaser (only the chaser fires), got {args['spacecraft']!r}")
+        if kind == "uplink_errors" and args.get("delay_probability", 0.0) > 0 and not args.get("delay_max_s", 0.0) > 0:
+            _fail(f"{key}.delay_max_s", "must be > 0 when delay_probability is > 0")
         if "end_days" in args and args["end_days"] <= args["start_days"]:
             _fail(f"{key}.end_days", f"must be > start_days ({args['start_days']}), got {args['end_days']}")
         out.append(cls(**args))
@@ -314,6 +362,9 @@ POINTING_CLOCK_KEY = "thruster.pointing_bias_clock_deg"
 THRUSTER_NOMINAL = {"thruster.level_bias_fraction": 0.0, "thruster.isp_bias_fraction": 0.0,
                     "thruster.pointing_bias_deg": 0.0}
 PER_FIRING_KEYS = {"thruster.level_sigma_fraction": (0.0, 1.0), "thruster.pointing_sigma_deg": (0.0, 30.0)}
+#: Per-contact one-sigma values: the start of cadence contact k is shifted by
+#: sigma * clip(N(0, 1), +-3), the normal a counter draw of (run seed, k) (:func:`contact_shift_s`).
+PER_CONTACT_KEYS = {"ground.contact_start_sigma_s": (0.0, 1800.0)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -340,12 +391,16 @@ class Dispersions:
 
     per_run: tuple[tuple[str, Dist], ...] = ()
     per_firing: tuple[tuple[str, float], ...] = ()
+    per_contact: tuple[tuple[str, float], ...] = ()
 
     def firing_sigma(self, key: str) -> float:
         return dict(self.per_firing).get(key, 0.0)
 
+    def contact_sigma(self, key: str) -> float:
+        return dict(self.per_contact).get(key, 0.0)
+
     def __bool__(self) -> bool:
-        return bool(self.per_run or self.per_firing)
+        return bool(self.per_run or self.per_firing or self.per_contact)
 
 
 def parse_dispersions(raw: Any, where: str, error: type = FaultSpecError) -> Dispersions:
@@ -359,10 +414,10 @@ def validate_dispersions(raw: Any, key: str = "dispersions") -> Dispersions:
     if raw is None:
         return Dispersions()
     if not isinstance(raw, dict):
-        _fail("dispersions", f"must be a mapping with per_run and/or per_firing, got {raw!r}")
+        _fail("dispersions", f"must be a mapping with per_run, per_firing and/or per_contact, got {raw!r}")
     for k in raw:
-        if k not in ("per_run", "per_firing"):
-            _fail(f"dispersions.{k}", "unknown key (known here: per_firing, per_run)")
+        if k not in ("per_run", "per_firing", "per_contact"):
+            _fail(f"dispersions.{k}", "unknown key (known here: per_contact, per_firing, per_run)")
     per_run = []
     pr = raw.get("per_run") or {}
     if not isinstance(pr, dict):
@@ -392,19 +447,25 @@ def validate_dispersions(raw: Any, key: str = "dispersions") -> Dispersions:
     if "force_model.drag.f107_f107a_sfu" in pr and ({"force_model.drag.f107_sfu", "force_model.drag.f107a_sfu"} & set(pr)):
         _fail("dispersions.per_run.force_model.drag.f107_f107a_sfu",
               "sets F10.7 and F10.7A together: do not also disperse f107_sfu or f107a_sfu")
-    pf = raw.get("per_firing") or {}
+    return Dispersions(tuple(per_run), _sigmas(raw, "per_firing", PER_FIRING_KEYS),
+                       _sigmas(raw, "per_contact", PER_CONTACT_KEYS))
+
+
+def _sigmas(raw: dict, section: str, known: dict) -> tuple[tuple[str, float], ...]:
+    """A ``{key: one-sigma number}`` section (``per_firing``, ``per_contact``), validated."""
+    pf = raw.get(section) or {}
     if not isinstance(pf, dict):
-        _fail("dispersions.per_firing", f"must be a mapping, got {pf!r}")
-    per_firing = []
+        _fail(f"dispersions.{section}", f"must be a mapping, got {pf!r}")
+    out = []
     for key, val in pf.items():
-        dotted = f"dispersions.per_firing.{key}"
-        if key not in PER_FIRING_KEYS:
-            _fail(dotted, f"unknown key (known: {', '.join(PER_FIRING_KEYS)})")
-        lo, hi = PER_FIRING_KEYS[key]
+        dotted = f"dispersions.{section}.{key}"
+        if key not in known:
+            _fail(dotted, f"unknown key (known: {', '.join(known)})")
+        lo, hi = known[key]
         if not (_number(val) and lo <= val <= hi):
             _fail(dotted, f"must be a number in [{lo}, {hi}], got {val!r}")
-        per_firing.append((key, float(val)))
-    return Dispersions(tuple(per_run), tuple(per_firing))
+        out.append((key, float(val)))
+    return tuple(out)
 
 
 def _get(data: dict, dotted: str) -> float:
@@ -474,8 +535,25 @@ def counter_normal(seed: int, stream: int, index) -> np.ndarray:
 #: Counter streams (never renumber: it changes every seeded run).
 STREAM_MISFIRE, STREAM_CUT, STREAM_LEVEL, STREAM_POINT_CONE, STREAM_POINT_CLOCK = 1, 2, 3, 4, 5
 STREAM_CONTACT, STREAM_UPLINK, STREAM_UPLINK_BIT = 6, 7, 8
+STREAM_CONTACT_SHIFT = 9            # normal: counter streams 1018, 1019
+STREAM_UPLINK_DELAY = 9000          # +0 pick, +1 delay (uniform)
 STREAM_OUTLIER = 10      # + 10 * fault index + 3 * spacecraft index (+0 pick, +1..3 direction)
 STREAM_GNSS_OUTAGE = 500  # + fault index
+
+
+def contact_shift_s(seed: int, index, sigma_s: float) -> np.ndarray:
+    """Start shift (s) of cadence contact ``index`` (0-based, schedule order): ``sigma_s``
+    times a standard normal of (seed, index) clipped at 3 sigma (a ground-station schedule
+    or pass-prediction error; counter-based, so independent of the order of asking)."""
+    return sigma_s * np.clip(counter_normal(seed, STREAM_CONTACT_SHIFT, index), -3.0, 3.0)
+
+
+def uplink_delay_s(seed: int, seq: int, fault: UplinkErrors) -> float | None:
+    """Delay (s) of uplink frame ``seq`` under ``fault``, or None when it is not delayed:
+    delayed with ``delay_probability``, by d uniform on (0, delay_max_s]."""
+    if not fault.delay_probability or float(counter_uniform(seed, STREAM_UPLINK_DELAY, seq)) >= fault.delay_probability:
+        return None
+    return fault.delay_max_s * (1.0 - float(counter_uniform(seed, STREAM_UPLINK_DELAY + 1, seq)))
 
 
 # ---------------------------------------------------------------------------------- the run plan
@@ -502,14 +580,19 @@ class RunPlan:
         lines = [("dispersion_drawn", f"{k} = {v:.6g}") for k, v in self.drawn.items()]
         lines += [("fault_planned", f"{type(f).__name__}: " + ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(f).items()))
                   for f in self.faults.faults]
+        lines += [("dispersion_per_contact", f"{k}: one sigma {v:.6g}, drawn per contact from (seed, contact index)")
+                  for k, v in self.dispersions.per_contact]
         lines += [("gnss_outage_drawn", f"spacecraft={o['spacecraft']}, days {o['start_days']:.4f}-{o['end_days']:.4f}")
                   for o in self.gnss_outages_drawn]
         return lines
 
     def manifest(self) -> dict:
-        return {"dispersions_drawn": dict(self.drawn),
-                "faults": [{"kind": _kind_of(f), **dataclasses.asdict(f)} for f in self.faults.faults],
-                "gnss_outages_drawn": list(self.gnss_outages_drawn)}
+        out = {"dispersions_drawn": dict(self.drawn),
+               "faults": [{"kind": _kind_of(f), **dataclasses.asdict(f)} for f in self.faults.faults],
+               "gnss_outages_drawn": list(self.gnss_outages_drawn)}
+        if self.dispersions.per_contact:
+            out["dispersions_per_contact"] = dict(self.dispersions.per_contact)
+        return out
 
 
 def _kind_of(fault) -> str:
@@ -559,6 +642,10 @@ def run_plan(config: MissionConfig, data: dict, seed: int, rng: np.random.Genera
         node[parts[-1]] = val
     for f in faults.of(DragArea):
         d[f.spacecraft]["drag_area_m2"] = f.drag_area_m2
+    for f in faults.of(AttitudeDrag):   # the charging attitude's areas; the truth swaps in the firing ones
+        d[f.spacecraft]["drag_area_m2"] = f.charging_drag_area_m2
+        if f.charging_srp_area_m2 is not None:
+            d[f.spacecraft]["srp_area_m2"] = f.charging_srp_area_m2
     for f in faults.of(SolarActivity):
         if d["force_model"].get("drag"):
             d["force_model"]["drag"].update(f107_sfu=f.f107_sfu, f107a_sfu=f.f107a_sfu, ap=f.ap)

@@ -73,6 +73,22 @@ def physical(cfg: MissionConfig, name: str) -> SpacecraftPhysical:
                               srp_area_m2=s.srp_area_m2, cr=s.cr)
 
 
+def firing_physical(cfg: MissionConfig, plan) -> SpacecraftPhysical | None:
+    """The chaser's properties while a firing executes, under an ``attitude_drag`` fault
+    (``interfaces.faults.AttitudeDrag``: thrust-pointing areas; ``cfg`` is the truth config,
+    whose chaser areas are the charging ones); None without one."""
+    from interfaces.faults import AttitudeDrag
+
+    faults = plan.faults.of(AttitudeDrag) if plan is not None else []
+    if not faults:
+        return None
+    f = faults[-1]
+    base = physical(cfg, "chaser")
+    return dataclasses.replace(base, drag_area_m2=f.firing_drag_area_m2,
+                               srp_area_m2=f.firing_srp_area_m2 if f.firing_srp_area_m2 is not None
+                               else base.srp_area_m2)
+
+
 class TruthSimulator:
     """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
 
@@ -87,7 +103,7 @@ class TruthSimulator:
         self.config = config
         self.plan = plan
         self.epoch_ns = epoch_ns
-        self.prop = propagators  # {"target": Propagator, "chaser": Propagator}
+        self.prop = propagators  # {"target": P, "chaser": P[, "chaser_firing": P (attitude_drag)]}
         self.gnss = GnssReceivers.from_scenario(config.gnss, epoch_ns, rngs, plan=plan)
         self.gnss_step_ns = self.gnss.step_ns
         self.truth_step_ns = round(config.truth_log.rate_s * NS_PER_S)
@@ -241,7 +257,9 @@ class TruthSimulator:
                 c = burn.cmd
                 thrust = ThrustSpec(axis=AXES[c.axis], sign=c.sign, thrust_n=c.thrust_n, isp_s=burn.isp_s or self.isp_s,
                                     direction_rsw=burn.direction_rsw)
-            y1, ys = self.prop[name].propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
+            # attitude_drag: the thrust-pointing areas over an executing firing (constant per segment)
+            prop = self.prop.get("chaser_firing", self.prop[name]) if thrust is not None else self.prop[name]
+            y1, ys = prop.propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
             if name == "chaser" and burn is not None:
                 burn.dv_m_s += (burn.isp_s or self.isp_s) * G0_M_S2 * math.log(self.y[name][6] / y1[6])
             self.y[name] = np.asarray(y1, float)

@@ -33,6 +33,24 @@ def _with(extra: str) -> str:
     ("dispersions: {per_run: {chaser.cd: {poisson: 3}}}", "chaser.cd.poisson: unknown distribution"),
     ("dispersions: {per_firing: {thruster.pointing_sigma_deg: 45}}", "thruster.pointing_sigma_deg: must be a number in [0.0, 30.0]"),
     ("dispersions: {per_lunar_cycle: {}}", "x.yaml: dispersions.per_lunar_cycle: unknown key"),
+    ("faults: [{kind: attitude_drag, spacecraft: target, charging_drag_area_m2: 0.04, firing_drag_area_m2: 0.01}]",
+     "x.yaml: faults[0].spacecraft: must be chaser (only the chaser fires)"),
+    ("faults: [{kind: attitude_drag, spacecraft: chaser, charging_drag_area_m2: 0.04}]",
+     "x.yaml: faults[0].firing_drag_area_m2: missing"),
+    ("faults: [{kind: attitude_drag, spacecraft: chaser, charging_drag_area_m2: -0.04, firing_drag_area_m2: 0.01}]",
+     "x.yaml: faults[0].charging_drag_area_m2: must be in [0.0, 10.0], got -0.04"),
+    ("faults: [{kind: attitude_drag, spacecraft: chaser, charging_drag_area_m2: 0.04, firing_drag_area_m2: 0.01,"
+     " firing_srp_area_m2: big}]", "x.yaml: faults[0].firing_srp_area_m2: must be a number"),
+    ("faults: [{kind: uplink_errors, delay_probability: 0.1}]", "x.yaml: faults[0].delay_max_s: must be > 0 when"),
+    ("faults: [{kind: uplink_errors, delay_probability: 1.5, delay_max_s: 60}]",
+     "x.yaml: faults[0].delay_probability: must be in [0.0, 1.0], got 1.5"),
+    ("faults: [{kind: uplink_errors, delay_probability: 0.1, delay_max_s: 1000000000}]",
+     "x.yaml: faults[0].delay_max_s: must be in [0.0, 2592000.0]"),
+    ("dispersions: {per_contact: {ground.contact_start_sigma_s: -5}}",
+     "x.yaml: dispersions.per_contact.ground.contact_start_sigma_s: must be a number in [0.0, 1800.0], got -5"),
+    ("dispersions: {per_contact: {ground.contact_end_sigma_s: 5}}",
+     "x.yaml: dispersions.per_contact.ground.contact_end_sigma_s: unknown key"),
+    ("dispersions: {per_contact: [60]}", "x.yaml: dispersions.per_contact: must be a mapping"),
 ])
 def test_bad_entries_are_one_line_errors_naming_file_and_key(extra, message):
     with pytest.raises(ScenarioError) as exc:
@@ -141,3 +159,45 @@ def test_random_gnss_outages_are_a_poisson_schedule():
     assert abs(np.mean(counts) - expected) < 4 * math.sqrt(expected / 300)
     o = F.random_gnss_outages(f, 1, 0, 50.0)
     assert all(b["start_days"] >= a["end_days"] for a, b in zip(o, o[1:]))
+
+
+def test_attitude_drag_sets_the_charging_areas_in_the_truth_and_is_logged():
+    sc = parse(_with("faults: [{kind: attitude_drag, spacecraft: chaser, charging_drag_area_m2: 0.039,\n"
+                     "           firing_drag_area_m2: 0.01, charging_srp_area_m2: 0.05}]"), "x.yaml")
+    plan = F.run_plan(sc.config, sc.data, 1, F.dispersion_rng(1))
+    c = plan.truth_config.chaser
+    assert (c.drag_area_m2, c.srp_area_m2) == (0.039, 0.05)
+    assert (sc.config.chaser.drag_area_m2, sc.config.chaser.srp_area_m2) == (0.03, 0.03)  # flight's: nominal
+    (ev, text), = plan.describe()
+    assert ev == "fault_planned" and "firing_drag_area_m2=0.01" in text
+    (m,) = plan.manifest()["faults"]
+    assert m["kind"] == "attitude_drag" and m["firing_drag_area_m2"] == 0.01 and m["firing_srp_area_m2"] is None
+
+
+def test_contact_shifts_are_per_contact_counter_draws_of_the_declared_normal():
+    """Seeded by (seed, contact index) only; N(0, sigma) clipped at 3 sigma (KS test inside the clip)."""
+    idx = np.arange(20000)
+    s = F.contact_shift_s(3, idx, 60.0)
+    assert F.contact_shift_s(3, 17, 60.0) == s[17] and np.array_equal(F.contact_shift_s(3, idx[::-1], 60.0), s[::-1])
+    assert np.array_equal(F.contact_shift_s(3, idx, 60.0), s)
+    assert not np.array_equal(F.contact_shift_s(4, idx, 60.0), s)
+    assert np.abs(s).max() <= 180.0
+    assert abs(s.mean()) < 4 * 60.0 / math.sqrt(idx.size)
+    inside = s[np.abs(s) < 180.0] / 60.0
+    assert stats.kstest(inside, stats.truncnorm(-3, 3).cdf).pvalue > 1e-3
+    assert abs(np.mean(np.abs(s) >= 180.0) - 2 * stats.norm.sf(3)) < 0.002   # the clipped tail: 0.27 %
+    # its own stream: independent of the other per-contact draws (missed contacts)
+    assert abs(np.corrcoef(s, F.counter_uniform(3, F.STREAM_CONTACT, idx))[0, 1]) < 0.03
+    d = F.parse_dispersions({"per_contact": {"ground.contact_start_sigma_s": 60.0}}, "x")
+    assert d.contact_sigma("ground.contact_start_sigma_s") == 60.0 and bool(d)
+
+
+def test_uplink_delays_are_seeded_per_frame_with_the_declared_probability_and_range():
+    f = F.UplinkErrors(delay_probability=0.3, delay_max_s=5000.0)
+    d = [F.uplink_delay_s(2, k, f) for k in range(20000)]
+    late = np.array([x for x in d if x is not None])
+    assert abs(late.size / 20000 - 0.3) < 4 * math.sqrt(0.3 * 0.7 / 20000)
+    assert late.min() > 0.0 and late.max() <= 5000.0
+    assert stats.kstest(late / 5000.0, "uniform").pvalue > 1e-3
+    assert [F.uplink_delay_s(2, k, f) for k in (9, 3)] == [d[9], d[3]]
+    assert F.uplink_delay_s(2, 1, F.UplinkErrors(drop_probability=0.5)) is None

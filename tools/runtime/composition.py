@@ -36,7 +36,7 @@ def build_sim(scenario: Scenario):
     """The truth simulator: both propagators share one environment context (Earth orientation
     from ``force_model.earth_orientation``, Sun/Moon tables: built once per run, extended as
     the run goes)."""
-    from sim.truth import TruthSimulator, physical
+    from sim.truth import TruthSimulator, firing_physical, physical
 
     from sim.dynamics.propagator import Propagator
     from sim.environment.context import EnvironmentContext
@@ -45,6 +45,9 @@ def build_sim(scenario: Scenario):
     env = EnvironmentContext.from_force_model(cfg.epoch_ns, cfg.force_model)
     props = {n: Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, physical(cfg, n), env=env)
              for n in ("target", "chaser")}
+    firing = firing_physical(cfg, plan)
+    if firing is not None:   # attitude_drag: the chaser's thrust-pointing areas while a firing executes
+        props["chaser_firing"] = Propagator(cfg.force_model, cfg.integrator, cfg.epoch_ns, firing, env=env)
     rngs = {n: rng_for(cfg.seed, f"gnss_{n}") for n in ("target", "chaser")}
     return TruthSimulator(cfg, cfg.epoch_ns, rngs, props, plan=plan)
 
