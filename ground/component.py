@@ -13,6 +13,11 @@ Contacts (scenario ``ground.contacts.mode``):
 * ``cadence``: contacts on a regular grid of the mean interval (the paper's ~175-minute
   average update), each shifted by a uniform jitter from the component's own seeded
   generator (``ground.contacts.cadence_contacts``); both spacecraft downlink at each.
+  With the dispersion ``per_contact: {ground.contact_start_sigma_s: S}`` (issue 11: contact
+  time jitter, a station scheduling / pass-prediction error) contact k is moved by a further
+  N(0, S) clipped at 3 S, a counter draw of (run seed, k) (``shifted_contacts``). Cadence
+  contacts only: station passes are geometric, their timing error is the ground's own
+  pass prediction.
 * ``stations``: a contact is a pass of one spacecraft over a station (above its elevation
   mask). The ground predicts passes as a real one does, from what it knows: the launch
   provider's separation state at first, then its own latest mean-element estimate,
@@ -21,8 +26,13 @@ Contacts (scenario ``ground.contacts.mode``):
   spacecraft downlinks its stored fixes; an uplink goes up in a pass of the chaser once
   processing is done (the first chaser pass that is still open ``processing_latency_s``
   after its start, or the start of the next one).
+
+Uplink faults (``uplink_errors``): a frame dropped, duplicated, bit-flipped, or delayed (held
+and sent ``d`` later, stamped then: the flight verifier judges its age and sequence number).
 """
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -40,6 +50,22 @@ SPACECRAFT = ("target", "chaser")
 MIN_FIXES = 10
 THEORY_ID = "eckstein-hechler-j2j6"
 NO_CONTACT_NS = 2**62  # after the last scheduled contact
+
+
+def shifted_contacts(contacts: list, shift_ns, start_ns: int, end_ns: int) -> list:
+    """Cadence contacts with contact k moved by ``shift_ns(k)`` (start and end; the issue-11
+    contact time jitter), kept in ``(start_ns, end_ns]`` and never before the previous one's
+    end (a station does one pass at a time). Indices are of the unshifted schedule."""
+    out = []
+    for k, c in enumerate(contacts):
+        s = c.start_ns + shift_ns(k)
+        if out:
+            s = max(s, out[-1].end_ns + 1)
+        s = max(s, start_ns + 1)
+        if s > end_ns:
+            break
+        out.append(dataclasses.replace(c, start_ns=s, end_ns=s + (c.end_ns - c.start_ns)))
+    return out
 
 
 class PassPredictor:
@@ -88,6 +114,8 @@ class GroundFaults:
                         for f in fp.of(F.GroundOutage)]
         self.missed_faults = fp.of(F.MissedContacts)
         self.uplink_faults = fp.of(F.UplinkErrors)
+        disp = plan.dispersions if plan is not None else F.Dispersions()
+        self.contact_sigma_s = disp.contact_sigma("ground.contact_start_sigma_s")
 
     def in_outage(self, t_ns: int) -> bool:
         return any(a <= t_ns < b for a, b in self.outages)
@@ -105,8 +133,25 @@ class GroundFaults:
                 return True
         return False
 
-    def uplink(self, t_ns: int, seq: int, frame: bytes, out: list) -> list[bytes]:
-        """The frames that really go up for one built frame: none, one (maybe corrupted) or two."""
+    def uplink(self, t_ns: int, seq: int, frame: bytes, out: list) -> list[tuple[int, bytes]]:
+        """The frames that really go up for one built frame, with their times: none, one (maybe
+        corrupted) or two, at ``t_ns`` or, delayed, later (``interfaces.faults.uplink_delay_s``)."""
+        frames = self._frames(t_ns, seq, frame, out)
+        t_up = t_ns
+        for f in self.uplink_faults:
+            d = self.F.uplink_delay_s(self.plan.seed, seq, f) if frames else None
+            if d is not None:
+                t_up = t_ns + max(1, round(d * NS_PER_S))
+                out.append(EventMsg(t_ns, "ground", "warning", "fault_injected",
+                                    f"uplink seq {seq}: frame delayed by {d:.1f} s"))
+                break
+        return [(t_up, f) for f in frames]
+
+    def contact_shift_ns(self, k: int) -> int:
+        """Start shift (ns) of cadence contact ``k`` (dispersion ``ground.contact_start_sigma_s``)."""
+        return round(float(self.F.contact_shift_s(self.plan.seed, k, self.contact_sigma_s)) * NS_PER_S)
+
+    def _frames(self, t_ns: int, seq: int, frame: bytes, out: list) -> list[bytes]:
         F = self.F
         if self.in_outage(t_ns):
             out.append(EventMsg(t_ns, "ground", "warning", "fault_injected", f"uplink seq {seq}: ground outage, not sent"))
@@ -150,6 +195,8 @@ class GroundSegment:
         end_ns = epoch_ns + round(config.scenario.duration_days * NS_PER_DAY)
         self.cadence = [] if self.mode != "cadence" else cadence_contacts(
             epoch_ns, end_ns, 60.0 * c.mean_interval_min, 60.0 * c.jitter_min, 60.0 * c.duration_min, rng)
+        if self.cadence and self.faults.contact_sigma_s:
+            self.cadence = shifted_contacts(self.cadence, self.faults.contact_shift_ns, epoch_ns, end_ns)
         self.latency_ns = round(g.processing_latency_s * NS_PER_S)
         up = g.uplink
         # the uplink key comes as bytes from the composition (which reads the env / key file)
@@ -165,6 +212,7 @@ class GroundSegment:
         self.passes: list = []  # (start_ns, end_ns, station, spacecraft), predicted, sorted
         self.last_pass_end: dict[str, int] = {}
         self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass
+        self.delayed: list[tuple[int, int, bytes]] = []  # (arrival, seq, frame): delayed uplink frames
         self._pass_k = 0
         if self.mode == "cadence":
             self._cadence_k = 0
@@ -294,11 +342,20 @@ class GroundSegment:
         if self.pending_uplink is not None and t_ns >= self.pending_uplink[0]:
             t_u, ests = self.pending_uplink
             seq, frame = self.builder.build(t_u, ests["target"], ests["chaser"])
-            out.extend(UplinkFrameMsg(t_u, seq, f.hex()) for f in self.faults.uplink(t_u, seq, frame, out))
+            for t_up, f in self.faults.uplink(t_u, seq, frame, out):
+                if t_up == t_u:
+                    out.append(UplinkFrameMsg(t_u, seq, f.hex()))
+                else:
+                    self.delayed.append((t_up, seq, f))
+            self.delayed.sort(key=lambda d: (d[0], d[1]))
             self.pending_uplink = None
+        while self.delayed and self.delayed[0][0] <= t_ns:
+            t_up, seq, f = self.delayed.pop(0)
+            out.append(UplinkFrameMsg(t_up, seq, f.hex()))
 
     def next_wakeup_ns(self) -> int | None:
-        times = [t for t in (self.next_contact_ns, self.pending_uplink and self.pending_uplink[0])
+        times = [t for t in (self.next_contact_ns, self.pending_uplink and self.pending_uplink[0],
+                             self.delayed[0][0] if self.delayed else None)
                  if t is not None and t != NO_CONTACT_NS]
         return min(times) if times else None
 

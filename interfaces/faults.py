@@ -206,7 +206,9 @@ class MissedContacts:
 class UplinkErrors:
     """Each uplink frame is dropped, duplicated or has one bit flipped, with these probabilities;
     or delayed (``delay_probability``): it goes up ``d`` after its creation time, d uniform
-    on (0, delay_max_s] (held in a station queue, sent later in the pass or at a later one).
+    on (0, delay_max_s] (held in a station queue or retransmitted: a short d lands later in
+    the pass, a d beyond the contact interval stands for a later pass; the time is not
+    snapped to a contact window).
     The flight software accepts a delayed authentic frame if it is still within its validity
     (sequence number above the last accepted one, age <= the uplink max age) and rejects it
     with an event otherwise (``tc_rejected_replay`` when a newer frame came first,

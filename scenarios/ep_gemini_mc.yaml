@@ -48,3 +48,11 @@ dispersions:
   per_firing:                   # one-sigma, drawn per firing from (run seed, burn id)
     thruster.level_sigma_fraction: 0.03   # firing-to-firing thrust noise (issue 11: e.g. 3 %)
     thruster.pointing_sigma_deg: 0.5      # attitude jitter while thrust-pointing
+  per_contact:                  # one-sigma, drawn per contact from (run seed, contact index)
+    # Contact time jitter on top of the cadence grid's own 20-min spread: a pass starts
+    # when the station acquires the signal. Ground-station schedulers book passes from
+    # TLE-based predictions, whose along-track error for a LEO CubeSat grows ~1-2 km a day
+    # (Vallado & Crawford, AIAA 2008-6770): 7.6 km/s gives ~10-30 s a day, plus the
+    # receiver's acquisition and lock time (~10-60 s for S/UHF CubeSat stations, e.g. SatNOGS
+    # / KSAT-lite): 60 s one sigma.
+    ground.contact_start_sigma_s: 60.0

@@ -75,3 +75,53 @@ def test_dropped_uplinks_stop_the_firing(tmp_path_factory):
     tm = log["epg/flight/telemetry"][-1]
     assert tm.firing_inhibited and not tm.have_uplink
     assert np.isfinite(tm.soc) and pytest.approx(1.0, abs=0.3) == tm.soc
+
+
+def test_contact_jitter_moves_each_cadence_contact_by_its_own_draw():
+    from interfaces import faults as F
+
+    sc = parse(SHORT_TEXT + "\ndispersions: {per_contact: {ground.contact_start_sigma_s: 60.0}}", "j.yaml")
+    ground = composition.build_participant("ground", sc, key=bytes(32))
+    nominal = _schedule(sc)
+    shift = F.contact_shift_s(sc.seed, np.arange(len(nominal)), 60.0)
+    assert [c.start_ns for c in ground.cadence] == [c.start_ns + round(s * 1e9) for c, s in zip(nominal, shift)]
+    assert all(g.end_ns - g.start_ns == c.end_ns - c.start_ns for g, c in zip(ground.cadence, nominal))
+    assert 0 < np.abs(shift).max() <= 180.0
+    again = composition.build_participant("ground", sc.with_overrides(seed=sc.seed), key=bytes(32))
+    assert again.cadence == ground.cadence                                   # seeded
+
+
+def test_delayed_frames_are_used_if_still_valid_and_refused_loudly_if_not(tmp_path_factory):
+    """Frames delayed up to 7 h, uplink max age 100 min: a late frame is accepted when it is younger than the max
+    age and no newer frame came first; otherwise rejected as stale or as a replay, with an event."""
+    sc, log = _run(tmp_path_factory, "ground: {uplink: {max_age_s: 6000.0}}\n"
+                                     "faults: [{kind: uplink_errors, delay_probability: 0.6, delay_max_s: 25000.0}]",
+                   days=2.0)
+    delayed = {int(m.text.split()[2].rstrip(":")): (m.t_ns, float(m.text.split("by ")[1].split()[0]))
+               for m in _injected(log) if "delayed" in m.text}
+    frames = log["epg/ground/uplink"]
+    responses = {r.frame_seq: r for r in log["epg/flight/tc_response"]}
+    assert len(responses) == len(frames) == len({f.frame_seq for f in frames})
+    outcome = {"late_ok": 0, "stale": 0, "replay": 0}
+    newest = 0
+    for f in sorted(frames, key=lambda f: (f.t_ns, f.frame_seq)):
+        r = responses[f.frame_seq]
+        if f.frame_seq not in delayed:
+            assert r.accepted, f.frame_seq
+        else:
+            t_built, d_s = delayed[f.frame_seq]
+            assert f.t_ns - t_built == pytest.approx(d_s * 1e9, abs=0.06e9)      # sent d later
+            if f.frame_seq < newest:
+                assert (r.accepted, r.reason) == (False, "replay")
+                outcome["replay"] += 1
+            elif d_s > 6000.0:
+                assert (r.accepted, r.reason) == (False, "stale")
+                outcome["stale"] += 1
+            else:
+                assert r.accepted
+                outcome["late_ok"] += 1
+        if r.accepted:
+            newest = max(newest, f.frame_seq)
+    assert all(outcome.values()), outcome                       # seed 1 has each case in two days
+    ev = [m.event_id for m in log["epg/flight/event"]]
+    assert ev.count("tc_rejected_stale") == outcome["stale"] and ev.count("tc_rejected_replay") == outcome["replay"]
