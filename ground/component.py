@@ -213,6 +213,10 @@ class GroundSegment:
         self.last_pass_end: dict[str, int] = {}
         self.ready_uplink: dict | None = None  # estimates waiting for a chaser pass
         self.delayed: list[tuple[int, int, bytes]] = []  # (arrival, seq, frame): delayed uplink frames
+        self.notes = ([EventMsg(t_ns, "ground", "warning", "dispersion_not_applied",
+                                "ground.contact_start_sigma_s: cadence contacts only; station passes keep "
+                                "their predicted times")] if self.mode == "stations" and self.faults.contact_sigma_s
+                      else [])
         self._pass_k = 0
         if self.mode == "cadence":
             self._cadence_k = 0
@@ -305,7 +309,7 @@ class GroundSegment:
             self.next_contact_ns = self.passes[0][0]
 
     def update(self, t_ns: int) -> list:
-        out: list = []
+        out, self.notes = self.notes, []
         if self.mode == "stations":
             while t_ns >= self.next_contact_ns:
                 if self.passes and self.passes[0][0] <= t_ns:

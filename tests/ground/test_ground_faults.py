@@ -125,3 +125,10 @@ def test_delayed_frames_are_used_if_still_valid_and_refused_loudly_if_not(tmp_pa
     assert all(outcome.values()), outcome                       # seed 1 has each case in two days
     ev = [m.event_id for m in log["epg/flight/event"]]
     assert ev.count("tc_rejected_stale") == outcome["stale"] and ev.count("tc_rejected_replay") == outcome["replay"]
+
+
+def test_contact_jitter_in_stations_mode_is_reported_not_applied():
+    sc = parse(SHORT_TEXT + "\nground: {contacts: {mode: stations}}\n"
+               "dispersions: {per_contact: {ground.contact_start_sigma_s: 60.0}}", "j.yaml")
+    out = composition.build_participant("ground", sc, key=bytes(32)).update(sc.epoch_ns)
+    assert [m.severity for m in out if getattr(m, "event_id", "") == "dispersion_not_applied"] == ["warning"]

@@ -26,7 +26,7 @@ PROFILES = sorted(p.stem for p in (SCEN / "faults").glob("*.yaml"))
 #: profile -> (day the given faults move to, days flown)
 SHORT = {"thruster_degraded": (0.0, 6.0), "ground_outage_3d": (0.4, 6.0), "gnss_outages": (0.5, 4.0),
          "differential_drag": (None, 3.0), "misfires": (None, 5.0), "link_errors": (None, 4.0),
-         "thruster_loss": (0.5, 3.0)}
+         "thruster_loss": (0.5, 3.0), "attitude_drag": (None, 3.0)}
 ORBIT_S = 2 * math.pi * math.sqrt((6925.68e3) ** 3 / 3.986004418e14)
 DAY_NS = 86400 * 10**9
 
@@ -140,6 +140,12 @@ def test_outcome(run):
     elif name == "differential_drag":
         assert s["ellipse_established"]
         assert "drag_area_m2=0.045" in r.events("sim", "fault_planned")[0].text
+    elif name == "attitude_drag":
+        # 1.3x the target's area between firings, 1/3 of it while firing: the ellipse is still set up
+        assert s["ellipse_established"], s["phase_end_days"]
+        (planned,) = r.events("sim", "fault_planned")
+        assert "AttitudeDrag" in planned.text and "firing_drag_area_m2=0.01" in planned.text
+        assert stopped
     elif name == "misfires":
         assert s["ellipse_established"], s["phase_end_days"]
         misfired = {int(m.text.split()[1].rstrip(":")) for m in injected if "misfire" in m.text}
