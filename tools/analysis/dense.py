@@ -99,6 +99,12 @@ def rsw_state(r_t, v_t, r_c, v_c, accel=_j2_accel) -> tuple[np.ndarray, np.ndarr
     return rho, rho_dot, m
 
 
+def rsw_position(r_t, v_t, r_c) -> np.ndarray:
+    """ρ alone: chaser minus target in the target RSW frame (the first output of
+    :func:`rsw_state`, same operations, so the same bits), (n, 3) from (n, 3) GCRF inputs."""
+    return np.einsum("nij,nj->ni", rsw_matrix(r_t, v_t), r_c - r_t)
+
+
 # ------------------------------------------------------------------ Hermite
 def _hermite_coeffs(u: np.ndarray, f: np.ndarray, df: np.ndarray) -> np.ndarray:
     """Newton coefficients of the Hermite interpolant with doubled nodes.

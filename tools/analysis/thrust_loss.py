@@ -83,6 +83,41 @@ def _grid(e: int, a_ns: int, b_ns: int, step_ns: int) -> np.ndarray:
     return np.concatenate([[a_ns], g]).astype(np.int64)
 
 
+def _union_grid(e: int, points: list[int], b_ns: int, step_ns: int) -> np.ndarray:
+    """The sorted union of ``_grid(e, p, end_p, step_ns)`` over branch points ``points`` whose
+    intervals [p, end_p] chain into one merged interval ending at ``b_ns``: the epoch-aligned steps in
+    (min p, b] plus the (possibly unaligned) points themselves, built directly (no sort of the
+    concatenated grids)."""
+    pts = np.unique(np.asarray(points, dtype=np.int64))
+    aligned = _grid(e, int(pts[0]), b_ns, step_ns)[1:]
+    pos = np.searchsorted(aligned, pts)
+    new = (pos >= len(aligned)) | (aligned[np.minimum(pos, len(aligned) - 1)] != pts)
+    return np.insert(aligned, pos[new], pts[new])
+
+
+class _Track:
+    """A relative trajectory (target RSW, m) at times ``t_ns`` with its range and sqrt(R² + W²)
+    computed once, so each start's window is a slice (:meth:`minima`)."""
+
+    def __init__(self, t_ns: np.ndarray, r_m: np.ndarray) -> None:
+        d = dense_mod.DenseRelative(t_ns, r_m)
+        self.t_ns, self.range_m, self.rw_m = t_ns, d.range_m, d.rw_m
+
+    def minima(self, t0_ns: int, t1_ns: int, best: list) -> None:
+        """Fold the minima over [t0, t1] (``DenseRelative.window`` bounds) into
+        ``best = [range, t, rw, t]`` (a strictly smaller value replaces: the first minimum wins)."""
+        lo = int(np.searchsorted(self.t_ns, t0_ns, side="left"))
+        hi = int(np.searchsorted(self.t_ns, t1_ns, side="right"))
+        if hi <= lo:
+            return
+        r, w = self.range_m[lo:hi], self.rw_m[lo:hi]
+        i, j = int(np.argmin(r)), int(np.argmin(w))
+        if r[i] < best[0]:
+            best[0], best[1] = float(r[i]), int(self.t_ns[lo + i])
+        if w[j] < best[2]:
+            best[2], best[3] = float(w[j]), int(self.t_ns[lo + j])
+
+
 def _coast_one(prop, tr, e: int, grid: np.ndarray) -> np.ndarray:
     """One spacecraft coasting from its truth sample at or before grid[0]; states (n, 7) at grid."""
     j = int(np.searchsorted(tr.t_ns, grid[0], side="right")) - 1
@@ -104,6 +139,18 @@ def _task(job):
     return _coast_one(props[name], data.truth[name], data.epoch_ns, grid)
 
 
+def _prewarm(props, data, jobs_list: list) -> None:
+    """Before forking: extend the shared Earth-orientation and Sun/Moon node tables to the last
+    grid time and load the compiled integrator once here, so the workers inherit both instead of
+    each building them (the tables are exact functions of time, so the results do not change)."""
+    t_max_s = max((int(g[-1]) - data.epoch_ns) / 1e9 for _, g in jobs_list)
+    for prop in props.values():
+        prop.env.ensure(t_max_s)
+    tr = data.truth["target"]
+    t0_s = (int(tr.t_ns[0]) - data.epoch_ns) / 1e9
+    props["target"].propagate(t0_s, tr.state(0), t0_s + 1.0)
+
+
 def _run_tasks(jobs_list: list, props, data, jobs: int) -> list:
     _WORK.update(data=data, props=props)
     try:
@@ -114,6 +161,7 @@ def _run_tasks(jobs_list: list, props, data, jobs: int) -> list:
                 ctx = mp.get_context("fork")
             except ValueError:  # no fork on this platform: one process
                 return [_task(j) for j in jobs_list]
+            _prewarm(props, data, jobs_list)
             with ctx.Pool(min(jobs, len(jobs_list))) as pool:
                 return pool.map(_task, jobs_list, chunksize=1)
         return [_task(j) for j in jobs_list]
@@ -124,7 +172,7 @@ def _run_tasks(jobs_list: list, props, data, jobs: int) -> list:
 def _coast_branches(props, data, need: dict, step_ns: int, jobs: int = 1) -> tuple[dict, float]:
     """Relative trajectory of every branch {p: (p, end)}: the chaser coasting from p, the target
     (which never fires: one coasting trajectory serves every branch) propagated once over the union
-    of the branches; ``jobs`` processes. Returns ({p: DenseRelative}, spacecraft-days propagated)."""
+    of the branches; ``jobs`` processes. Returns ({p: _Track}, spacecraft-days propagated)."""
     e = data.epoch_ns
     grids = {p: _grid(e, p, end, step_ns) for p, end in need.items()}
     merged: list[list[int]] = []
@@ -133,7 +181,7 @@ def _coast_branches(props, data, need: dict, step_ns: int, jobs: int = 1) -> tup
             merged[-1][1] = max(merged[-1][1], end)
         else:
             merged.append([p, end])
-    t_grids = [np.unique(np.concatenate([g for p, g in grids.items() if a <= p <= b])) for a, b in merged]
+    t_grids = [_union_grid(e, [p for p in grids if a <= p <= b], b, step_ns) for a, b in merged]
     order = sorted(grids)
     # longest first, so two processes finish together
     tasks = [("target", g) for g in t_grids] + [("chaser", grids[p]) for p in order]
@@ -148,23 +196,8 @@ def _coast_branches(props, data, need: dict, step_ns: int, jobs: int = 1) -> tup
         yt = ty[np.searchsorted(tg, grid)]
         yc = res[len(t_grids) + k]
         days += (grid[-1] - grid[0]) / NS_PER_DAY
-        rho, _, _ = dense_mod.rsw_state(yt[:, :3], yt[:, 3:6], yc[:, :3], yc[:, 3:6])
-        out[p] = dense_mod.DenseRelative(grid, rho)
+        out[p] = _Track(grid, dense_mod.rsw_position(yt[:, :3], yt[:, 3:6], yc[:, :3]))
     return out, days
-
-
-def _minima(pieces) -> tuple[float, int, float, int]:
-    best_r, best_w = (math.inf, 0), (math.inf, 0)
-    for d in pieces:
-        if not len(d.t_ns):
-            continue
-        r, w = d.range_m, d.rw_m
-        i, j = int(np.argmin(r)), int(np.argmin(w))
-        if r[i] < best_r[0]:
-            best_r = (float(r[i]), int(d.t_ns[i]))
-        if w[j] < best_w[0]:
-            best_w = (float(w[j]), int(d.t_ns[j]))
-    return best_r[0], best_r[1], best_w[0], best_w[1]
 
 
 def analyse(data, horizon_days: float = 7.0, logged=None, props=None, step_s: float = dense_mod.STEP_S,
@@ -202,13 +235,15 @@ def analyse(data, horizon_days: float = 7.0, logged=None, props=None, step_s: fl
     branches, out["propagated_days"] = _coast_branches(props, data, need, step_ns, jobs) if need else ({}, 0.0)
     out["branches"] = len(branches)
     phases = data.phase_at(starts)
+    log_track = _Track(logged.t_ns, logged.r_m)
     for s, ph in zip(starts, phases):
         p = plan[s]
         end = s + horizon_ns
-        pieces = [logged.window(s, min(end, p if p is not None else t_log_end))]
+        best = [math.inf, 0, math.inf, 0]
+        log_track.minima(s, min(end, p if p is not None else t_log_end), best)
         if p is not None:
-            pieces.append(branches[p].window(p, end))
-        r, tr, w, tw = _minima(pieces)
+            branches[p].minima(p, end, best)
+        r, tr, w, tw = best
         out["starts"].append(StartResult(s, str(ph), r, tr, w, tw, p))
     worst_r = min(out["starts"], key=lambda x: x.min_range_m)
     worst_w = min(out["starts"], key=lambda x: x.min_rw_m)

@@ -5,7 +5,9 @@ commands with ``EPG_TIMING_DIR`` set (``tools/runtime/timing.py``), so every pro
 writes its CPU time per category at exit. Prints per mode: the loop's wall (first grant
 to last), the whole command's wall (start-up, loop, summary and report), messages per
 wall second of the loop, CPU seconds per process and the split (truth, flight, ground,
-codec, transport, recorder, node, post-run, the rest), the first-grant latency of each
+codec, transport, recorder, node, post-run and its forked workers, the rest), the post-run's
+parts (summary, report and, with ``--safety``, the thrust-loss analysis: wall and CPU, forked
+workers included), the first-grant latency of each
 process, and the lockstep overlap (how much of the truth's integration runs ahead,
 while flight and ground work, and how long the simulator waits for them).
 
@@ -28,9 +30,11 @@ HELP = ("default scenario over zenoh and in-process: loop and whole-command wall
         "CPU per process and its split (truth, flight, ground, codec, transport, recorder, post-run)")
 
 CATEGORIES = ("truth", "flight", "ground", "codec", "transport", "recorder", "node", "post-run")
+#: The post-run's parts (``tools.runtime.timing.POST_RUN_STAGES``); ``safety`` with ``--safety`` only.
+POST_RUN_PARTS = ("summary", "report", "safety")
 
 
-def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int) -> dict:
+def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: bool = False) -> dict:
     from tools.cli.runargs import free_port
 
     out = tmp / f"{mode}-{k}"
@@ -38,6 +42,8 @@ def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int) -> dict:
     cmd = [sys.executable, "-m", "tools.cli", "run", "--out", str(out), "--quiet"]
     if days is not None:
         cmd += ["--days", repr(float(days))]
+    if safety:
+        cmd.append("--safety")
     if mode == "in-process":
         cmd.append("--in-process")
     else:
@@ -75,7 +81,9 @@ def _clock_read_s() -> float:
 
 
 def split(procs: dict) -> dict[str, float]:
-    """CPU seconds per category over all processes; ``rest`` = process CPU not in any category."""
+    """CPU seconds per category over all processes; ``rest`` = process CPU not in any category;
+    ``post-run, forked workers``: the post-run's plot and propagation workers (outside every
+    process's own CPU, so added to the total)."""
     out = {c: 0.0 for c in CATEGORIES}
     total = 0.0
     for p in procs.values():
@@ -83,7 +91,9 @@ def split(procs: dict) -> dict[str, float]:
         for c, v in p["categories"].items():
             out[c] = out.get(c, 0.0) + v["cpu_s"]
     out["rest (start-up, zenoh threads, interpreter)"] = total - sum(out.values())
-    out["total"] = total
+    workers = sum(p.get("stages", {}).get("post-run", {}).get("children_cpu_s", 0.0) for p in procs.values())
+    out["post-run, forked workers"] = workers
+    out["total"] = total + workers
     return out
 
 
@@ -106,8 +116,15 @@ def _figures(mode: str, r: dict) -> dict:
         f[f"split CPU s, {c}"] = round(v, 2)
     calls = sum(c["calls"] for p in r["procs"].values() for c in p["categories"].values())
     f["timer overhead (estimate, in the figures above) s"] = round(calls * 2 * _clock_read_s(), 2)
-    if "post-run" in r["procs"].get("run" if mode != "in-process" else "in-process", {}).get("walls", {}):
-        main = r["procs"]["run" if mode != "in-process" else "in-process"]
+    main = r["procs"].get("run" if mode != "in-process" else "in-process", {})
+    stages = main.get("stages", {})
+    if "post-run" in stages:
+        for name in ("post-run", *POST_RUN_PARTS):
+            if name in stages:
+                st = stages[name]
+                f[f"{name} wall s / CPU s (of which forked workers)"] = (
+                    f"{st['wall_s']:.2f} / {st['cpu_s'] + st['children_cpu_s']:.2f} ({st['children_cpu_s']:.2f})")
+    elif "post-run" in main.get("walls", {}):
         f["post-run wall s"] = main["walls"]["post-run"]["wall_s"]
     sim = r["procs"].get("sim" if mode != "in-process" else "in-process", {}).get("walls", {})
     if "truth.precompute" in sim:
@@ -122,12 +139,14 @@ def _figures(mode: str, r: dict) -> dict:
 def run(args) -> dict:
     days = getattr(args, "days", None)
     repeat = max(1, int(getattr(args, "repeat", None) or 1))
+    safety = bool(getattr(args, "safety", False))
     results: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
         for mode in ("in-process", "zenoh"):
-            runs = [_run_once(mode, days, pathlib.Path(tmp), k) for k in range(repeat)]
+            runs = [_run_once(mode, days, pathlib.Path(tmp), k, safety) for k in range(repeat)]
             results[mode] = min(runs, key=lambda r: _loop_s(mode, r))
-    fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}",
+    fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
+                       f"{', with the thrust-loss analysis' if safety else ''}",
            "cores": os.cpu_count()}
     for mode, r in results.items():
         for k, v in _figures(mode, r).items():

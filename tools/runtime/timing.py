@@ -17,6 +17,11 @@ category, not to the caller's): ``truth`` (the simulator component), ``flight``,
 report). ``cpu_s`` is the whole process (every thread, zenoh's own included, from
 ``os.times``), so ``cpu_s - sum(categories)`` is start-up, zenoh's threads and the rest.
 
+Stages (``stages``, post-run only): ``post-run`` and its parts ``summary`` (reading the log,
+the dense trajectory, the figures), ``safety`` (``epg run --safety``) and ``report``, each with
+wall, process CPU and the CPU of its forked workers (``children_cpu_s``), which neither the
+categories nor ``cpu_s`` include.
+
 Wall timers (``walls``): ``wait`` (a node waiting for its peers), ``truth.advance``
 (integration on the critical path, after the participants answered) and
 ``truth.precompute`` (integration ahead while they work); they measure the lockstep's
@@ -43,6 +48,7 @@ _threads_lock = threading.Lock()
 _walls: dict[str, list] = {}
 _facts: dict = {}
 _marks: dict = {}
+_stages: dict[str, list] = {}
 _process = {"name": None}
 
 
@@ -192,11 +198,46 @@ def _recorder(first: bool) -> None:
         _patch(Recorder, "on_payload", lambda fn: mark_first("first_grant", fn))
 
 
+def stage_timed(name: str, fn):
+    """``fn`` with its wall time and its process CPU *including waited-for children* (the forked
+    plot and propagation workers, which the thread clock and ``cpu_s`` do not see) added to
+    ``stages[name]``; nested stage calls are not subtracted (stages are meant not to nest)."""
+    def wrapper(*args, **kwargs):
+        t0, w0 = os.times(), time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            t1 = os.times()
+            st = _stages.setdefault(name, [0.0, 0.0, 0.0, 0])
+            st[0] += time.perf_counter() - w0
+            st[1] += (t1.user + t1.system) - (t0.user + t0.system)
+            st[2] += (t1.children_user + t1.children_system) - (t0.children_user + t0.children_system)
+            st[3] += 1
+
+    wrapper.__wrapped__ = fn
+    return wrapper
+
+
+#: The post-run stages of ``epg run`` (``stages`` in the report): what each wraps.
+POST_RUN_STAGES = {
+    "summary": (("tools.analysis.logdata", "load"), ("tools.analysis.summary", "dense_for"),
+                ("tools.analysis.summary", "summarize")),
+    "safety": (("tools.cli.commands.safety", "run_analysis"), ("tools.cli.commands.safety", "write_outputs")),
+    "report": (("tools.analysis.report", "write_report"),),
+}
+
+
 def _post_run() -> None:
+    import importlib
+
     from tools.cli.commands import run
 
     _patch(run, "post_run", _cpu("post-run"))
     _patch(run, "post_run", lambda fn: wall_timed("post-run", fn))
+    _patch(run, "post_run", lambda fn: stage_timed("post-run", fn))
+    for stage, targets in POST_RUN_STAGES.items():
+        for module, attr in targets:  # post_run imports them at call time, so the module attribute is patched
+            _patch(importlib.import_module(module), attr, lambda fn, st=stage: stage_timed(st, fn))
 
 
 def _facts_of(fn):
@@ -276,6 +317,8 @@ def report() -> dict:
         "cpu_s": round(t.user + t.system, 3), "user_s": round(t.user, 3), "system_s": round(t.system, 3),
         "categories": {k: {"cpu_s": round(v / 1e9, 3), "calls": calls.get(k, 0)} for k, v in sorted(cpu.items())},
         "walls": {k: {"wall_s": round(w, 3), "calls": n} for k, (w, n) in sorted(_walls.items())},
+        "stages": {k: {"wall_s": round(w, 3), "cpu_s": round(c, 3), "children_cpu_s": round(ch, 3), "calls": n}
+                   for k, (w, c, ch, n) in _stages.items()},
         "facts": dict(_facts),
     }
     start = _process_start_unix()

@@ -28,6 +28,8 @@ def register(sub) -> None:
     p.add_argument("--days", type=float, default=None,
                    help="stress: simulated days per run (default 2); mission: stop after N simulated days (default: all)")
     p.add_argument("--repeat", type=int, default=1, help="mission: runs per mode, the fastest kept (default 1)")
+    p.add_argument("--safety", action="store_true",
+                   help="mission: the runs also do the thrust-loss analysis (epg run --safety), timed on its own")
     p.set_defaults(func=_run)
 
 

@@ -1,6 +1,7 @@
 """`epg run [SCENARIO]`: run a whole scenario end to end and write OUT/log.mcap (+ summary, report)."""
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import json
 import pathlib
@@ -17,8 +18,10 @@ def register(sub) -> None:
                    help="run the same components in one process over the in-memory bus")
     p.add_argument("--port", type=port_or_free_arg, default=0, help="zenoh router port (default: a free one)")
     p.add_argument("--no-report", action="store_true", help="skip the summary and plots at the end")
-    p.add_argument("--no-safety", action="store_true",
-                   help="skip the thrust-loss analysis at the end (epg safety; ~5 s CPU for the default run)")
+    p.add_argument("--safety", action="store_true",
+                   help="also run the thrust-loss analysis at the end (epg safety: ~25 s CPU for the default run, "
+                        "~340 spacecraft-days of truth propagation; its worst case joins summary.json)")
+    p.add_argument("--no-safety", action="store_true", help=argparse.SUPPRESS)  # the default since issue 12
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--campaign-index", type=int, default=None, metavar="K",
                    help="re-fly run K of a campaign: seed = --seed (the campaign seed) + K")
@@ -88,7 +91,7 @@ def _run(args) -> int:
     print(f"epg run: done in {facts['wall_s']:.1f} s wall ({days * 86400 / max(facts['wall_s'], 1e-9):,.0f}x real "
           f"time, {facts['steps']} grants{loop}); log: {log}", file=sys.stderr)
     if not args.no_report:
-        post_run(out, facts, safety=not args.no_safety)
+        post_run(out, facts, safety=args.safety and not args.no_safety)
     return 0
 
 
@@ -122,10 +125,12 @@ def headline(summary: dict) -> list[str]:
     return lines
 
 
-def post_run(out: pathlib.Path, facts: dict, safety: bool = True) -> None:
+def post_run(out: pathlib.Path, facts: dict, safety: bool = False) -> None:
     """OUT/summary.json and the report from one pass over the log (plots need the optional
-    matplotlib; tables always), then the thrust-loss analysis (``epg safety``), whose worst case
-    joins the summary."""
+    matplotlib; tables always); with ``safety`` (``epg run --safety``) also the thrust-loss
+    analysis (``epg safety``), whose worst case joins the summary. Off by default: it re-propagates
+    the truth model for ~340 spacecraft-days (~25 s CPU on the default run, ten times the rest of
+    the post-run); ``epg safety OUT/log.mcap`` runs it later with the same result."""
     from tools.analysis import logdata
     from tools.analysis.report import write_report
     from tools.analysis.summary import dense_for, summarize
