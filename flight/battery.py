@@ -74,7 +74,8 @@ class Battery:
             return
         t0 = self.t_ns
         # split at firing edges so that clamping is applied per piece
-        edges = sorted({t0, t_ns, *(x for f in self.firings for x in f if t0 < x < t_ns)})
+        inner = [x for f in self.firings for x in f if t0 < x < t_ns]
+        edges = sorted({t0, t_ns, *inner}) if inner else (t0, t_ns)
         for a, b in zip(edges[:-1], edges[1:]):
             firing = self._firing_overlap_s(a, b) > 0
             dt_h = (b - a) * 1e-9 / 3600.0
@@ -82,7 +83,8 @@ class Battery:
                                  max(0.0, self.energy_wh + self.p.net_power_w(self.sunlit, firing) * dt_h))
             self.min_soc_seen = min(self.min_soc_seen, self.soc)
         self.t_ns = t_ns
-        self.firings = [f for f in self.firings if f[1] > t_ns]
+        if self.firings:
+            self.firings = [f for f in self.firings if f[1] > t_ns]
 
     def set_sunlit(self, t_ns: int, fraction: float) -> None:
         self.advance(t_ns)

@@ -34,11 +34,31 @@ class ExecutedBurn:
     accel_m_s2: float   # signed
 
 
-@dataclass(frozen=True, slots=True)
 class Fix:
-    t_ns: int
-    u_rad: float
-    r_m: float
+    """The newest GNSS fix: time, and the argument of latitude ``u_rad`` (rad) and radius ``r_m``
+    (m) of its GCRF state, computed on first use (a fix arrives every minute; they are read only
+    when a firing is placed, so most fixes never need them; same functions, same values)."""
+
+    __slots__ = ("t_ns", "_r", "_v", "_u_rad", "_r_m")
+
+    def __init__(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> None:
+        self.t_ns = t_ns
+        self._r, self._v = tuple(r_gcrf_m), tuple(v_gcrf_m_s)
+        self._u_rad: float | None = None
+        self._r_m: float | None = None
+
+    @property
+    def u_rad(self) -> float:
+        if self._u_rad is None:
+            self._u_rad = float(argument_of_latitude(np.asarray(self._r, dtype=float),
+                                                     np.asarray(self._v, dtype=float)))
+        return self._u_rad
+
+    @property
+    def r_m(self) -> float:
+        if self._r_m is None:
+            self._r_m = float(np.linalg.norm(np.asarray(self._r, dtype=float)))
+        return self._r_m
 
 
 SIGMA_ORDER = ("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad")
@@ -154,9 +174,7 @@ class OnboardState:
     def set_fix(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> None:
         if self.fix is not None and t_ns <= self.fix.t_ns:
             return
-        r = np.asarray(r_gcrf_m, dtype=float)
-        u = float(argument_of_latitude(r, np.asarray(v_gcrf_m_s, dtype=float)))
-        self.fix = Fix(t_ns, u, float(np.linalg.norm(r)))
+        self.fix = Fix(t_ns, r_gcrf_m, v_gcrf_m_s)
 
     # ------------------------------------------------------------------ queries
     @property

@@ -79,21 +79,24 @@ class Relative:
 
 def along_track_rate(target: MeanState, chaser: MeanState) -> float:
     """Secular rate of the mean along-track offset ``a (du + cos i dOmega)`` (m/s)."""
-    rt = secular_rates(target.a_m, target.ex, target.ey, target.i_rad)
-    rc = secular_rates(chaser.a_m, chaser.ex, chaser.ey, chaser.i_rad)
+    return _rate(target, secular_rates(target.a_m, target.ex, target.ey, target.i_rad),
+                 secular_rates(chaser.a_m, chaser.ex, chaser.ey, chaser.i_rad))
+
+
+def _rate(target: MeanState, rt: tuple, rc: tuple) -> float:
+    """:func:`along_track_rate` from the target's and the chaser's secular rates."""
     return target.a_m * ((rc[2] - rt[2]) + math.cos(target.i_rad) * (rc[0] - rt[0]))
 
 
-def drift_slope(target: MeanState) -> float:
-    """d(along-track rate)/d(Delta a) (1/s): about -3/2 n."""
+def drift_slope(target: MeanState, rt: tuple | None = None) -> float:
+    """d(along-track rate)/d(Delta a) (1/s): about -3/2 n (``rt``: the target's secular rates,
+    when the caller has them)."""
     h = 1.0
-    lo = along_track_rate(target, _with_a(target, target.a_m - h))
-    hi = along_track_rate(target, _with_a(target, target.a_m + h))
+    if rt is None:
+        rt = secular_rates(target.a_m, target.ex, target.ey, target.i_rad)
+    lo = _rate(target, rt, secular_rates(target.a_m - h, target.ex, target.ey, target.i_rad))
+    hi = _rate(target, rt, secular_rates(target.a_m + h, target.ex, target.ey, target.i_rad))
     return (hi - lo) / (2 * h)
-
-
-def _with_a(s: MeanState, a_m: float) -> MeanState:
-    return MeanState(s.t_ns, a_m, s.ex, s.ey, s.i_rad, s.raan_rad, s.u_rad)
 
 
 def relative(target: MeanState, chaser: MeanState) -> Relative:
@@ -102,8 +105,9 @@ def relative(target: MeanState, chaser: MeanState) -> Relative:
         raise ValueError("relative(): states at different times")
     du = wrap_pi(chaser.u_rad - target.u_rad)
     draan = wrap_pi(chaser.raan_rad - target.raan_rad)
-    rate = along_track_rate(target, chaser)
-    slope = drift_slope(target)
+    rt = secular_rates(target.a_m, target.ex, target.ey, target.i_rad)
+    rate = _rate(target, rt, secular_rates(chaser.a_m, chaser.ex, chaser.ey, chaser.i_rad))
+    slope = drift_slope(target, rt)
     da = chaser.a_m - target.a_m
     return Relative(target.t_ns, da, chaser.ex - target.ex, chaser.ey - target.ey,
                     chaser.i_rad - target.i_rad, draan, du, target.a_m, target.i_rad,

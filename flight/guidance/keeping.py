@@ -111,16 +111,31 @@ def relative_positions_m(rel: Relative, u_rad: np.ndarray) -> np.ndarray:
     return np.vstack((r, t, n))
 
 
+_GUARD_U = np.linspace(0.0, 2.0 * math.pi, GUARD_U_STEPS, endpoint=False)
+_GUARD_COS, _GUARD_SIN = np.cos(_GUARD_U), np.sin(_GUARD_U)
+
+
 def predict_min_range(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[float, int]:
-    """Smallest predicted range (m) over ``horizon_s`` from the onboard mean elements, and when."""
-    u = np.linspace(0.0, 2.0 * math.pi, GUARD_U_STEPS, endpoint=False)
-    best, best_t = math.inf, t_ns
-    for k in range(int(horizon_s // GUARD_NODE_S) + 1):
-        tk = t_ns + int(k * GUARD_NODE_S * NS_PER_S)
-        d = float(np.min(np.linalg.norm(relative_positions_m(nav.relative_at(tk), u), axis=0)))
-        if d < best:
-            best, best_t = d, tk
-    return best, best_t
+    """Smallest predicted range (m) over ``horizon_s`` from the onboard mean elements, and when
+    (the first node of the smallest).
+
+    :func:`relative_positions_m` at every node at once: the relative elements of each node
+    (``nav.relative_at``) as columns, the same element-wise operations in the same order, so the
+    same numbers as one node at a time (tests/flight/test_keeping.py)."""
+    times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
+    cols = []
+    for tk in times:
+        rel = nav.relative_at(tk)
+        ix, iy = i_vector(rel)
+        cols.append((rel.a_m, rel.da_m, rel.dex, rel.dey, rel.along_track_m, ix, iy))
+    a, da, dex, dey, along, ix, iy = (x[:, None] for x in np.array(cols).T)
+    c, s = _GUARD_COS, _GUARD_SIN
+    r = da - a * (dex * c + dey * s)
+    t = along + 2.0 * a * (dex * s - dey * c)
+    n = a * (ix * s - iy * c)
+    d = np.sqrt(r * r + t * t + n * n).min(axis=1)   # = np.linalg.norm(vstack((r, t, n)), axis=0) per node
+    k = int(np.argmin(d))
+    return float(d[k]), times[k]
 
 
 class KeepingGuidance(PhaseGuidance):
