@@ -163,11 +163,10 @@ def _truth(rows: list[dict]) -> Truth:
 
 def load(log_path: str) -> LogData:
     """Read a log once (the topics in :data:`TOPICS`, the metadata and the message count)."""
-    from tools.runtime.mcap_io import read_metadata, read_topic_payloads, summary_counts
+    from tools.runtime.mcap_io import read_log
 
-    meta = read_metadata(log_path)
+    meta, raw, counts = read_log(log_path, list(TOPICS))
     man = dict(meta.get("manifest", {}))
-    raw = read_topic_payloads(log_path, list(TOPICS))
     rows = {t: _json_list(p) for t, p in raw.items()}
     truth = {n: _truth(rows[topics.TRUTH[n]]) for n in ("target", "chaser")}
     phases = sorted(((d["t_ns"], d["from_phase"], d["to_phase"], d["reason"]) for d in rows[topics.PHASE]),
@@ -189,9 +188,7 @@ def load(log_path: str) -> LogData:
                               c.axis if c else "S", c.sign if c else 1, c.thrust_n if c else 0.0))
     burns.sort(key=lambda b: b.start_ns)
     refused = sum(1 for t in EVENT_TOPICS for d in rows[t] if str(d.get("event_id", "")).startswith("burn_refused"))
-    try:
-        counts = summary_counts(log_path)
-    except Exception:  # noqa: BLE001 - a log without footer: count what was read
+    if counts is None:  # a log without footer: count what was read
         counts = {t: len(p) for t, p in raw.items()}
     wall = next((float(rec["wall_s"]) for rec in meta.values() if "wall_s" in rec), None)
     first = min((int(tr.t_ns[0]) for tr in truth.values() if len(tr.t_ns)), default=0)

@@ -356,48 +356,75 @@ def read_topic_payloads(path: str, topics: list[str]) -> dict[str, list[bytes]]:
     chunk: ~7x slower for the few topics the analysis needs). A file without a summary or
     message indexes (writer killed) is read record by record instead.
     """
+    with open(path, "rb") as fh:
+        try:
+            s = make_reader(fh).get_summary()
+        except Exception:  # noqa: BLE001 - no footer: fall back to the streaming reader
+            s = None
+        return _topic_payloads(fh, s, path, topics)
+
+
+def read_log(path: str, topics: list[str]) -> tuple[dict, dict[str, list[bytes]], dict[str, int] | None]:
+    """(:func:`read_metadata`, :func:`read_topic_payloads`, :func:`summary_counts`) of a log with
+    one reader, so the summary section (some 20,000 records for the default run) is parsed once;
+    the counts are None when the file cannot be counted (no footer and a damaged record)."""
+    with open(path, "rb") as fh:
+        try:
+            r = make_reader(fh)
+            s = r.get_summary()
+        except Exception:  # noqa: BLE001 - no footer: the functions' own fallbacks
+            s = None
+        if s is None or s.statistics is None:
+            meta, raw = read_metadata(path), read_topic_payloads(path, topics)
+            try:
+                counts = summary_counts(path)
+            except Exception:  # noqa: BLE001 - a log without footer: the caller counts what was read
+                counts = None
+            return meta, raw, counts
+        meta = {rec.name: dict(rec.metadata) for rec in r.iter_metadata()}
+        counts = {s.channels[cid].topic: n for cid, n in s.statistics.channel_message_counts.items()}
+        return meta, _topic_payloads(fh, s, path, topics), counts
+
+
+def _topic_payloads(fh, s, path: str, topics: list[str]) -> dict[str, list[bytes]]:
+    """:func:`read_topic_payloads` on an open file with its summary ``s`` (None: no footer)."""
     import struct
 
     from mcap.data_stream import ReadDataStream
     from mcap.records import Chunk, MessageIndex
 
     out: dict[str, list[bytes]] = {t: [] for t in topics}
-    with open(path, "rb") as fh:
-        try:
-            s = make_reader(fh).get_summary()
-        except Exception:  # noqa: BLE001 - no footer: fall back to the streaming reader
-            s = None
-        if s is None or not s.chunk_indexes or any(not ci.message_index_offsets for ci in s.chunk_indexes):
-            for topic, data, _, _ in iter_raw(path, topics):
-                out[topic].append(data)
-            return out
-        want = {cid: ch.topic for cid, ch in s.channels.items() if ch.topic in out}
-        dz = None
-        for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
-            cids = [c for c in ci.message_index_offsets if c in want]
-            if not cids:
-                continue
-            fh.seek(ci.chunk_start_offset + 9)  # opcode (1) + record length (8)
-            chunk = Chunk.read(ReadDataStream(fh))
-            if chunk.compression == "zstd":
-                import zstandard
+    if s is None or not s.chunk_indexes or any(not ci.message_index_offsets for ci in s.chunk_indexes):
+        for topic, data, _, _ in iter_raw(path, topics):
+            out[topic].append(data)
+        return out
+    want = {cid: ch.topic for cid, ch in s.channels.items() if ch.topic in out}
+    dz = None
+    for ci in sorted(s.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        cids = [c for c in ci.message_index_offsets if c in want]
+        if not cids:
+            continue
+        fh.seek(ci.chunk_start_offset + 9)  # opcode (1) + record length (8)
+        chunk = Chunk.read(ReadDataStream(fh))
+        if chunk.compression == "zstd":
+            import zstandard
 
-                dz = dz or zstandard.ZstdDecompressor()
-                data = dz.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-            elif chunk.compression == "":
-                data = chunk.data
-            else:  # lz4 & co.: let the reader handle it
-                out = {t: [] for t in topics}
-                for topic, payload, _, _ in iter_raw(path, topics):
-                    out[topic].append(payload)
-                return out
-            entries = []
-            for c in cids:
-                fh.seek(ci.message_index_offsets[c] + 9)
-                entries += [(off, want[c]) for _, off in MessageIndex.read(ReadDataStream(fh)).records]
-            entries.sort()  # recorded order within the chunk
-            for off, topic in entries:
-                (length,) = struct.unpack_from("<Q", data, off + 1)
-                # message record: opcode, length, channel u16, sequence u32, log_time u64, publish_time u64, data
-                out[topic].append(data[off + 31:off + 9 + length])
+            dz = dz or zstandard.ZstdDecompressor()
+            data = dz.decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        elif chunk.compression == "":
+            data = chunk.data
+        else:  # lz4 & co.: let the reader handle it
+            out = {t: [] for t in topics}
+            for topic, payload, _, _ in iter_raw(path, topics):
+                out[topic].append(payload)
+            return out
+        entries = []
+        for c in cids:
+            fh.seek(ci.message_index_offsets[c] + 9)
+            entries += [(off, want[c]) for _, off in MessageIndex.read(ReadDataStream(fh)).records]
+        entries.sort()  # recorded order within the chunk
+        for off, topic in entries:
+            (length,) = struct.unpack_from("<Q", data, off + 1)
+            # message record: opcode, length, channel u16, sequence u32, log_time u64, publish_time u64, data
+            out[topic].append(data[off + 31:off + 9 + length])
     return out
