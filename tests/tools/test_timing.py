@@ -66,3 +66,19 @@ def test_an_in_process_run_reports_its_cpu_split_and_the_split_fits_in_the_proce
     # every message is encoded once and written once: the recorder saw what was published
     assert cats["recorder"]["calls"] - 1 == rep["facts"]["messages"]  # + Recorder.close
     assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0
+
+
+def test_a_stage_counts_the_cpu_of_its_forked_workers_apart_from_its_own():
+    import multiprocessing as mp
+
+    def work():
+        _burn(0.03)
+        with mp.get_context("fork").Pool(1) as pool:
+            pool.apply(_burn, (0.15,))  # CPU in a worker: invisible to the thread clock and to os.times().user
+
+    timing.stage_timed("t-stage", work)()
+    st = timing.report()["stages"]["t-stage"]
+    assert st["calls"] == 1
+    assert 0.15 - 0.02 <= st["children_cpu_s"] < 0.15 + 0.15   # os.times() counts in 10 ms clock ticks
+    assert 0.03 <= st["cpu_s"] < 0.15   # the parent's own part, without the worker's
+    assert st["wall_s"] >= 0.15
