@@ -19,7 +19,11 @@ onboard mean elements, one firing at a time) is one object per firing phase in
   and Delta a trims, collision-risk guard).
 
 All rules (one axis, <= 15 min, one orbit of charging, battery) are checked by
-:class:`flight.scheduler.FiringScheduler` before a command leaves. Time is only the
+:class:`flight.scheduler.FiringScheduler` before a command leaves. Every firing is judged by
+:class:`flight.thruster_health.ThrusterHealth` (the thruster's delta-v report, then the
+change of the uplinked mean elements): a firing is booked as what it delivered, and a
+thruster with several ineffective firings in a row is suspect (no firing but a probe after
+a back-off) until a probe works. Time is only the
 ``t_ns`` passed in; the component wakes at planning times, burn starts/stops and a slow
 telemetry cadence (``next_wakeup_ns``).
 """
@@ -41,10 +45,11 @@ from flight.guidance.keeping import KeepingGuidance
 from flight.guidance.raan import RaanGuidance
 from flight.guidance.setup import EllipseSetupGuidance
 from flight.onboard_state import OnboardState
-from flight.orbit import TWO_PI, mean_motion
+from flight.orbit import TWO_PI, apply_burn, mean_motion, propagate
 from flight.phases import Phase, PhaseMachine
 from flight.scheduler import BurnRequest, FiringScheduler
 from flight.targets import Desired, Relative
+from flight.thruster_health import NO_EFFECT_FRACTION, SHORT_FRACTION, BookedFiring, ThrusterHealth
 from interfaces.astro.constants import G0_M_S2
 from interfaces.messages import (BurnPlanMsg, EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg,
                                  PhaseChangeMsg, TelecommandResponseMsg, ThrustCommandMsg, ThrusterEventMsg,
@@ -130,6 +135,7 @@ class FlightController:
         self.next_tm_ns = t_ns
         self.retry_ns: int | None = None
         self.tm_now = False
+        self.health = ThrusterHealth()
 
     def on_message(self, msg) -> None:
         if isinstance(msg, GnssFixMsg):
@@ -173,6 +179,9 @@ class FlightController:
                     earliest = max(earliest, hint)
                 if self.retry_ns is not None:
                     earliest = max(earliest, self.retry_ns)
+                if self.health.suspect:
+                    probe = self.health.wake_ns()
+                    earliest = None if probe is None else max(earliest, probe)
                 cands.append(earliest)
             except ValueError:
                 pass
@@ -198,6 +207,11 @@ class FlightController:
                 ok, reason = False, f"bad_elements: {exc}"
                 self.outbox.append(EventMsg(now, "flight", "warning", "tc_rejected_bad_elements",
                                             f"uplink frame seq {msg.frame_seq}: elements refused ({exc})"))
+            else:
+                inn = self.nav.innovation
+                if inn is not None:     # a clean chaser estimate: judge the firings before it
+                    self.health.on_innovation(now, inn.epoch_ns, inn.d_rel, inn.a_m, inn.i_rad, inn.sigma_rel)
+                    self._health_events(self.outbox)
         if not ok:
             self.n_tc_rejected += 1
         self.outbox.append(TelecommandResponseMsg(now, msg.frame_seq, ok, "ok" if ok else reason,
@@ -221,23 +235,63 @@ class FlightController:
             self.outbox.append(EventMsg(msg.t_ns, "flight", "warning", "thruster_refused",
                                         f"burn {msg.burn_id} refused by the thruster: {msg.reason}"))
             self.retry_ns = msg.t_ns + THRUSTER_REFUSAL_RETRY_S * NS_PER_S
+            self.health.on_refused(msg.burn_id)
 
     def _burn_executed(self, req: BurnRequest, start_ns: int, stop_ns: int, dv_m_s: float) -> None:
+        """Book a finished firing as what the thruster reports it delivered.
+
+        The planned delta-v is ``F / m * T_commanded``; a report below ``NO_EFFECT_FRACTION``
+        of it books nothing (no burn in the onboard state, nothing added to ``dv_used``:
+        event ``burn_no_effect``), one below ``SHORT_FRACTION`` books the short arc with the
+        reported acceleration (event ``burn_short``). Either way the firing counts for the
+        charging rule (the scheduler's ``firing_done``: the valve and heater were on, and the
+        battery model already drew the firing's power) and the guidance re-plans from the
+        onboard state, which holds only what was delivered. The firing then waits for the
+        orbit's verdict (:class:`flight.thruster_health.ThrusterHealth`).
+        """
         dur = (stop_ns - start_ns) * 1e-9
-        accel = dv_m_s / dur if dur > 0 and dv_m_s > 0 else self.thrust_n / self.mass_kg
-        self.nav.add_burn(start_ns, stop_ns, req.axis, req.sign * accel)
+        bid = next((b for b, r in self.commanded.items() if r is req), self.burn_id)
+        planned = self._accel() * req.duration_s
+        ratio = dv_m_s / planned if planned > 0 else 1.0
+        accel = dv_m_s / dur if dur > 0 else 0.0
         self.sched.firing_done(stop_ns)
-        self.dv_used_m_s += dv_m_s if dv_m_s > 0 else accel * dur
-        ph = self.machine.phase.value
-        self.dv_by_phase[ph] = self.dv_by_phase.get(ph, 0.0) + (dv_m_s if dv_m_s > 0 else accel * dur)
-        self.n_burns += 1
+        sgn = '+' if req.sign > 0 else '-'
+        booked = None
+        if ratio < NO_EFFECT_FRACTION or accel <= 0.0:
+            self.outbox.append(EventMsg(stop_ns, "flight", "warning", "burn_no_effect",
+                                        f"burn {bid} {req.block} {sgn}{req.axis} {dur:.0f} s: thruster reports dv "
+                                        f"{dv_m_s:.4f} m/s of {planned:.4f} planned; booked as no firing, "
+                                        f"guidance re-plans"))
+        else:
+            if self.nav.chaser is not None:
+                s0 = self.nav.chaser_at(start_ns)
+                booked = BookedFiring(bid, start_ns, stop_ns, apply_burn(s0, start_ns, stop_ns, req.sign * accel,
+                                                                         req.axis), propagate(s0, stop_ns))
+            self.nav.add_burn(start_ns, stop_ns, req.axis, req.sign * accel)
+            self.dv_used_m_s += dv_m_s
+            ph = self.machine.phase.value
+            self.dv_by_phase[ph] = self.dv_by_phase.get(ph, 0.0) + dv_m_s
+            self.n_burns += 1
+            if ratio < SHORT_FRACTION:
+                self.outbox.append(EventMsg(stop_ns, "flight", "warning", "burn_short",
+                                            f"burn {bid} {req.block}: thruster reports dv {dv_m_s:.4f} m/s, "
+                                            f"{ratio:.0%} of the {planned:.4f} planned; booked as delivered"))
+            self.outbox.append(EventMsg(stop_ns, "flight", "info", "burn_executed",
+                                        f"{req.block} {sgn}{req.axis} {dur:.0f} s, "
+                                        f"dv {dv_m_s:.4f} m/s (total {self.dv_used_m_s:.3f} m/s)"))
+        self.health.on_report(stop_ns, bid, ratio, booked)
+        self._health_events(self.outbox)
         self.tm_now = True
-        self.outbox.append(EventMsg(stop_ns, "flight", "info", "burn_executed",
-                                    f"{req.block} {'+' if req.sign > 0 else '-'}{req.axis} {dur:.0f} s, "
-                                    f"dv {dv_m_s:.4f} m/s (total {self.dv_used_m_s:.3f} m/s)"))
-        for bid, r in list(self.commanded.items()):
+        for b, r in list(self.commanded.items()):
             if r is req:
-                del self.commanded[bid]
+                del self.commanded[b]
+
+    def _health_events(self, out: list) -> None:
+        """Send the health monitor's events (telemetry at once when the thruster's state changes)."""
+        evs = self.health.drain_events()
+        if any(e.event_id in ("thruster_suspect", "thruster_recovered") for e in evs):
+            self.tm_now = True
+        out.extend(evs)
 
     def _check_overdue(self, t_ns: int, out: list) -> None:
         """A commanded firing whose 'stopped' never came: assume it flew as commanded."""
@@ -349,6 +403,8 @@ class FlightController:
             return
         if self.retry_ns is not None and t_ns < self.retry_ns:
             return
+        if not self.health.may_plan(t_ns):
+            return      # thruster suspect: no firing before the probe time
         g = self.guidance
         it = self._intent(t_ns, out)
         if it is None:
@@ -376,6 +432,8 @@ class FlightController:
         self.sched.commit(req)
         self.battery.add_firing(req.start_ns, req.stop_ns)
         self.commanded[self.burn_id] = req
+        self.health.on_commanded(self.burn_id, t_ns)
+        self._health_events(out)
         dv = self._accel() * req.duration_s
         out.append(ThrustCommandMsg(t_ns, self.burn_id, req.start_ns, req.stop_ns, req.axis, req.sign,
                                     self.thrust_n, req.block))
@@ -406,4 +464,6 @@ class FlightController:
                                   self.propellant_kg, *vals, have, age, **errs,
                                   along_track_m=y, n_tc_rejected=self.n_tc_rejected, n_burns=self.n_burns,
                                   n_burns_refused=self.sched.refusals,
-                                  firing_inhibited=bool(have and self.nav.stale(t_ns)) or not have)
+                                  firing_inhibited=bool(have and self.nav.stale(t_ns)) or not have,
+                                  thruster_suspect=self.health.suspect,
+                                  n_burns_ineffective=self.health.n_ineffective)

@@ -35,6 +35,22 @@ class ExecutedBurn:
 
 
 @dataclass(frozen=True, slots=True)
+class Innovation:
+    """A clean uplinked chaser estimate against the onboard prediction (thruster health).
+
+    ``d_rel``: measured minus predicted relative elements ``(da, dex, dey, di, dOmega, du)``
+    (SI, rad) at the estimate's epoch ``epoch_ns``; ``sigma_rel`` their 1-sigma (chaser and
+    target uplinked sigmas combined); ``a_m``, ``i_rad`` the target's, for scaling to metres.
+    """
+
+    epoch_ns: int
+    d_rel: tuple
+    sigma_rel: tuple
+    a_m: float
+    i_rad: float
+
+
+@dataclass(frozen=True, slots=True)
 class Fix:
     t_ns: int
     u_rad: float
@@ -98,6 +114,8 @@ class OnboardState:
         self.burns: list[ExecutedBurn] = []
         self.fix: Fix | None = None
         self.n_uplinks = 0
+        #: the last uplink's innovation when its chaser estimate was used (None otherwise)
+        self.innovation: Innovation | None = None
 
     # ------------------------------------------------------------------ inputs
     def set_uplink(self, payload: dict) -> None:
@@ -122,6 +140,7 @@ class OnboardState:
         arc0 = c.t_ns - int(arc_s * 1e9)
         tc = propagate(t, c.t_ns)
         self.n_uplinks += 1
+        self.innovation = None
         if self.chaser is None or self.target is None:
             self.target, self.sigma_target = t, st
             self.chaser, self.sigma_chaser = c, sc
@@ -137,6 +156,9 @@ class OnboardState:
             self.clean_since_burn = 0
         else:
             meas = _diff(c, tc)
+            self.innovation = Innovation(c.t_ns, tuple(wrap_pi_one(q - p) if j in (4, 5) else q - p
+                                                       for j, (p, q) in enumerate(zip(pred, meas))),
+                                         tuple(math.hypot(x, y) for x, y in zip(sc, st)), tc.a_m, tc.i_rad)
             m = 0 if burned else self.clean_since_burn
             k = max(1.0 / (m + 1), self.k_min)
             rel = tuple(p + k * (wrap_pi_one(q - p) if j in (4, 5) else q - p) for j, (p, q) in enumerate(zip(pred, meas)))

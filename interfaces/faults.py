@@ -11,6 +11,7 @@ with a ``kind``; times in days from the scenario epoch::
 
     faults:
       - {kind: misfire, burns: [3], probability: 0.0}         # accepted, never executed
+      - {kind: misfire, probability: 0.1, reports: commanded}  # ... and reported as flown
       - {kind: cut_short, burns: [5], fraction: 0.5}           # stops after half the commanded time
       - {kind: stuck_off, start_days: 10.0, end_days: 12.0}    # no thrust in the window
       - {kind: degraded, start_days: 5.0, level_fraction: 0.7} # 70 % of the commanded thrust from then on
@@ -71,12 +72,19 @@ class FaultSpecError(ValueError):
 
 
 # ---------------------------------------------------------------------------------- faults
+#: What the thruster reports of a firing a fault emptied (``reports:`` of misfire, stuck_off and
+#: thruster_loss): ``actual`` the delta-v it delivered (zero: the thruster controller sees the
+#: fault), ``commanded`` the commanded one (it believes it fired: only the orbit tells).
+REPORTS = ("actual", "commanded")
+
+
 @dataclasses.dataclass(frozen=True)
 class Misfire:
     """Firings accepted by the thruster but never executed (zero thrust; events as usual)."""
 
     burns: tuple[int, ...] = ()
     probability: float = 0.0
+    reports: str = "actual"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,6 +102,7 @@ class StuckOff:
 
     start_days: float
     end_days: float
+    reports: str = "actual"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,6 +118,7 @@ class ThrusterLoss:
     """The thruster produces nothing from ``start_days`` on (a firing in progress stops there)."""
 
     start_days: float
+    reports: str = "actual"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,11 +194,11 @@ class UplinkErrors:
 _P = ("number", 0.0, 1.0)
 _DAYS = ("number", 0.0, 3650.0)
 FAULT_KINDS: dict[str, tuple[type, dict]] = {
-    "misfire": (Misfire, {"burns": ("burns",), "probability": _P}),
+    "misfire": (Misfire, {"burns": ("burns",), "probability": _P, "reports": ("reports",)}),
     "cut_short": (CutShort, {"fraction": ("number", 0.0, 1.0, True), "burns": ("burns",), "probability": _P}),
-    "stuck_off": (StuckOff, {"start_days": _DAYS + (True,), "end_days": _DAYS + (True,)}),
+    "stuck_off": (StuckOff, {"start_days": _DAYS + (True,), "end_days": _DAYS + (True,), "reports": ("reports",)}),
     "degraded": (Degraded, {"start_days": _DAYS + (True,), "level_fraction": ("number", 0.0, 1.0, True)}),
-    "thruster_loss": (ThrusterLoss, {"start_days": _DAYS + (True,)}),
+    "thruster_loss": (ThrusterLoss, {"start_days": _DAYS + (True,), "reports": ("reports",)}),
     "drag_area": (DragArea, {"spacecraft": ("sc", True), "drag_area_m2": ("number", 0.0, 10.0, True)}),
     "solar_activity": (SolarActivity, {"f107_sfu": ("number", 0.0, 400.0, True),
                                        "f107a_sfu": ("number", 0.0, 400.0, True), "ap": ("number", 0.0, 400.0)}),
@@ -280,6 +290,10 @@ def validate_faults(raw: Any, key: str = "faults") -> FaultPlan:
                                                     for b in v)):
                     _fail(dotted, f"must be a list of integers >= 0, got {v!r}")
                 args[name] = tuple(v)
+            elif spec[0] == "reports":
+                if v not in REPORTS:
+                    _fail(dotted, f"must be one of {', '.join(REPORTS)}, got {v!r}")
+                args[name] = v
             elif spec[0] in ("sc", "who"):
                 choices = SPACECRAFT if spec[0] == "sc" else WHO
                 if v not in choices:

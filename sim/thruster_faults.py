@@ -4,7 +4,10 @@ A pure function of the command, the run plan and the run seed: level bias and pe
 noise, Isp error, pointing error (per run and per firing), misfire, cut short, stuck off,
 degraded level, permanent loss (``interfaces.faults``). The flight software never sees
 these numbers; it sees the thruster's events (started/stopped with the delta-v the truth
-integration produced) and its own navigation.
+integration produced) and its own navigation. A misfire, stuck-off or lost thruster with
+``reports: commanded`` tells the flight software it fired as commanded
+(:attr:`Execution.report_commanded`: the 'stopped' event carries ``F / m T``, the commanded
+delta-v): a valve or heater fault its controller cannot see, so only the orbit tells.
 
 Pointing: the commanded direction is ``sign e_axis`` of the chaser's RSW frame; the error
 is a small rotation with components (x1, x2) (rad) along the two other RSW axes in cyclic
@@ -31,6 +34,7 @@ class Execution:
     stop_ns: int
     direction_rsw: tuple[float, float, float] | None
     notes: tuple[str, ...]       # the faults that acted on it (one event each)
+    report_commanded: bool = False   # the thruster reports the commanded delta-v, not the real one
 
 
 class ThrusterTruth:
@@ -55,8 +59,8 @@ class ThrusterTruth:
         self.misfires = fp.of(F.Misfire)
         self.cuts = fp.of(F.CutShort)
         self.degraded = fp.of(F.Degraded)
-        self.off = ([F.window_ns(epoch_ns, f.start_days, f.end_days) for f in fp.of(F.StuckOff)]
-                    + [(F.window_ns(epoch_ns, f.start_days, 0.0)[0], 2**62) for f in fp.of(F.ThrusterLoss)])
+        self.off = ([(*F.window_ns(epoch_ns, f.start_days, f.end_days), f.reports) for f in fp.of(F.StuckOff)]
+                    + [(F.window_ns(epoch_ns, f.start_days, 0.0)[0], 2**62, f.reports) for f in fp.of(F.ThrusterLoss)])
         self.active = bool(fp.of(*F.THRUSTER_FAULTS)) or any(
             v != 0.0 for v in (self.bias, th["thruster.isp_bias_fraction"], b, self.sigma_level, self.sigma_point))
 
@@ -73,6 +77,7 @@ class ThrusterTruth:
                 level *= f.level_fraction
                 notes.append(f"degraded: level {f.level_fraction:.2f} of the commanded thrust")
         stop = cmd.stop_ns
+        commanded = False
         for f in self.cuts:
             if k in f.burns or (f.probability and float(F.counter_uniform(seed, F.STREAM_CUT, k)) < f.probability):
                 stop = cmd.start_ns + max(1, round((cmd.stop_ns - cmd.start_ns) * f.fraction))
@@ -81,11 +86,13 @@ class ThrusterTruth:
         for f in self.misfires:
             if k in f.burns or (f.probability and float(F.counter_uniform(seed, F.STREAM_MISFIRE, k)) < f.probability):
                 level = 0.0
-                notes.append("misfire: accepted, not executed")
-        for a, b in self.off:
+                commanded = commanded or f.reports == "commanded"
+                notes.append("misfire: accepted, not executed" + _told(f.reports))
+        for a, b, reports in self.off:
             if a <= cmd.start_ns < b:
                 level = 0.0
-                notes.append("thruster off (stuck off or lost): no thrust")
+                commanded = commanded or reports == "commanded"
+                notes.append("thruster off (stuck off or lost): no thrust" + _told(reports))
             elif cmd.start_ns < a < stop:
                 stop = a
                 notes.append(f"thruster off (stuck off or lost) {(a - cmd.start_ns) / 1e9:.0f} s into the firing")
@@ -104,4 +111,8 @@ class ThrusterTruth:
             d[(ax + 2) % 3] += math.sin(ang) * x2 / ang
             n = math.sqrt(sum(c * c for c in d))
             direction = (d[0] / n, d[1] / n, d[2] / n)
-        return Execution(level, self.isp_true_s, stop, direction, tuple(notes))
+        return Execution(level, self.isp_true_s, stop, direction, tuple(notes), commanded)
+
+
+def _told(reports: str) -> str:
+    return "; reports the commanded delta-v" if reports == "commanded" else ""

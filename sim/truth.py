@@ -46,6 +46,7 @@ class _Burn:
     dv_m_s: float = 0.0
     isp_s: float | None = None    # truth Isp (None: nominal)
     direction_rsw: tuple | None = None  # truth thrust direction (None: exactly along the axis)
+    reported_dv_m_s: float | None = None  # delta-v the thruster reports (None: the real one)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,7 +177,9 @@ class TruthSimulator:
         ex = self.thruster.execute(cmd)
         true_cmd = cmd if ex.notes == () and ex.thrust_n == cmd.thrust_n else dataclasses.replace(
             cmd, thrust_n=ex.thrust_n, stop_ns=ex.stop_ns)
-        self.burns.append(_Burn(true_cmd, isp_s=ex.isp_s, direction_rsw=ex.direction_rsw))
+        reported = (cmd.thrust_n * (cmd.stop_ns - cmd.start_ns) / NS_PER_S / float(self.y["chaser"][6])
+                    if ex.report_commanded else None)     # F / m T: what a thruster that believes it fired says
+        self.burns.append(_Burn(true_cmd, isp_s=ex.isp_s, direction_rsw=ex.direction_rsw, reported_dv_m_s=reported))
         self.burns.sort(key=lambda b: b.cmd.start_ns)
         t = max(cmd.t_ns, self.now_ns)
         self._events.append(ThrusterEventMsg(t, cmd.burn_id, "accepted", "", 0.0,
@@ -252,7 +255,8 @@ class TruthSimulator:
                                         float(self.y["chaser"][6])))
         out += self._batch_messages(times, samples)
         if burn is not None and burn.cmd.stop_ns == t1:
-            out.append(ThrusterEventMsg(t1, burn.cmd.burn_id, "stopped", "", burn.dv_m_s, self._propellant_kg(),
+            dv = burn.dv_m_s if burn.reported_dv_m_s is None else burn.reported_dv_m_s
+            out.append(ThrusterEventMsg(t1, burn.cmd.burn_id, "stopped", "", dv, self._propellant_kg(),
                                         float(self.y["chaser"][6])))
             self.burns.remove(burn)
         # a burn that starts exactly at t1 starts in the next segment; one that started at t0 is marked there

@@ -16,6 +16,10 @@ from flight.blocks import raan_cor
 from flight.blocks.common import BurnIntent, along_track_step
 from flight.targets import Relative
 
+#: A coasting transfer with ``top_up`` resumes its series when Delta a is short of the hold
+#: level by more than this many times the series tolerance (hysteresis: no chatter at the edge).
+TOP_UP_FACTOR = 2.0
+
 
 def da_goal_m(rel: Relative, da_hold_m: float, y_goal_m: float, horizon_s: float, slope_1_s: float,
               y_tol_m: float, max_offset_m: float) -> float:
@@ -47,15 +51,23 @@ class AlongTrackTransfer:
     errors of the hold level are absorbed by the coast time. Each firing is placed in the
     orbit where it also helps the e-vector. ``min_first_da_m`` forces a first firing of at
     least that much Delta a (e_cor pairs: its half of the e-vector change).
+
+    With ``top_up`` the series is closed loop during the coast too: if the onboard Delta a
+    (which an uplink corrects when a firing delivered less than booked) is short of the
+    hold level by more than :data:`TOP_UP_FACTOR` times the series tolerance before the
+    reversed series, the series resumes (``n_top_ups`` counts the firings); the coast time
+    absorbs the delay, as it absorbs any error of the hold level.
     """
 
     def __init__(self, block: str, y_goal_m: float, horizon_s: float, max_offset_m: float,
-                 min_first_da_m: float = 0.0, start_ns: int | None = None) -> None:
+                 min_first_da_m: float = 0.0, start_ns: int | None = None, top_up: bool = False) -> None:
         self.block = block
         self.y_goal_m = y_goal_m
         self.horizon_s = horizon_s
         self.max_offset_m = max_offset_m
         self.min_first_da_m = min_first_da_m
+        self.top_up = top_up
+        self.n_top_ups = 0
         self.state = TransferState.START
         self.hold_da_m = 0.0
         self.raise_ns: int | None = None
@@ -79,8 +91,19 @@ class AlongTrackTransfer:
                 self.hold_da_m = rel.da_m + sgn * self.min_first_da_m
             self.state = TransferState.SERIES
             self.end_plan_ns = now_ns + int(self.horizon_s * 1e9)
+        tol = max(2.0 * accel_m_s2 * min_s_final / n_rad_s, 0.1 * abs(self.hold_da_m - da_final_m))
+        if self.state is TransferState.HOLD and self.top_up:
+            # short of the hold level (not beyond it): the series tops it up
+            short = abs(self.hold_da_m - da_final_m) - abs(rel.da_m - da_final_m)
+            if short > TOP_UP_FACTOR * tol and (self.raise_ns is None or now_ns < self.raise_ns - period_ns):
+                it = along_track_step(self.block, self.hold_da_m, rel.da_m, e_need, accel_m_s2, n_rad_s, max_s, min_s,
+                                      note=f"top-up: Delta a {rel.da_m:+.0f} m, short of the hold "
+                                           f"{self.hold_da_m:+.0f} m")
+                if it is not None:
+                    self.n_top_ups += 1
+                    self.state = TransferState.SERIES
+                    return it, None
         if self.state is TransferState.SERIES:
-            tol = max(2.0 * accel_m_s2 * min_s_final / n_rad_s, 0.1 * abs(self.hold_da_m - da_final_m))
             if abs(self.hold_da_m - rel.da_m) > tol:
                 it = along_track_step(self.block, self.hold_da_m, rel.da_m, e_need, accel_m_s2, n_rad_s, max_s, min_s,
                                       note=f"series to hold Delta a {self.hold_da_m:+.0f} m")

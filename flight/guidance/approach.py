@@ -39,7 +39,8 @@ class ApproachGuidance(PhaseGuidance):
             if abs(rel.along_track_m) >= ctx.approach_distance_m:
                 y_goal = math.copysign(min(cfg.approach_reserve_m, APPROACH_GOAL_FRACTION * ctx.approach_distance_m),
                                        rel.along_track_m)
-                self.transfer = u_cor.AlongTrackTransfer("u_cor", y_goal, cfg.approach_s, cfg.max_hold_offset_m)
+                self.transfer = u_cor.AlongTrackTransfer("u_cor", y_goal, cfg.approach_s, cfg.max_hold_offset_m,
+                                                         top_up=True)
             else:   # inside the distance: only Delta a to its drift-free value
                 return along_track_step("u_cor", ctx.da_star(rel), rel.da_m, e_need, sz.accel_m_s2, sz.n_rad_s,
                                         sz.max_s, sz.min_da_s)

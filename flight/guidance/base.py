@@ -28,6 +28,7 @@ from flight.onboard_state import OnboardState
 from flight.orbit import mean_motion, secular_rates
 from flight.phases import Phase
 from flight.targets import Desired, Relative, delta_a_target, drift_slope
+from interfaces.messages import EventMsg
 
 
 class DoneCheck(enum.Enum):
@@ -125,7 +126,12 @@ class PhaseGuidance:
 
     def _transfer_step(self, tr: AlongTrackTransfer, rel: Relative, t_ns: int, e_need: tuple[float, float],
                        sz: Sizing) -> BurnIntent | None:
+        tops = tr.n_top_ups
         it, hint = tr.step(rel, t_ns, self.ctx.da_star(rel), e_need, sz.accel_m_s2, sz.n_rad_s, sz.max_s,
                            sz.min_s, sz.min_da_s, self.ctx.charging_orbits, self.ctx.slope(rel))
         self.wake_hint_ns = hint
+        if tr.n_top_ups > tops and it is not None:
+            self.events.append(EventMsg(t_ns, "flight", "warning", "transfer_top_up",
+                                        f"{tr.block}: {it.note} (a firing delivered less than booked): "
+                                        f"the series resumes"))
         return it

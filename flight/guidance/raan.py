@@ -7,6 +7,9 @@ end of commissioning (:meth:`RaanGuidance.plan`): the hold level is the shallowe
 reaches the reserve ``approach_reserve_km`` in ``raan_phase_days`` or, with double duty, the
 deeper one whose firings also build the whole e-vector change (:func:`raan_cor.plan_hold`).
 The phase ends when the transfer has no firing left (checked right after planning).
+The series is closed loop on the onboard Delta a until the reversed series, coast included
+(``top_up``): a firing that delivered less than booked (a misfire the thruster did not see,
+found when an uplink corrects Delta a) is made up by more firings of the series.
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ class RaanGuidance(PhaseGuidance):
         else:
             hold = raan_cor.hold_level_m(rel, y_goal, dur_max, ctx.slope(rel), cfg.max_hold_offset_m)
             dur = dur_max
-        transfer = u_cor.AlongTrackTransfer("raan_cor", y_goal, dur, cfg.max_hold_offset_m, start_ns=t_ns)
+        transfer = u_cor.AlongTrackTransfer("raan_cor", y_goal, dur, cfg.max_hold_offset_m, start_ns=t_ns, top_up=True)
         if (abs(rel.along_track_m) < ctx.approach_distance_m
                 and abs(math.sin(rel.i_rad) * rel.draan_rad) < cfg.i_tol_rad):
             transfer.state = u_cor.TransferState.DONE     # nothing to correct: straight to the approach

@@ -15,7 +15,7 @@ class TelecommandResponseMsg:
     frame_sha256: str = field("SHA-256 of the frame bytes, hex (binds the verdict to the frame)")
 
 
-@message("epg/flight/telemetry", version=2)
+@message("epg/flight/telemetry", version=3)
 class FlightTelemetryMsg:
     """Housekeeping and guidance telemetry of the chaser."""
 
@@ -41,6 +41,8 @@ class FlightTelemetryMsg:
     da_err_m: float = field("Delta a minus its goal (desired + drift-free offset) (m)", default=0.0)
     i_vec_err_rad: float = field("|desired - current relative i-vector (Delta i, sin i dRAAN)| (rad)", default=0.0)
     e_vec_err_m: float = field("a |desired - current relative e-vector| (aimed at the setup end): radial amplitude error (m)", default=0.0)
+    thruster_suspect: bool = field("thruster suspect after ineffective firings: no firing but probes", default=False)
+    n_burns_ineffective: int = field("firings judged ineffective so far (thruster report or orbit)", default=0)
 
 
 @message("epg/flight/phase", version=1)

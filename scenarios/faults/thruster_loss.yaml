@@ -6,4 +6,4 @@
 # firings that produce nothing (358 in all, 3.36 m/s before the loss), every rule kept.
 # Run: epg run ep_gemini --faults thruster_loss
 faults:
-  - {kind: thruster_loss, start_days: 40.0}
+  - {kind: thruster_loss, start_days: 40.0, reports: commanded}

@@ -130,3 +130,79 @@ def test_second_firing_waits_one_full_orbit_after_the_first(setup):
     assert second
     period_s = 2 * math.pi * math.sqrt(A ** 3 / 3.986004415e14)
     assert (second[0].start_ns - first.stop_ns) / S >= period_s
+
+
+def _stop(fc, cmd, dv_m_s):
+    """The thruster's started/stopped events of a command, the stop reporting ``dv_m_s``."""
+    from interfaces.messages import ThrusterEventMsg
+
+    fc.on_message(ThrusterEventMsg(cmd.start_ns, cmd.burn_id, "started", "", 0.0, 0.27, 4.0))
+    fc.on_message(ThrusterEventMsg(cmd.stop_ns, cmd.burn_id, "stopped", "", dv_m_s, 0.27, 4.0))
+
+
+def _next_command(fc, t):
+    for _ in range(30):
+        fc.on_message(fix(t - 60 * S, u=0.0))
+        cmd = of(fc.update(t), ThrustCommandMsg)
+        if cmd:
+            return cmd[0]
+        t = fc.next_wakeup_ns()
+    raise AssertionError("no second command")
+
+
+def test_a_misfire_is_booked_as_nothing_raises_an_event_and_still_counts_as_a_firing(setup):
+    """Zero delta-v reported: no burn in the onboard state, no delta-v used, an event; the
+    series plans the same firing again (Delta a did not move), one charging orbit later."""
+    fc, ep = setup
+    t = _raan_ready(fc, ep)
+    first = of(fc.update(t), ThrustCommandMsg)[0]
+    da_before = fc.nav.relative_at(first.stop_ns).da_m
+    _stop(fc, first, 0.0)
+    outs = fc.update(first.stop_ns + 60 * S)
+    ev = [e for e in of(outs, EventMsg) if e.event_id == "burn_no_effect"]
+    assert len(ev) == 1 and ev[0].severity == "warning"
+    assert fc.nav.burns == [] and fc.dv_used_m_s == 0.0 and fc.n_burns == 0
+    assert fc.nav.relative_at(first.stop_ns).da_m == da_before
+    tm = of(outs, FlightTelemetryMsg)[-1]
+    assert tm.n_burns == 0 and tm.n_burns_ineffective == 1 and not tm.thruster_suspect
+    second = _next_command(fc, first.stop_ns + 60 * S)
+    period_s = 2 * math.pi * math.sqrt(A ** 3 / 3.986004415e14)
+    assert (second.start_ns - first.stop_ns) / S >= period_s                # the charging rule counts it
+    assert (second.axis, second.sign, second.block) == (first.axis, first.sign, first.block)
+    assert second.stop_ns - second.start_ns == first.stop_ns - first.start_ns
+
+
+def _uplink_after(fc, ep, t_epoch, seq, chaser_rel):
+    """An uplink at ``t_epoch`` (arc clear of any firing) whose chaser is the target plus ``chaser_rel``
+    = (da, dex, dey, di, draan, du)."""
+    tgt = elements(ep, t_epoch)
+    ch = dict(tgt)
+    for k, d in zip(("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad"), chaser_rel):
+        ch[k] = tgt[k] + d
+    pl = {"schema": PAYLOAD_SCHEMA, "target": tgt, "chaser": ch}
+    t = t_epoch + 60 * S
+    fc.on_message(UplinkFrameMsg(t, seq, pack_frame(KEY, "k1", seq, t, encode_payload(pl)).hex()))
+    return of(fc.update(t), EventMsg)
+
+
+@pytest.mark.parametrize("flew", [True, False])
+def test_the_orbit_judges_a_firing_the_thruster_reported_as_flown(setup, flew):
+    """The thruster reports the full delta-v; the next clean uplink either shows the booked change
+    (the onboard prediction: eta = 1) or none at all (the elements before the firing: eta = 0)."""
+    fc, ep = setup
+    t = _raan_ready(fc, ep)
+    first = of(fc.update(t), ThrustCommandMsg)[0]
+    before = fc.nav.relative_at(first.start_ns)
+    _stop(fc, first, 0.0015 * (first.stop_ns - first.start_ns) / S)
+    fc.update(first.stop_ns + 60 * S)
+    assert len(fc.nav.burns) == 1 and fc.n_burns == 1
+    t_epoch = first.stop_ns + 4 * 3600 * S                 # the fit arc (170 fixes) starts after the stop
+    rel = fc.nav.relative_at(t_epoch) if flew else before
+    d = (rel.da_m, rel.dex, rel.dey, rel.di_rad, rel.draan_rad, rel.du_rad)
+    evs = _uplink_after(fc, ep, t_epoch, 2, d)
+    ids = [e.event_id for e in evs]
+    if flew:
+        assert "burn_checked" in ids and "burn_ineffective" not in ids
+    else:
+        (bad,) = [e for e in evs if e.event_id == "burn_ineffective"]
+        assert "orbit" in bad.text and fc.health.n_ineffective == 1

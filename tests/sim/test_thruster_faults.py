@@ -113,6 +113,21 @@ def test_truth_misfire_uses_no_propellant_and_gives_no_delta_v():
     assert any(isinstance(m, EventMsg) and m.event_id == "fault_planned" and m.t_ns == e for m in msgs)
 
 
+def test_a_thruster_that_believes_it_fired_reports_the_commanded_delta_v():
+    """reports: commanded: no thrust, no propellant used, but the 'stopped' event says F t / m."""
+    sc = _scenario("faults: [{kind: thruster_loss, start_days: 0.0, reports: commanded}]")
+    e = sc.epoch_ns
+    stop = _stopped(_fly(sc, _cmd(1, e + HOUR, dur_s=600, t_ns=e), e + 2 * HOUR))
+    assert stop.mass_kg == 4.0
+    assert stop.dv_m_s == pytest.approx(0.006 * 600.0 / 4.0, rel=1e-12)
+    plan, _ = _plan("faults: [{kind: misfire, burns: [2], reports: commanded}, {kind: stuck_off, start_days: 1.0,"
+                    " end_days: 2.0}]")
+    th = ThrusterTruth(plan, e, 100.0)
+    assert th.execute(_cmd(2, e + HOUR)).report_commanded and th.execute(_cmd(2, e + HOUR)).thrust_n == 0.0
+    assert not th.execute(_cmd(3, e + DAY + HOUR)).report_commanded          # stuck off, reported as it is
+    assert not th.execute(_cmd(4, e + HOUR)).report_commanded                # a nominal firing
+
+
 def test_truth_level_and_isp_errors_follow_the_rocket_equation():
     """Mass used = F (1 + b) t / (Isp (1 + c) g0); delta-v = Isp (1 + c) g0 ln(m0 / m1)."""
     sc = _scenario("dispersions: {per_run: {thruster.level_bias_fraction: {sigma: 0.05},"
