@@ -193,3 +193,36 @@ def test_raan_hold_goes_deeper_only_when_its_firings_must_also_build_the_e_vecto
     assert h < shallow and t < T
     assert 2 * dv / V * 0.96 >= need                      # its firings can build the e-vector change
     assert 2 * (dv - 0.5 * N * 25.0 * 2) / V * 0.96 < need  # and it is the shallowest (25 m steps) that can
+
+
+def test_a_coasting_transfer_tops_up_its_hold_level_when_delta_a_falls_short():
+    """RAAN series (top_up): an uplink shows Delta a short of the hold level during the coast (a
+    firing delivered less than booked) -> the series resumes toward the hold level, sized by
+    da = 2 f T / n; a shortfall inside the hysteresis, or a transfer without top_up, coasts on."""
+    from flight.blocks.common import along_track_seconds_for_da
+    from flight.blocks.u_cor import TOP_UP_FACTOR, AlongTrackTransfer, TransferState
+
+    rel, k, T = _raan_hold_case()
+
+    def at(da):
+        r = rel_for(da=da)
+        return type(r)(**{**{s: getattr(r, s) for s in r.__slots__}, "along_track_m": rel.along_track_m})
+
+    args = (0.0, (0.0, 0.0), F, N, 900.0, 10.0, 10.0, 1.0, k)
+    for top_up in (True, False):
+        tr = AlongTrackTransfer("raan_cor", -25e3, T, 20e3, start_ns=0, top_up=top_up)
+        it, _ = tr.step(rel, 0, *args)
+        assert it is not None and it.sign == -1 and tr.state is TransferState.SERIES
+        hold = tr.hold_da_m
+        tr.state = TransferState.HOLD                 # the series was booked as done
+        tol = 0.1 * abs(hold)
+        short = 3.0 * tol                             # the uplink: 3 tolerances short of the hold level
+        it, _ = tr.step(at(hold + short), 3600 * 10**9, *args)
+        if not top_up:
+            assert it is None and tr.state is TransferState.HOLD
+            continue
+        assert it is not None and it.sign == -1 and it.note.startswith("top-up") and tr.n_top_ups == 1
+        assert it.duration_s == round(min(900.0, along_track_seconds_for_da(short, F, N)))
+        tr.state = TransferState.HOLD
+        it, _ = tr.step(at(hold + 0.9 * TOP_UP_FACTOR * tol), 7200 * 10**9, *args)
+        assert it is None and tr.n_top_ups == 1       # inside the hysteresis: coast on

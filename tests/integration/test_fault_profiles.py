@@ -153,6 +153,10 @@ def test_outcome(run):
             if m.burn_id in cut:
                 c = cmds[m.burn_id]
                 assert m.t_ns - starts[m.burn_id] == pytest.approx((c.stop_ns - c.start_ns) / 2, abs=1e9)
+        # the flight software noticed each misfire and booked what was delivered: its delta-v is the truth's
+        no_effect = {int(e.text.split()[1]) for e in r.events("flight", "burn_no_effect")}
+        assert no_effect == misfired & {m.burn_id for m in stopped}
+        assert r.log["epg/flight/telemetry"][-1].dv_used_m_s == pytest.approx(sum(m.dv_m_s for m in stopped), rel=1e-9)
     elif name == "link_errors":
         assert s["ellipse_established"]
         ground = r.events("ground", "fault_injected")
@@ -161,14 +165,53 @@ def test_outcome(run):
         assert dup or flip
         assert s["tc_rejected"] == len(dup) + len(flip)
     elif name == "thruster_loss":
-        # the thruster is gone from day 0.5: the ellipse is not set up; no firing after that flies
+        # the thruster is gone from day 0.5 and reports the commanded delta-v: the ellipse is not set up;
+        # no firing after the loss flies; only the orbit shows it: the thruster is suspect, then
+        # only probe firings go, each a back-off (>= 1 day, doubling) after the previous verdict
         assert not s["ellipse_established"]
         lost = r.sc.epoch_ns + 0.5 * DAY_NS
         starts = {m.burn_id: m.t_ns for m in r.log["epg/sim/thruster"] if m.kind == "started"}
         after = [m for m in stopped if starts[m.burn_id] >= lost]
-        assert after and all(m.dv_m_s == 0.0 for m in after)
+        assert after and all(m.dv_m_s > 0.0 for m in after)                   # the thruster believes it fired
+        assert all("reports the commanded" in m.text for m in injected)
+        (suspect,) = r.events("flight", "thruster_suspect")
+        assert suspect.severity == "error" and suspect.t_ns > lost
+        judged = [e for e in r.events("flight", "burn_ineffective") if e.t_ns <= suspect.t_ns]
+        assert len(judged) >= 3 and all("orbit: eta" in e.text for e in judged)      # the orbit's verdicts
+        assert {int(e.text.split()[1].rstrip(":")) for e in judged} <= {m.burn_id for m in after}
+        assert not r.events("flight", "thruster_recovered")
+        probes = {int(e.text.split()[1].rstrip(":")): e.t_ns for e in r.events("flight", "thruster_probe")}
+        late = [c for c in r.log["epg/flight/thrust"] if c.t_ns > suspect.t_ns + 900 * 10**9]
+        assert late and {c.burn_id for c in late} == set(probes)               # nothing but probes
+        verdicts = [suspect.t_ns] + [e.t_ns for e in r.events("flight", "thruster_probe_failed")]
+        for k, c in enumerate(sorted(late, key=lambda c: c.t_ns)):
+            assert c.t_ns - verdicts[k] >= 2**k * DAY_NS
+        # the charging rule alone would have let a firing go every ~1.1 orbits
+        assert len(late) < (r.sc.epoch_ns + SHORT[name][1] * DAY_NS - suspect.t_ns) / (2.2 * ORBIT_S * 1e9)
     else:
         raise AssertionError(f"no outcome for profile {name}")
+
+
+def test_a_stuck_off_thruster_is_suspect_then_recovers_on_its_probe(tmp_path):
+    """stuck_off from the start of the setup for 0.9 day, reported as no thrust: suspect after three
+    empty firings, nothing fires until the probe a day later, the probe works: recovered, firing resumes."""
+    prof = tmp_path / "stuck_off.yaml"
+    prof.write_text("faults:\n  - {kind: stuck_off, start_days: 0.3, end_days: 1.2}\n")
+    sc = with_fault_profile(load(SCEN / "short_setup.yaml"), str(prof)).with_overrides(days=2.5)
+    run_in_process(sc, tmp_path / "run")
+    r = Run(tmp_path / "run", sc)
+    end_off = sc.epoch_ns + 1.2 * DAY_NS
+    (suspect,) = r.events("flight", "thruster_suspect")
+    (probe,) = r.events("flight", "thruster_probe")
+    (recovered,) = r.events("flight", "thruster_recovered")
+    assert suspect.t_ns < end_off < probe.t_ns < recovered.t_ns
+    assert probe.t_ns - suspect.t_ns >= DAY_NS
+    assert len(r.events("flight", "burn_no_effect")) == 3 and "orbit" in recovered.text
+    cmds = [c.t_ns for c in r.log["epg/flight/thrust"]]
+    assert len([t for t in cmds if suspect.t_ns < t <= probe.t_ns]) == 1     # the probe only
+    assert [t for t in cmds if t > recovered.t_ns]                           # firing resumes
+    s = r.summary
+    assert s["max_burn_s"] <= 900.0 and s["min_gap_between_burns_s"] >= ORBIT_S
 
 
 def test_a_profile_with_the_real_processes_and_faked_time(tmp_path):
