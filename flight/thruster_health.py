@@ -33,7 +33,10 @@ acceleration, the measured relative elements differ from the prediction by the i
 ``P_k`` its planned change (m) at the estimate's epoch. Weighted least squares over the
 firings since the last clean estimate gives ``eta_k`` and its 1-sigma
 (:func:`estimate_efficiency`); firings whose changes are parallel (the firings of one
-series) are judged together with one common ``eta``. A firing is *checkable* when its
+series) are judged together with one common ``eta``: of such a group of ``k`` firings,
+``floor((1 - eta) k + INEFFECTIVE_ETA)`` count as ineffective (one of two when ``eta`` is
+0.5; the latest ones, since which cannot be told), the same rule as ``eta < INEFFECTIVE_ETA``
+for one firing. A firing is *checkable* when its
 change is above the estimation noise: ``|P| >= MIN_CHECK_M`` and ``sigma_eta <=
 ETA_SIGMA_MAX`` (the ground's mean a has a 1-sigma of ~5-10 m, ``ground.estimation``;
 ``MODEL_SIGMA_M`` is added per component for the mean theory and the unmodelled
@@ -256,6 +259,12 @@ class ThrusterHealth:
         if big:
             sig = np.hypot(sigma_m(sigma_rel, a_m, i_rad), MODEL_SIGMA_M)
             eta, s_eta, group = estimate_efficiency(relative_change_m(d_rel, a_m, i_rad), P[:, big], sig)
+        bad = set()
+        if big:     # a group's common eta: floor((1 - eta) k + INEFFECTIVE_ETA) of its k firings did not fly
+            for g in set(group):
+                members = [m for m in range(len(big)) if group[m] == g]
+                n_bad = min(len(members), max(0, math.floor((1.0 - eta[members[0]]) * len(members) + INEFFECTIVE_ETA)))
+                bad |= set(members[len(members) - n_bad:])      # which ones cannot be told: the latest
         for k, b in enumerate(due):
             ratio = self.reported.pop(b.burn_id, 1.0)
             if k not in big or not s_eta[big.index(k)] <= ETA_SIGMA_MAX:
@@ -271,7 +280,7 @@ class ThrusterHealth:
             how = (f"orbit: eta {eta[j]:.2f} +- {s_eta[j]:.2f} of a planned change of {size:.0f} m"
                    + (f" (one eta with burn(s) {', '.join(map(str, mates))})" if mates else ""))
             self.n_checked += 1
-            ok = bool(eta[j] >= INEFFECTIVE_ETA)
+            ok = j not in bad
             if ok:
                 self.events.append(EventMsg(t_ns, "flight", "info", "burn_checked", f"burn {b.burn_id}: {how}"))
             self._verdict(t_ns, b.burn_id, ok, how)

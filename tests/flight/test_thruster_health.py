@@ -160,3 +160,21 @@ def test_consecutive_counts_in_firing_order_and_small_firings_keep_the_report():
     h2.on_innovation(t_check, **_health_inputs(small, real, t_check, rng))
     assert [e.event_id for e in h2.drain_events()] == ["burn_unchecked"] and h2.n_ineffective == 0
 
+
+
+def test_one_misfire_in_a_series_of_two_parallel_firings_counts_as_one_ineffective_firing():
+    """Two along-track firings one orbit apart (parallel changes, one common eta); the first flew,
+    the second did not: eta = 0.5 and one of the two is ineffective (the latest: which cannot be told)."""
+    rng = np.random.default_rng(8)
+    h = H.ThrusterHealth()
+    period = 2 * math.pi / secular_rates(A, 0.0, 0.0, I)[2]
+    b1, real1 = _booked(1, 3600 * S, 900, "S")
+    b2, _ = _booked(2, b1.start_ns + round(period * S), 900, "S", s0=b1.with_burn)
+    for b in (b1, b2):
+        h.on_report(b.stop_ns, b.burn_id, 1.0, b)
+    t_check = b2.stop_ns + 4 * 3600 * S
+    h.on_innovation(t_check, epoch_ns=t_check, d_rel=_innovation(propagate(real1, b2.stop_ns), b2.with_burn, t_check,
+                                                                 rng, SIGMA), a_m=A, i_rad=I, sigma_rel=SIGMA)
+    evs = h.drain_events()
+    assert [e.event_id for e in evs] == ["burn_checked", "burn_ineffective"]
+    assert "eta 0.5" in evs[0].text and h.n_ineffective == 1 and h.verdicts == {1: True, 2: False}
