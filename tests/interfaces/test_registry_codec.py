@@ -68,7 +68,7 @@ def test_field_names_carry_units_or_are_dimensionless():
                      "kind", "burn_id", "axis", "sign", "block", "station", "theory", "ex", "ey", "sigma",
                      "n_fixes", "frame_seq", "accepted", "phase", "soc", "delta_e", "delta_ex", "delta_ey",
                      "have_uplink", "from_phase", "to_phase", "n_burns", "detail", "source", "severity",
-                     "event_id", "text", "sunlit_fraction", "steps", "firing_inhibited"}
+                     "event_id", "text", "sunlit_fraction", "steps", "firing_inhibited", "thruster_suspect"}
     for cls in registry.all_types().values():
         for f in dataclasses.fields(cls):
             counter = f.name.startswith("n_")  # counts are dimensionless by construction
