@@ -12,7 +12,8 @@
 # probe burn 6 effective by the orbit check: thruster_recovered); a second suspect day from
 # day 89.3 (three misfired keeping firings). 12 misfires (burn_no_effect), 9 firings cut short
 # (burn_short, booked as delivered); the orbit check finds eta 0.96-1.04 for the 20 firings
-# large enough to judge. Every rule kept (longest 900 s, shortest gap 9112 s, min SoC 0.81).
+# large enough to judge. Keeping holds the ellipse: min sqrt(R^2 + W^2) over the circumnavigation
+# 1.60 km (nominal 1.61). Every rule kept (longest 900 s, shortest gap 9112 s, min SoC 0.81).
 # Before (2026-12-15 morning: the flight software booked a misfire as a full firing): no ellipse,
 # the RAAN phase still coasting at day 101.
 # Run: epg run ep_gemini --faults misfires

@@ -7,7 +7,8 @@
 # 25.75 d, 8.09 m/s to the ellipse (RAAN 5.27, setup 2.82), 18 RPO firings, keeping 15.26 m/s
 # (46 firings); every firing from day 35 is reported at 70 % (61 burn_short warnings, booked as
 # delivered), the orbit check finds eta 1.00 of the booked change for the 28 firings large
-# enough to judge, the thruster is never suspect; every rule kept (longest 900 s, shortest gap
+# enough to judge, the thruster is never suspect; min sqrt(R^2 + W^2) over the circumnavigation
+# 1.60 km (nominal 1.61); every rule kept (longest 900 s, shortest gap
 # 5842 s, min SoC 0.80). Nominal: RPO 27.0 d, 8.99 m/s, 13 firings.
 # Run: epg run ep_gemini --faults thruster_degraded
 faults:
