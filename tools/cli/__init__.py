@@ -47,6 +47,38 @@ def _command_of(argv: list[str]) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The epg command line. From a real command line (``argv`` None: the ``epg`` script,
+    ``python -m tools.cli``) a process that loaded zenoh ends through :func:`exit_past_zenoh`."""
+    rc = _run(argv)
+    return rc if argv is not None else exit_past_zenoh(rc)
+
+
+def exit_past_zenoh(rc: int) -> int:
+    """End a process that used zenoh without running interpreter finalisation.
+
+    A Python thread still inside a zenoh call when the interpreter finalises (a client's
+    open that had not reached the router yet, a callback in flight) is unwound by
+    ``pthread_exit`` through Rust frames, and glibc aborts the whole process: "FATAL:
+    exception not rethrown", exit -6, *after* the command finished and wrote everything
+    (seen on a loaded machine at the end of `epg run`, so at random in CI). The command's
+    files are closed by then (logs, manifest, summary: every writer closes its own), so
+    the process flushes standard output and error, shuts logging down, and leaves with
+    ``os._exit(rc)``: same exit code, no finalisation. Without zenoh loaded it returns
+    ``rc`` for a normal exit."""
+    if "zenoh" not in sys.modules:
+        return rc
+    import logging
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # closed or broken pipe: nothing more to say
+            pass
+    logging.shutdown()
+    os._exit(rc)
+
+
+def _run(argv: list[str] | None) -> int:
     parser = build_parser(only=_command_of(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
