@@ -47,8 +47,8 @@ from flight.scheduler import BurnRequest, FiringScheduler
 from flight.targets import Desired, Relative
 from interfaces.astro.constants import G0_M_S2
 from interfaces.messages import (BurnPlanMsg, EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg,
-                                 PhaseChangeMsg, TelecommandResponseMsg, ThrustCommandMsg, ThrusterEventMsg,
-                                 UplinkFrameMsg)
+                                 PhaseChangeMsg, TelecommandResponseMsg, ThrustCancelMsg, ThrustCommandMsg,
+                                 ThrusterEventMsg, UplinkFrameMsg)
 from interfaces.timeutil import NS_PER_S, iso_to_ns
 
 #: A GNSS fix older than this many orbits cannot time a firing in the orbit: firing stops.
@@ -75,7 +75,7 @@ class FlightController:
 
     name = "flight"
     inputs = (GnssFixMsg, IlluminationMsg, UplinkFrameMsg, ThrusterEventMsg)
-    outputs = (ThrustCommandMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
+    outputs = (ThrustCommandMsg, ThrustCancelMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
 
     def __init__(self, scenario_data: dict, rng: np.random.Generator, *, verifier) -> None:
         self.data = scenario_data
@@ -119,6 +119,9 @@ class FlightController:
         self.burn_id = 0
         self.commanded: dict[int, BurnRequest] = {}
         self.started: dict[int, int] = {}
+        #: commanded firings withdrawn (ThrustCancelMsg sent), waiting for the 'cancelled' event
+        self.cancelling: set[int] = set()
+        self.n_burns_cancelled = 0
         self.dv_used_m_s = 0.0
         self.dv_by_phase: dict[str, float] = {}
         self.mass_kg = self.mass0_kg
@@ -164,6 +167,8 @@ class FlightController:
             cands.append(self.separation_ns + int(self.commissioning_s * NS_PER_S))
         for bid, req in self.commanded.items():
             cands += [req.start_ns, req.stop_ns + STOP_EVENT_WAIT_S * NS_PER_S]
+        if self.commanded:
+            cands += self._inputs_expire_ns()
         if self.machine.may_fire and not self.commanded and self.nav.have_elements:
             try:
                 period = self._rule_period_s()
@@ -214,10 +219,12 @@ class FlightController:
         elif msg.kind == "stopped":
             start = self.started.pop(msg.burn_id, req.start_ns)
             self._burn_executed(req, start, msg.t_ns, msg.dv_m_s)
+        elif msg.kind == "cancelled":
+            self._release(msg.burn_id, req, msg.t_ns)
+            self.outbox.append(EventMsg(msg.t_ns, "flight", "info", "burn_cancelled",
+                                        f"burn {msg.burn_id} withdrawn before its start ({msg.reason})"))
         elif msg.kind == "refused":
-            del self.commanded[msg.burn_id]
-            self.sched.pending = None
-            self.battery.firings = [f for f in self.battery.firings if f != (req.start_ns, req.stop_ns)]
+            self._release(msg.burn_id, req, msg.t_ns)
             self.outbox.append(EventMsg(msg.t_ns, "flight", "warning", "thruster_refused",
                                         f"burn {msg.burn_id} refused by the thruster: {msg.reason}"))
             self.retry_ns = msg.t_ns + THRUSTER_REFUSAL_RETRY_S * NS_PER_S
@@ -257,12 +264,58 @@ class FlightController:
         """A GNSS fix recent enough to time a firing in the orbit (``gnss_stale_s``)."""
         return self.nav.fix is not None and (t_ns - self.nav.fix.t_ns) * 1e-9 <= self.gnss_stale_s
 
+    def _release(self, bid: int, req: BurnRequest, t_ns: int) -> None:
+        """A commanded firing that will not fly (refused, cancelled): free its scheduler and
+        battery bookings; a half-flown firing sequence is re-planned from fresh data."""
+        del self.commanded[bid]
+        self.cancelling.discard(bid)
+        self.sched.pending = None
+        self.battery.firings = [f for f in self.battery.firings if f != (req.start_ns, req.stop_ns)]
+        self._interrupt_guidance(t_ns, self.outbox)
+
+    def _interrupt_guidance(self, t_ns: int, out: list) -> None:
+        """Tell the guidance its firing sequence was interrupted (it may drop a half pair)."""
+        if self.guidance is not None:
+            self.guidance.on_interrupted(t_ns)
+            out.extend(self.guidance.drain_events())
+
+    def _inputs_expire_ns(self) -> list[int]:
+        """When the uplinked elements and the GNSS fix stop being good enough to fire (ns):
+        wake-ups, so that a commanded firing is withdrawn before its start."""
+        out = []
+        if self.nav.have_elements:
+            out.append(self.nav.target.t_ns + int(self.stale_limit_s * NS_PER_S) + 1)
+        if self.nav.fix is not None:
+            out.append(self.nav.fix.t_ns + int(self.gnss_stale_s * NS_PER_S) + 1000)
+        return out
+
+    def _cancel_commanded(self, t_ns: int, reason: str, out: list) -> None:
+        """Withdraw every commanded firing that has not started (``ThrustCancelMsg``); the
+        bookings are freed when the thruster answers 'cancelled' (a firing that started anyway
+        is then confirmed by its 'stopped' as usual)."""
+        for bid, req in sorted(self.commanded.items()):
+            if bid in self.started or bid in self.cancelling or t_ns >= req.start_ns:
+                continue
+            self.cancelling.add(bid)
+            self.n_burns_cancelled += 1
+            out.append(ThrustCancelMsg(t_ns, bid, reason))
+            out.append(EventMsg(t_ns, "flight", "warning", f"burn_cancelled_{reason}",
+                                f"burn {bid} ({req.block} {'+' if req.sign > 0 else '-'}{req.axis} "
+                                f"{req.duration_s} s, start in {(req.start_ns - t_ns) * 1e-9:.0f} s) withdrawn: "
+                                f"{'uplinked elements stale' if reason == 'stale_data' else 'no fresh GNSS fix'}"))
+
     def _check_stale(self, t_ns: int, out: list) -> None:
         fresh_fix = self._fix_fresh(t_ns)
+        if self.commanded:
+            if self.nav.have_elements and self.nav.stale(t_ns):
+                self._cancel_commanded(t_ns, "stale_data", out)
+            elif not fresh_fix:
+                self._cancel_commanded(t_ns, "no_gnss", out)
         if self.machine.may_fire and not fresh_fix and not self.fix_reported:
             out.append(EventMsg(t_ns, "flight", "warning", "firing_inhibited_no_gnss",
                                 f"no GNSS fix for more than {self.gnss_stale_s / 60:.0f} min: firing stopped"))
             self.fix_reported = True
+            self._interrupt_guidance(t_ns, out)
         elif fresh_fix and self.fix_reported:
             out.append(EventMsg(t_ns, "flight", "info", "gnss_resumed", "GNSS fixes again: firing allowed"))
             self.fix_reported = False
@@ -275,6 +328,7 @@ class FlightController:
                                 f"uplinked elements {'missing' if math.isinf(age) else f'{age / 60:.0f} min old'} "
                                 f"(limit {self.stale_limit_s / 60:.0f} min): firing stopped"))
             self.stale_reported = True
+            self._interrupt_guidance(t_ns, out)
         elif not stale and self.stale_reported:
             out.append(EventMsg(t_ns, "flight", "info", "firing_resumed", "fresh uplinked elements: firing allowed"))
             self.stale_reported = False

@@ -160,6 +160,7 @@ class GroundSegment:
         self.store: dict[str, list[GnssFixMsg]] = {s: [] for s in SPACECRAFT}
         self.pending_uplink: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
+        self.n_fixes_rejected = {s: 0 for s in SPACECRAFT}   # outliers the estimation gate rejected
         self.estimates: dict[str, object] = {}  # newest estimate of each spacecraft (stations mode)
         self.known = {sc: (m, t_ns) for sc, m in initial_mean_elements(self.config).items()}
         self.passes: list = []  # (start_ns, end_ns, station, spacecraft), predicted, sorted
@@ -199,7 +200,12 @@ class GroundSegment:
         out.append(MeanElementsEstimateMsg(
             t_ns=t_ns, spacecraft=sc, theory=THEORY_ID, epoch_ns=t_ns, a_m=d["a_m"], ex=d["ex"], ey=d["ey"],
             i_rad=d["i_rad"], raan_rad=d["raan_rad"], u_rad=d["u_rad"], sigma=sig, n_fixes=len(fixes),
-            residual_a_rms_m=float(est.residual_rms["a_m"])))
+            residual_a_rms_m=float(est.residual_rms["a_m"]), n_fixes_rejected=est.n_rejected))
+        if est.n_rejected:
+            self.n_fixes_rejected[sc] += est.n_rejected
+            out.append(EventMsg(t_ns, "ground", "warning", "gnss_outliers_rejected",
+                                f"{sc}: {est.n_rejected} of {len(fixes)} fixes rejected as outliers "
+                                f"(total {self.n_fixes_rejected[sc]})"))
         self.latest[sc] = est
 
     def _replan(self, from_ns: int) -> None:

@@ -22,6 +22,23 @@ and an extra parameter correlated with a and alpha inflates their uncertainty. T
 along-track effect it leaves (an alpha bias ~ a_dot T^2 n / (4 a), ~1e-6 rad or ~6 m at
 the arc end) is within the noise. Turn it on for arcs of many hours or high drag.
 
+Outliers (GNSS fixes off by hundreds of metres or more, the ``gnss_outliers`` fault) are
+gated after the fit (``robust_gate``) in position, where the noise is the same along the
+whole arc (the mean-element residuals are not: a cross-track error maps into i as cos u
+and into the node as sin u, so their tails are heavy). The fitted mean elements give the
+osculating position at each fix time (``mean_to_osculating``); the distance ``d_k`` to
+the fix is scaled by a robust sigma, ``median(d) / 1.538`` (1.538 sigma is the median of
+the length of an isotropic 3-D Gaussian vector; the median ignores up to half of the fixes
+being outliers). A fix beyond ``GATE_K`` = 6 sigma is rejected and the rest fitted again,
+at most ``GATE_ROUNDS`` times. For Gaussian fixes the chance of a false rejection is
+``P(chi_3 > 6) = 7.5e-8`` per fix (1e-5 per 180-fix contact); measured on 5,220 noisy
+fixes (5 m per axis, the theory's own residual included) the largest ratio was 4.7. A
+500 m fix error is ~50 sigma. With no outlier nothing is refitted: the estimate is bit for
+bit the plain fit, and the gate costs one ``mean_to_osculating`` over the arc (~0.3 ms of
+the ~4 ms). Not more than ``GATE_MAX_FRACTION`` of the fixes is ever rejected: an arc with
+a step in it (a firing) is not a few outliers, and the plain fit is kept (the flight
+software knows the firing and does not use such an estimate).
+
 The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in
 ``S``; the covariance is therefore an honest scatter-based figure, not the GNSS noise
 model.
@@ -39,6 +56,17 @@ PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
 PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
 _ANGLE_COLS = (3, 4, 5)
 _STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
+
+#: Fixes with a position residual beyond this many robust sigmas are rejected.
+GATE_K = 6.0
+#: At most this many gate-and-refit rounds.
+GATE_ROUNDS = 3
+#: Never reject more than this fraction of the fixes (more is not outliers: keep the plain fit).
+GATE_MAX_FRACTION = 0.2
+#: Median of |x| for an isotropic 3-D Gaussian x of unit sigma per axis (chi_3 median).
+_CHI3_MEDIAN = 1.5382
+#: Robust sigma floor (m): a noise-free arc gates nothing.
+_SIGMA_FLOOR_M = 0.01
 
 __all__ = ["MeanEstimate", "estimate_mean_elements", "PARAMS", "PARAMS_WITH_A_DOT"]
 
@@ -61,6 +89,8 @@ class MeanEstimate:
     residual_rms: dict
     n_fixes: int
     iterations: int
+    #: fixes rejected by the outlier gate (``n_fixes`` counts every fix of the arc)
+    n_rejected: int = 0
 
     def to_dict(self) -> dict:
         """Plain-float dictionary (for messages and uplink payloads)."""
@@ -163,10 +193,26 @@ def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return _ScaledSolver(normal).solve(rhs)
 
 
+def robust_gate(d_m: np.ndarray, k: float = GATE_K) -> np.ndarray:
+    """Fixes whose position residual ``d_m`` (N,, m, >= 0) is within ``k`` robust sigmas,
+    ``sigma = max(median(d) / 1.538, 1 cm)`` (bool, N)."""
+    sigma = max(float(np.median(d_m)) / _CHI3_MEDIAN, _SIGMA_FLOOR_M)
+    return d_m <= k * sigma
+
+
+def position_residuals_m(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
+    """Distance (m) of each fix from the osculating position of the fitted mean elements."""
+    x = np.array(est.mean.as_tuple() + ((est.a_dot_m_s,) if len(est.params) > 6 else ()))
+    m = _model(x, t_s - est.epoch_t_s, field)
+    r_model, _ = me.mean_to_osculating(me.MeanElements(*(m[:, k] for k in range(6))), field)
+    return np.linalg.norm(r_gcrf_m - r_model, axis=1)
+
+
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
                            field: me.ZonalField = me.EGM96_ZONALS, fit_a_dot: bool = False,
-                           max_iter: int = 20) -> MeanEstimate:
-    """Weighted least-squares mean elements at an epoch from the fixes of one contact.
+                           max_iter: int = 20, gate: bool = True) -> MeanEstimate:
+    """Weighted least-squares mean elements at an epoch from the fixes of one contact,
+    outliers gated (``robust_gate``, see the module docstring; ``gate=False``: none).
 
     Parameters
     ----------
@@ -208,6 +254,26 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
 
     mean_fix = me.osculating_to_mean(r, v, field)
     y = np.stack([np.atleast_1d(c) for c in mean_fix.as_tuple()], axis=-1)
+    est = _fit(y, dt, epoch, field, fit_a_dot, max_iter, n)
+    if not gate:
+        return est
+    keep = np.ones(n, dtype=bool)
+    for _ in range(GATE_ROUNDS):
+        new = robust_gate(position_residuals_m(est, t, r, field))
+        if np.array_equal(new, keep):
+            break
+        if n - np.count_nonzero(new) > GATE_MAX_FRACTION * n or np.count_nonzero(new) < (4 if fit_a_dot else 3):
+            break       # not a few outliers: keep the fit as it is
+        keep = new
+        est = _fit(y[keep], dt[keep], epoch, field, fit_a_dot, max_iter, n)
+    return est
+
+
+def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
+         n_arc: int) -> MeanEstimate:
+    """The weighted least-squares fit of mean elements ``y`` (N, 6) at offsets ``dt`` (s);
+    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected."""
+    n = y.shape[0]
     x = _initial_guess(y, dt, field)
     if fit_a_dot:
         x = np.append(x, 0.0)
@@ -261,4 +327,4 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         epoch_t_s=epoch, mean=mean, a_dot_m_s=float(x[6]) if fit_a_dot else 0.0, params=names,
         covariance=cov, sigma=dict(zip(names, sig.tolist())),
         residual_rms=dict(zip(PARAMS, np.sqrt(np.mean(res * res, axis=0)).tolist())),
-        n_fixes=n, iterations=iterations)
+        n_fixes=n_arc, iterations=iterations, n_rejected=n_arc - n)

@@ -16,6 +16,7 @@ ILLUMINATION = m.IlluminationMsg.TOPIC
 RELATIVE = m.RelativeStateMsg.TOPIC
 THRUSTER = m.ThrusterEventMsg.TOPIC
 THRUST = m.ThrustCommandMsg.TOPIC
+THRUST_CANCEL = m.ThrustCancelMsg.TOPIC
 UPLINK = m.UplinkFrameMsg.TOPIC
 TC_RESPONSE = m.TelecommandResponseMsg.TOPIC
 TELEMETRY = m.FlightTelemetryMsg.TOPIC

@@ -28,8 +28,8 @@ import numpy as np
 from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
-from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
-                                 ThrusterEventMsg, TruthStateMsg)
+from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
+                                 ThrustCommandMsg, ThrusterEventMsg, TruthStateMsg)
 from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_S
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
@@ -77,7 +77,7 @@ class TruthSimulator:
     """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
 
     name = "sim"
-    inputs = (ThrustCommandMsg,)
+    inputs = (ThrustCommandMsg, ThrustCancelMsg)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
@@ -117,6 +117,8 @@ class TruthSimulator:
     def on_message(self, msg) -> None:
         if isinstance(msg, ThrustCommandMsg):
             self._accept_or_refuse(msg)
+        elif isinstance(msg, ThrustCancelMsg):
+            self._cancel(msg)
 
     def next_wakeup_ns(self) -> int | None:
         return None  # thrust switches are internal events; nobody else needs a grant for them
@@ -183,6 +185,27 @@ class TruthSimulator:
                                              self._propellant_kg(), float(self.y["chaser"][6])))
         self._events += [EventMsg(t, "sim", "warning", "fault_injected", f"burn {cmd.burn_id}: {note}")
                          for note in ex.notes]
+
+    def _cancel(self, msg: ThrustCancelMsg) -> None:
+        """Withdraw an accepted firing that has not started: no thrust, a 'cancelled' event.
+
+        The truth may have integrated past the firing's start already (work-ahead): it rolls
+        back to the segment holding the start, as for a late command, and integrates again
+        without the firing. A firing already started (its start at or before the last granted
+        time) or unknown is not touched: a warning event says so.
+        """
+        t = max(msg.t_ns, self.now_ns)
+        burn = next((b for b in self.burns if b.cmd.burn_id == msg.burn_id), None)
+        if burn is None or burn.cmd.start_ns <= t:
+            why = "unknown or already flown" if burn is None else "already started"
+            self._events.append(EventMsg(t, "sim", "warning", "thrust_cancel_ignored",
+                                         f"burn {msg.burn_id}: cancel ({msg.reason}) ignored, {why}"))
+            return
+        if burn.cmd.start_ns < self.t_end:
+            self._roll_back(burn.cmd.start_ns)
+        self.burns = [b for b in self.burns if b.cmd.burn_id != msg.burn_id]
+        self._events.append(ThrusterEventMsg(t, msg.burn_id, "cancelled", msg.reason, 0.0, self._propellant_kg(),
+                                             float(self.y["chaser"][6])))
 
     # ------------------------------------------------------------------ propagation
     def _grid(self, t0: int, t1: int, step: int) -> list[int]:

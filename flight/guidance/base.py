@@ -119,6 +119,12 @@ class PhaseGuidance:
     def on_refused(self, intent: BurnIntent) -> None:
         """The scheduler refused ``intent`` (rules): keep it if it belongs to a fixed sequence."""
 
+    def on_interrupted(self, t_ns: int) -> None:
+        """A firing sequence was interrupted: inputs went stale or a commanded firing will not
+        fly (withdrawn, refused by the thruster). A sequence whose later firings only make
+        sense right after the earlier ones (an e_cor pair's second half, the paper's
+        operations) is dropped, to be planned again from fresh data."""
+
     def e_reference_ns(self, t_ns: int) -> int:
         """Time the e-vector aim refers to (telemetry's e-vector error)."""
         return t_ns

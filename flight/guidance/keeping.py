@@ -241,6 +241,15 @@ class KeepingGuidance(PhaseGuidance):
                                                  min_first_da_m=2.0 * sz.accel_m_s2 * half / sz.n_rad_s)
         return self._transfer_step(self.transfer, rel, t_ns, need, sz)
 
+    def on_interrupted(self, t_ns: int) -> None:
+        """An e-vector reset pair past its first firing is dropped (its second half was timed
+        for the orbit after the first): ``_e_reset`` sizes a new pair from fresh data."""
+        tr = self.transfer
+        if self.step is KeepStep.E_RESET and tr is not None and not tr.done and tr.state is not u_cor.TransferState.START:
+            self._event(t_ns, "info", "e_cor_replanned",
+                        f"keeping e-vector pair interrupted (transfer {tr.state.value}): planned again from fresh data")
+            self.transfer = None
+
     def done(self, rel: Relative, t_ns: int) -> str | None:
         return None     # the last phase
 

@@ -20,6 +20,7 @@ from flight.guidance.base import GuidanceContext, PhaseGuidance, Sizing
 from flight.guidance.config import ECorMode
 from flight.phases import Phase
 from flight.targets import Relative
+from interfaces.messages import EventMsg
 
 #: |Delta a hold| limit of an e_cor transfer (m): a pair's half-orbit Delta a, not a drift.
 E_COR_MAX_OFFSET_M = 300.0
@@ -97,3 +98,16 @@ class EllipseSetupGuidance(PhaseGuidance):
     def on_refused(self, intent: BurnIntent) -> None:
         if intent.note.startswith("op"):    # a paper operation's firing: keep the sequence
             self.queue.insert(0, intent)
+
+    def on_interrupted(self, t_ns: int) -> None:
+        """Drop a half-flown e_cor round (the queued firings of a paper operation, or a pair
+        transfer past its first firing): its second half was sized and placed for the orbit
+        right after the first, and the along-track offset and e-vector have moved since
+        (a 300 m Delta a hold drifts ~2.8 km per orbit). The next round starts from fresh data."""
+        tr = self.transfer
+        if self.queue or (tr is not None and not tr.done and tr.state is not u_cor.TransferState.START):
+            self.events.append(EventMsg(t_ns, "flight", "info", "e_cor_replanned",
+                                        f"e_cor round interrupted ({len(self.queue)} queued firing(s), transfer "
+                                        f"{tr.state.value if tr is not None else 'none'}): planned again from fresh data"))
+            self.queue = []
+            self.transfer = None

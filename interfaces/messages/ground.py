@@ -42,6 +42,7 @@ class MeanElementsEstimateMsg:
     sigma: tuple = field("1-sigma of (a_m, ex, ey, i_rad, raan_rad, u_rad)")
     n_fixes: int = field("fixes used")
     residual_a_rms_m: float = field("post-fit RMS of the per-fix mean semi-major-axis residuals (m)")
+    n_fixes_rejected: int = field("fixes of the arc rejected as outliers (robust residual gate; in n_fixes)", default=0)
 
 
 @message("epg/ground/uplink", version=1)

@@ -49,11 +49,11 @@ class IlluminationMsg:
 
 @message("epg/sim/thruster", version=1)
 class ThrusterEventMsg:
-    """What the simulated thruster did with a command: started, stopped, refused."""
+    """What the simulated thruster did with a command: accepted, started, stopped, refused, cancelled."""
 
     t_ns: int = field("event time, UTC ns since 1970")
     burn_id: int = field("burn id of the command")
-    kind: str = field("accepted | started | stopped | refused")
+    kind: str = field("accepted | started | stopped | refused | cancelled")
     reason: str = field("why (for refused), else empty")
     dv_m_s: float = field("delta-v delivered by this burn so far (m/s)")
     propellant_kg: float = field("propellant left (kg)")

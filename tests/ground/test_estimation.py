@@ -91,3 +91,65 @@ def test_bad_input():
     r[0, 0] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
         es.estimate_mean_elements(np.arange(10) * 60.0, r, v)
+
+
+def _with_outliers(t, seed, k, error_m):
+    """The noisy fixes of ``_fixes`` with ``k`` of them moved by ``error_m`` (m) in random
+    directions (the ``gnss_outliers`` fault's model); returns r, v and the outliers' indices."""
+    r, v = _fixes(t, seed)
+    rng = np.random.default_rng(1000 + seed)
+    idx = np.sort(rng.choice(t.size, k, replace=False))
+    d = rng.normal(size=(k, 3))
+    r = r.copy()
+    r[idx] += error_m[:, None] * d / np.linalg.norm(d, axis=1)[:, None]
+    return r, v, idx
+
+
+def test_no_outlier_gates_nothing_and_changes_no_bit():
+    t = np.arange(180) * 60.0
+    for seed in range(5):
+        r, v = _fixes(t, 200 + seed)
+        est = es.estimate_mean_elements(t, r, v)
+        plain = es.estimate_mean_elements(t, r, v, gate=False)
+        assert est.n_rejected == 0
+        assert est.mean.as_tuple() == plain.mean.as_tuple()
+        assert np.array_equal(est.covariance, plain.covariance)
+
+
+def test_outliers_are_rejected_and_the_estimate_is_as_good_as_without():
+    """2 % of the fixes off by 0.5-2 km: exactly those are rejected, the estimate is the fit of
+    the clean fixes (bit for bit) and within 4 sigma of the truth; without the gate the
+    outliers' scatter inflates every reported sigma (by 1.2-3.9 here)."""
+    t = np.arange(180) * 60.0
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        r, v, idx = _with_outliers(t, 300 + seed, 4, rng.uniform(500.0, 2000.0, 4))
+        est = es.estimate_mean_elements(t, r, v)
+        assert est.n_rejected == 4 and est.n_fixes == 180
+        clean = np.setdiff1d(np.arange(t.size), idx)
+        ref = es.estimate_mean_elements(t[clean], r[clean], v[clean], epoch_t_s=t[-1])
+        assert est.mean.as_tuple() == ref.mean.as_tuple()
+        assert np.all(np.abs(_normalised_error(est)) < 4.0)
+        plain = es.estimate_mean_elements(t, r, v, gate=False)
+        assert all(plain.sigma[k] > 1.15 * est.sigma[k] for k in es.PARAMS)
+
+
+def test_gate_never_takes_a_large_part_of_the_arc():
+    """A step in the arc (half of it moved by 1 km, like a firing) is not a few outliers:
+    nothing is rejected (the plain fit is kept)."""
+    t = np.arange(180) * 60.0
+    r, v = _fixes(t, 7)
+    r = r.copy()
+    r[120:] += np.array([1000.0, 0.0, 0.0])
+    est = es.estimate_mean_elements(t, r, v)
+    assert est.n_rejected == 0
+    assert est.mean.as_tuple() == es.estimate_mean_elements(t, r, v, gate=False).mean.as_tuple()
+
+
+def test_robust_gate_scale():
+    """Isotropic Gaussian distances: the gate's sigma is the per-axis sigma (chi_3 median)."""
+    rng = np.random.default_rng(5)
+    d = np.linalg.norm(rng.normal(0.0, 7.0, (200_000, 3)), axis=1)
+    keep = es.robust_gate(d, k=3.0)
+    # P(chi_3 > 3) = erfc(3/sqrt 2) + sqrt(2/pi) 3 exp(-4.5) = 0.02929
+    assert 1 - keep.mean() == pytest.approx(0.02929, rel=0.05)
