@@ -68,6 +68,8 @@ REFUSAL_RETRY_S = 600.0
 #: After the thruster itself refuses a firing, plan again after this long (s: 3 h, just over
 #: one ground-contact interval of 175 min, so fresh elements are in).
 THRUSTER_REFUSAL_RETRY_S = 3 * 3600
+#: A rejected GNSS fix is warned about at most once in this long (s; the count is in telemetry).
+FIX_WARNING_INTERVAL_S = 3600
 
 
 class FlightController:
@@ -130,6 +132,7 @@ class FlightController:
         self.n_burns = 0
         self.stale_reported = False
         self.fix_reported = False
+        self.fix_warned_ns: int | None = None
         self.next_tm_ns = t_ns
         self.retry_ns: int | None = None
         self.tm_now = False
@@ -137,7 +140,13 @@ class FlightController:
     def on_message(self, msg) -> None:
         if isinstance(msg, GnssFixMsg):
             if msg.spacecraft == "chaser":
-                self.nav.set_fix(msg.t_ns, msg.r_gcrf_m, msg.v_gcrf_m_s)
+                why = self.nav.set_fix(msg.t_ns, msg.r_gcrf_m, msg.v_gcrf_m_s)
+                if why is not None and (self.fix_warned_ns is None
+                                        or msg.t_ns - self.fix_warned_ns >= FIX_WARNING_INTERVAL_S * NS_PER_S):
+                    self.fix_warned_ns = msg.t_ns
+                    self.outbox.append(EventMsg(max(self.t_ns, msg.t_ns), "flight", "warning", "gnss_fix_rejected",
+                                                f"GNSS fix rejected: {why} ({self.nav.n_fixes_rejected} so far; "
+                                                f"warned at most once per {FIX_WARNING_INTERVAL_S // 60} min)"))
         elif isinstance(msg, IlluminationMsg):
             self.battery.set_sunlit(msg.t_ns, msg.sunlit_fraction)
         elif isinstance(msg, UplinkFrameMsg):
@@ -459,5 +468,5 @@ class FlightController:
         return FlightTelemetryMsg(t_ns, self.machine.phase.value, self.battery.soc, self.dv_used_m_s,
                                   self.propellant_kg, *vals, have, age, **errs,
                                   along_track_m=y, n_tc_rejected=self.n_tc_rejected, n_burns=self.n_burns,
-                                  n_burns_refused=self.sched.refusals,
+                                  n_burns_refused=self.sched.refusals, n_gnss_rejected=self.nav.n_fixes_rejected,
                                   firing_inhibited=bool(have and self.nav.stale(t_ns)) or not have)

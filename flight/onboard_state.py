@@ -7,7 +7,9 @@
 - Uncertainty: sigma of (a, ex, ey, i, raan, u) at epoch, with the along-track part
   growing as ``sigma_u(t)^2 = sigma_u0^2 + (3/2 n sigma_a / a * dt)^2``.
 - From its own GNSS fixes: the current argument of latitude and its rate, to put burns at
-  given orbit locations (nodes, apsides of the relative e-vector, quarter orbits).
+  given orbit locations (nodes, apsides of the relative e-vector, quarter orbits). A fix
+  inconsistent with the onboard orbit by far more than the mean/osculating difference is
+  rejected (``fix_gate``): it never times a firing.
 - Data older than ``stale_limit_s`` (several missed uplinks) is *stale*: no firing.
 - The ground fits each contact's whole arc of fixes: a chaser estimate whose arc contains a
   firing is not used (the onboard estimate, propagated through the firing, is kept).
@@ -42,6 +44,23 @@ class Fix:
 
 
 SIGMA_ORDER = ("a_m", "ex", "ey", "i_rad", "raan_rad", "u_rad")
+
+#: Fix gate (``OnboardState.fix_gate``): the osculating semi-major axis of a fix (vis-viva)
+#: and its radius beyond ``a (1 +- e)`` may differ from the onboard mean orbit by J2's short
+#: periodic terms, ~10 km in a at 550 km (3/2 J2 (R/a)^2 a) and less in r: 30 km is 3x that.
+FIX_GATE_A_M = 30e3
+#: ...and its argument of latitude from the last accepted fix advanced at the mean rate by
+#: the short-periodic u (~1e-3 rad, 7 km) plus rate errors: 30 km along the orbit.
+FIX_GATE_ALONG_M = 30e3
+#: The along-track check only against an accepted fix at most this many orbits old (after
+#: a longer gap only the absolute checks, so fixes are taken again after an outage).
+FIX_GATE_REF_ORBITS = 2.0
+#: After this many fixes in a row rejected by the along-track check alone, the next one that
+#: passes the absolute checks is accepted (the reference itself may have been the bad one).
+FIX_GATE_RESEED = 3
+#: Without uplinked elements: a plausible LEO radius (m) and |v - circular speed| (m/s).
+FIX_GATE_R_RANGE_M = (6.5e6, 8.0e6)
+FIX_GATE_DV_CIRC_M_S = 500.0
 
 
 def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanState, tuple]:
@@ -98,6 +117,8 @@ class OnboardState:
         self.burns: list[ExecutedBurn] = []
         self.fix: Fix | None = None
         self.n_uplinks = 0
+        self.n_fixes_rejected = 0
+        self._along_rejects = 0
 
     # ------------------------------------------------------------------ inputs
     def set_uplink(self, payload: dict) -> None:
@@ -151,12 +172,63 @@ class OnboardState:
         self.burns.append(ExecutedBurn(start_ns, stop_ns, axis, accel_m_s2))
         self.burns.sort(key=lambda b: b.start_ns)
 
-    def set_fix(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> None:
+    def set_fix(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> str | None:
+        """Take a GNSS fix (GCRF, m, m/s) unless ``fix_gate`` rejects it; returns the
+        rejection reason (None: taken, or an old fix ignored)."""
         if self.fix is not None and t_ns <= self.fix.t_ns:
-            return
+            return None
         r = np.asarray(r_gcrf_m, dtype=float)
-        u = float(argument_of_latitude(r, np.asarray(v_gcrf_m_s, dtype=float)))
+        v = np.asarray(v_gcrf_m_s, dtype=float)
+        u = float(argument_of_latitude(r, v))
+        why = self.fix_gate(t_ns, r, v, u)
+        if why is not None:
+            self.n_fixes_rejected += 1
+            return why
         self.fix = Fix(t_ns, u, float(np.linalg.norm(r)))
+        return None
+
+    def fix_gate(self, t_ns: int, r: np.ndarray, v: np.ndarray, u_rad: float) -> str | None:
+        """Why a fix is not consistent with the onboard orbit (None: it is).
+
+        Absolute: the fix's osculating a (vis-viva ``1/a = 2/r - v^2/mu``) within
+        ``FIX_GATE_A_M`` of the mean a, and its radius within ``a (1 +- e)`` widened by the
+        same; without elements, a LEO radius and a near-circular speed. Relative: its
+        argument of latitude within ``FIX_GATE_ALONG_M / a`` of the last accepted fix's
+        advanced at the mean rate (that fix at most ``FIX_GATE_REF_ORBITS`` old; only with
+        elements: a rate from one fix's radius is off by ~e).
+        """
+        rn = float(np.linalg.norm(r))
+        v2 = float(v @ v)
+        if not (math.isfinite(rn) and math.isfinite(v2)) or rn <= 0.0:
+            return "not finite"
+        if self.chaser is None:
+            lo, hi = FIX_GATE_R_RANGE_M
+            if not lo <= rn <= hi:
+                return f"radius {rn / 1e3:.1f} km is not a LEO radius"
+            dv = abs(math.sqrt(v2) - math.sqrt(MU_EARTH_M3_S2 / rn))
+            if dv > FIX_GATE_DV_CIRC_M_S:
+                return f"speed {math.sqrt(v2):.1f} m/s is {dv:.0f} m/s off the circular speed"
+        else:
+            a = self.chaser.a_m
+            e = math.hypot(self.chaser.ex, self.chaser.ey)
+            inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
+            if inv_a <= 0.0 or abs(1.0 / inv_a - a) > FIX_GATE_A_M:
+                return (f"osculating a {1.0 / inv_a / 1e3 if inv_a > 0 else math.inf:.1f} km vs mean "
+                        f"{a / 1e3:.1f} km")
+            if not a * (1 - e) - FIX_GATE_A_M <= rn <= a * (1 + e) + FIX_GATE_A_M:
+                return f"radius {rn / 1e3:.1f} km outside the mean orbit's {a * (1 - e) / 1e3:.1f}-{a * (1 + e) / 1e3:.1f} km"
+        f = self.fix
+        if f is not None and self.chaser is not None:   # (a rate from one radius is too rough)
+            rate = self.u_rate_rad_s()
+            dt_s = (t_ns - f.t_ns) * 1e-9
+            if dt_s * rate <= FIX_GATE_REF_ORBITS * TWO_PI:
+                along = self.chaser.a_m * abs(wrap_pi_one(u_rad - f.u_rad - rate * dt_s))
+                if along > FIX_GATE_ALONG_M:
+                    self._along_rejects += 1
+                    if self._along_rejects <= FIX_GATE_RESEED:
+                        return f"{along / 1e3:.1f} km along the orbit from the prediction"
+        self._along_rejects = 0
+        return None
 
     # ------------------------------------------------------------------ queries
     @property

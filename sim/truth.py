@@ -190,20 +190,26 @@ class TruthSimulator:
         """Withdraw an accepted firing that has not started: no thrust, a 'cancelled' event.
 
         The truth may have integrated past the firing's start already (work-ahead): it rolls
-        back to the segment holding the start, as for a late command, and integrates again
-        without the firing. A firing already started (its start at or before the last granted
+        back to the segment before the start's break and integrates again without the firing
+        (the same segments, so the same bits, as a run that never had the command). A firing already started (its start at or before the last granted
         time) or unknown is not touched: a warning event says so.
         """
         t = max(msg.t_ns, self.now_ns)
-        burn = next((b for b in self.burns if b.cmd.burn_id == msg.burn_id), None)
-        if burn is None or burn.cmd.start_ns <= t:
-            why = "unknown or already flown" if burn is None else "already started"
+        # a firing integrated past its stop is only in the rollback points
+        cmds = [b.cmd for b in self.burns] + [b.cmd for sn in reversed(self._snapshots) for b in sn.burns]
+        cmd = next((c for c in cmds if c.burn_id == msg.burn_id), None)
+        if cmd is None or cmd.start_ns <= t:
+            why = "unknown or already flown" if cmd is None else "already started"
             self._events.append(EventMsg(t, "sim", "warning", "thrust_cancel_ignored",
                                          f"burn {msg.burn_id}: cancel ({msg.reason}) ignored, {why}"))
             return
-        if burn.cmd.start_ns < self.t_end:
-            self._roll_back(burn.cmd.start_ns)
+        if cmd.start_ns < self.t_end:
+            # back to before the segment break its start made: the segments (and the bits) of a
+            # run that never had the command
+            self._roll_back(cmd.start_ns - 1)
         self.burns = [b for b in self.burns if b.cmd.burn_id != msg.burn_id]
+        # its 'started' is stamped at the rollback point itself (kept by the rollback): not sent
+        self._pending = [m for m in self._pending if not (isinstance(m, ThrusterEventMsg) and m.burn_id == msg.burn_id)]
         self._events.append(ThrusterEventMsg(t, msg.burn_id, "cancelled", msg.reason, 0.0, self._propellant_kg(),
                                              float(self.y["chaser"][6])))
 

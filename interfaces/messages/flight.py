@@ -41,6 +41,7 @@ class FlightTelemetryMsg:
     da_err_m: float = field("Delta a minus its goal (desired + drift-free offset) (m)", default=0.0)
     i_vec_err_rad: float = field("|desired - current relative i-vector (Delta i, sin i dRAAN)| (rad)", default=0.0)
     e_vec_err_m: float = field("a |desired - current relative e-vector| (aimed at the setup end): radial amplitude error (m)", default=0.0)
+    n_gnss_rejected: int = field("own GNSS fixes rejected by the onboard fix gate so far", default=0)
 
 
 @message("epg/flight/phase", version=1)

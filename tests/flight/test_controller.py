@@ -130,3 +130,34 @@ def test_second_firing_waits_one_full_orbit_after_the_first(setup):
     assert second
     period_s = 2 * math.pi * math.sqrt(A ** 3 / 3.986004415e14)
     assert (second[0].start_ns - first.stop_ns) / S >= period_s
+
+
+@pytest.mark.parametrize("why", ["stale_data", "no_gnss"])
+def test_a_commanded_firing_is_withdrawn_when_its_inputs_go_stale_before_it_starts(setup, why):
+    """Commanded on inputs 30 s from going stale: the controller wakes when they do, sends a
+    ThrustCancelMsg and an event, and frees the scheduler and battery bookings on the
+    thruster's 'cancelled'; no new command while the inputs stay stale."""
+    from interfaces.messages import ThrustCancelMsg, ThrusterEventMsg
+
+    fc, ep = setup
+    t = ep + 30 * DAY
+    t_up = t - int((fc.stale_limit_s - 30) * S) if why == "stale_data" else t - 600 * S
+    fc.on_message(frame(ep, t_up, 1, da=2650.0, du=-1.64, draan=0.0043))
+    fc.update(t_up)
+    t_fix = t - 60 * S if why == "stale_data" else t - int((fc.gnss_stale_s - 30) * S)
+    fc.on_message(IlluminationMsg(t - 60 * S, 1.0, (1.0, 0.0, 0.0), (1.0, 0.0, 0.0)))
+    fc.on_message(fix(t_fix))
+    (cmd,) = of(fc.update(t), ThrustCommandMsg)
+    assert cmd.start_ns > t + 30 * S and fc.battery.firings and fc.sched.pending is not None
+    wake = fc.next_wakeup_ns()
+    assert t + 30 * S < wake <= t + 31 * S < cmd.start_ns      # the moment the inputs go stale
+    outs = fc.update(wake)
+    (cancel,) = of(outs, ThrustCancelMsg)
+    assert (cancel.burn_id, cancel.reason) == (cmd.burn_id, why)
+    assert [e for e in of(outs, EventMsg) if e.event_id == f"burn_cancelled_{why}"]
+    assert not of(fc.update(wake + 60 * S), ThrustCancelMsg)      # sent once
+    fc.on_message(ThrusterEventMsg(wake, cmd.burn_id, "cancelled", why, 0.0, 0.27, 4.0))
+    outs = fc.update(wake + 120 * S)
+    assert not fc.commanded and not fc.battery.firings and fc.sched.pending is None
+    assert not of(outs, ThrustCommandMsg)
+    assert fc.n_burns == 0 and fc.dv_used_m_s == 0.0

@@ -84,3 +84,71 @@ def test_relative_state_is_averaged_between_firings_and_common_mode_cancels():
     # a common-mode jump of both estimates (mean-theory error) leaves Delta a alone
     nav.set_uplink({"target": el(20000.0, a=A + 300.0), "chaser": el(20000.0, a=A + 315.0)})
     assert nav.relative_at(20000 * S).da_m == pytest.approx(15.0)
+
+
+# ---------------------------------------------------------------- onboard GNSS fix gate
+def _orbit_fixes(t_s, seed=0):
+    """Fixes of the orbit whose mean elements are ``el(0)`` (Eckstein-Hechler J2-J6 short
+    periodic terms included, ground.mean_elements), 5 m / 5 cm/s noise: what a real
+    receiver gives, osculating, around the onboard mean orbit."""
+    from ground import mean_elements as me
+    m = me.propagate_mean(me.MeanElements(A, 8e-4, 0.0, I, 0.1, 0.0), np.asarray(t_s, float))
+    r, v = me.mean_to_osculating(m)
+    rng = np.random.default_rng(seed)
+    return r + rng.normal(0.0, 5.0, r.shape), v + rng.normal(0.0, 0.05, v.shape)
+
+
+def test_fix_gate_takes_every_real_fix_over_two_orbits():
+    """J2's short-periodic terms (~10 km in a) stay inside the gate: nothing is rejected."""
+    nav = OnboardState(7000.0 * 60)
+    nav.set_uplink({"target": el(0.0), "chaser": el(0.0)})
+    t = np.arange(0.0, 2 * 5740.0, 60.0)
+    r, v = _orbit_fixes(t)
+    assert all(nav.set_fix(int(tk * S), rk, vk) is None for tk, rk, vk in zip(t, r, v))
+    assert nav.n_fixes_rejected == 0 and nav.fix.t_ns == int(t[-1] * S)
+
+
+def test_fix_gate_rejects_impossible_fixes_and_keeps_the_last_good_one():
+    nav = OnboardState(7000.0 * 60)
+    nav.set_uplink({"target": el(0.0), "chaser": el(0.0)})
+    t = np.arange(0.0, 1200.0, 60.0)
+    r, v = _orbit_fixes(t, 1)
+    for k in range(10):
+        assert nav.set_fix(int(t[k] * S), r[k], v[k]) is None
+    good = nav.fix
+    rhat = r[10] / np.linalg.norm(r[10])
+    along = np.cross(np.cross(r[10], v[10]), r[10])
+    along /= np.linalg.norm(along)
+    bad = [(r[10] + 100e3 * rhat, v[10]),                 # 100 km high: radius and a impossible
+           (r[11], v[11] * 1.02),                          # 150 m/s too fast: a off by ~270 km
+           (r[12] + 100e3 * along, v[12])]                 # 100 km ahead along the orbit
+    for k, (rk, vk) in enumerate(bad):
+        assert nav.set_fix(int(t[10 + k] * S), rk, vk) is not None
+    assert nav.fix == good and nav.n_fixes_rejected == 3
+    assert nav.set_fix(int(t[13] * S), r[13], v[13]) is None      # good fixes are taken again
+
+
+def test_fix_gate_resumes_after_an_outage_and_reseeds_after_a_bad_reference():
+    nav = OnboardState(7000.0 * 60)
+    nav.set_uplink({"target": el(0.0), "chaser": el(0.0)})
+    t = np.concatenate([[0.0], 3 * 5740.0 + np.arange(0.0, 600.0, 60.0)])
+    r, v = _orbit_fixes(t, 2)
+    assert nav.set_fix(0, r[0], v[0]) is None
+    assert nav.set_fix(int(t[1] * S), r[1], v[1]) is None    # 3 orbits later: absolute checks only
+    # a reference 100 km off along the orbit (passes the absolute checks) is taken once...
+    nav2 = OnboardState(7000.0 * 60)
+    nav2.set_uplink({"target": el(0.0), "chaser": el(0.0)})
+    along = np.cross(np.cross(r[1], v[1]), r[1])
+    assert nav2.set_fix(int(t[1] * S), r[1] + 100e3 * along / np.linalg.norm(along), v[1]) is None
+    # ...then the good fixes disagree with it: 3 rejected, the 4th re-seeds the reference
+    verdicts = [nav2.set_fix(int(tk * S), rk, vk) for tk, rk, vk in zip(t[2:], r[2:], v[2:])]
+    assert [w is not None for w in verdicts[:4]] == [True, True, True, False]
+    assert all(w is None for w in verdicts[4:])
+
+
+def test_fix_gate_before_the_first_uplink():
+    nav = OnboardState(7000.0 * 60)
+    r, v = keplerian_to_cartesian(A, 8e-4, I, 0.1, 0.0, 0.3)
+    assert nav.set_fix(0, np.asarray(r), np.asarray(v)) is None
+    assert nav.set_fix(60 * S, 2 * np.asarray(r), np.asarray(v)) is not None     # not a LEO radius
+    assert nav.set_fix(120 * S, np.asarray(r), 1.2 * np.asarray(v)) is not None  # 1.5 km/s too fast

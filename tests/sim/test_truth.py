@@ -2,7 +2,7 @@
 import pytest
 
 from interfaces import scenario
-from interfaces.messages import ThrustCommandMsg
+from interfaces.messages import ThrustCancelMsg, ThrustCommandMsg
 from tools.runtime import composition
 
 SHORT = scenario.default_path().parent / "short_setup.yaml"
@@ -51,6 +51,31 @@ def test_a_command_for_a_time_already_integrated_rolls_back_to_the_same_truth(sc
     assert strip == [m for m in late if type(m).__name__ != "ThrusterEventMsg"]
     kinds = [m.kind for m in late if type(m).__name__ == "ThrusterEventMsg"]
     assert kinds == ["accepted", "started", "stopped"]
+
+
+def test_a_cancelled_firing_never_flies_even_when_integrated_ahead(sc):
+    """Commanded, integrated past its start (work-ahead), then withdrawn before the start: the
+    truth is that of a run without the command, and the thruster says 'cancelled'."""
+    e = sc.epoch_ns
+    m30, end = e + 30 * 60 * 10**9, e + 4 * HOUR
+    never = _fly(sc, [e, m30, end], precompute=True)
+    sim = composition.build_sim(sc)
+    out = sim.update(e)
+    sim.on_message(_burn(sc, e, e + 70 * 60 * 10**9))
+    sim.precompute(end)
+    out += sim.update(m30)
+    sim.precompute(end)
+    assert sim.t_end > e + 70 * 60 * 10**9         # the firing's start is integrated already
+    sim.on_message(ThrustCancelMsg(m30, 1, "stale_data"))
+    sim.precompute(end)
+    out += sim.update(end)
+    events = [m for m in out if type(m).__name__ == "ThrusterEventMsg"]
+    assert [(m.kind, m.reason) for m in events] == [("accepted", ""), ("cancelled", "stale_data")]
+    assert [m for m in out if type(m).__name__ != "ThrusterEventMsg"] == never
+    # a cancel that comes too late (or for an unknown burn) changes nothing and says so
+    sim.on_message(ThrustCancelMsg(end, 7, "no_gnss"))
+    (ev,) = sim.update(end + 60 * 10**9)[:1]
+    assert ev.event_id == "thrust_cancel_ignored"
 
 
 @pytest.mark.parametrize("change,reason", [
