@@ -15,7 +15,7 @@ class TelecommandResponseMsg:
     frame_sha256: str = field("SHA-256 of the frame bytes, hex (binds the verdict to the frame)")
 
 
-@message("epg/flight/telemetry", version=2)
+@message("epg/flight/telemetry", version=3)
 class FlightTelemetryMsg:
     """Housekeeping and guidance telemetry of the chaser."""
 

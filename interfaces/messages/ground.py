@@ -25,7 +25,7 @@ class DownlinkMsg:
     last_fix_ns: int = field("time of the newest fix received, UTC ns")
 
 
-@message("epg/ground/estimate/{spacecraft}", version=1)
+@message("epg/ground/estimate/{spacecraft}", version=2)
 class MeanElementsEstimateMsg:
     """Mean orbit elements estimated from one contact's fixes (theory named in `theory`)."""
 
