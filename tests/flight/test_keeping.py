@@ -77,6 +77,24 @@ def test_predicted_range_follows_the_relative_ellipse():
     assert np.ptp(r[0]) / 2 == pytest.approx(ADE, rel=1e-3) and np.ptp(r[2]) / 2 == pytest.approx(ADI, rel=1e-3)
 
 
+@pytest.mark.parametrize("step,state,dropped", [
+    (KeepStep.E_RESET, u_cor.TransferState.HOLD, True),       # half of an e-vector pair flown
+    (KeepStep.E_RESET, u_cor.TransferState.START, False),     # nothing flown yet
+    (KeepStep.COAST, u_cor.TransferState.HOLD, False),        # a centring transfer: closed loop on y
+])
+def test_an_interrupted_e_vector_pair_is_planned_again(step, state, dropped):
+    nav = OnboardState(700 * 60.0)
+    nav.set_uplink(_payload(0, dex=0.001, di=math.radians(0.02), y_m=3000.0))
+    g = _guidance(nav)
+    g.step = step
+    g.transfer = tr = u_cor.AlongTrackTransfer("keeping", 0.0, 86400.0, 300.0)
+    tr.state = state
+    g.on_interrupted(0)
+    assert (g.transfer is None) is dropped
+    assert [e.event_id for e in g.drain_events()] == (["e_cor_replanned"] if dropped else [])
+    assert g.step is step                    # an e-vector reset goes on, sized from fresh data
+
+
 def test_guard_stops_the_sequence_fires_away_and_resumes():
     nav = OnboardState(700 * 60.0)
     nav.set_uplink(_payload(0, y_m=200.0))

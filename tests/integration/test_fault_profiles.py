@@ -12,6 +12,7 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import yaml
 
@@ -26,7 +27,7 @@ PROFILES = sorted(p.stem for p in (SCEN / "faults").glob("*.yaml"))
 #: profile -> (day the given faults move to, days flown)
 SHORT = {"thruster_degraded": (0.0, 6.0), "ground_outage_3d": (0.4, 6.0), "gnss_outages": (0.5, 4.0),
          "differential_drag": (None, 3.0), "misfires": (None, 5.0), "link_errors": (None, 4.0),
-         "thruster_loss": (0.5, 3.0)}
+         "thruster_loss": (0.5, 3.0), "gnss_outliers": (None, 3.0)}
 ORBIT_S = 2 * math.pi * math.sqrt((6925.68e3) ** 3 / 3.986004418e14)
 DAY_NS = 86400 * 10**9
 
@@ -98,6 +99,13 @@ def test_rules_kept_faults_logged_and_no_firing_on_stale_data(run):
         epochs = [t for t in accepted if t <= cmd.t_ns]
         assert epochs and cmd.t_ns - max(epochs) <= limit_ns, (name, r.day(cmd.t_ns))
         assert cmd.t_ns - max(t for t in fixes if t <= cmd.t_ns) <= 2 * 5736 * 10**9, (name, r.day(cmd.t_ns))
+    # ...and still so when it starts: a firing whose inputs went stale before its start was withdrawn
+    cmds = {c.burn_id: c for c in r.log.get("epg/flight/thrust", [])}
+    for ev in r.log.get("epg/sim/thruster", []):
+        if ev.kind == "started":
+            epochs = [t for t in accepted if t <= cmds[ev.burn_id].t_ns]
+            assert ev.t_ns - max(epochs) <= limit_ns, (name, r.day(ev.t_ns))
+            assert ev.t_ns - max(t for t in fixes if t <= ev.t_ns) <= 2 * 5736 * 10**9, (name, r.day(ev.t_ns))
 
 
 def test_outcome(run):
@@ -160,6 +168,29 @@ def test_outcome(run):
         flip = [m for m in ground if "flipped" in m.text]
         assert dup or flip
         assert s["tc_rejected"] == len(dup) + len(flip)
+    elif name == "gnss_outliers":
+        # the ground's gate takes out the injected outliers of the target (no firing in its
+        # arcs): each arc's injected outliers, recomputed from the fault's counter streams
+        # (interfaces.faults, as sim.sensors.gnss draws them), against the rejections
+        assert s["ellipse_established"], s["phase_end_days"]
+        assert r.events("ground", "gnss_outliers_rejected")
+        from interfaces import faults as F
+        probs = [f["probability"] for f in r.sc.data["faults"]]
+        fix_t = np.array([f.t_ns for f in r.log["epg/sim/gnss/target"]])
+        idx = (fix_t - r.sc.epoch_ns) // (60 * 10**9)
+        hit = np.zeros(idx.size, bool)
+        for k, p in enumerate(probs):
+            hit |= F.counter_uniform(r.sc.seed, F.STREAM_OUTLIER + 10 * k, idx) < p
+        injected = rejected = 0
+        downlinks = {d.t_ns: d for d in r.log["epg/ground/downlink/target"]}
+        for est in r.log["epg/ground/estimate/target"]:
+            dl = downlinks[est.t_ns]
+            arc = (fix_t >= dl.first_fix_ns) & (fix_t <= dl.last_fix_ns)
+            assert est.n_fixes == arc.sum() and est.n_fixes_rejected <= hit[arc].sum()   # no good fix lost
+            injected += hit[arc].sum()
+            rejected += est.n_fixes_rejected
+        assert injected >= 20 and rejected >= 0.9 * injected
+        assert not r.events("flight", "gnss_fix_rejected")      # 2 km is far inside the onboard gate
     elif name == "thruster_loss":
         # the thruster is gone from day 0.5: the ellipse is not set up; no firing after that flies
         assert not s["ellipse_established"]
