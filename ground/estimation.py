@@ -23,21 +23,20 @@ along-track effect it leaves (an alpha bias ~ a_dot T^2 n / (4 a), ~1e-6 rad or 
 the arc end) is within the noise. Turn it on for arcs of many hours or high drag.
 
 Outliers (GNSS fixes off by hundreds of metres or more, the ``gnss_outliers`` fault) are
-gated after the fit (``robust_gate``) in position, where the noise is the same along the
-whole arc (the mean-element residuals are not: a cross-track error maps into i as cos u
-and into the node as sin u, so their tails are heavy). The fitted mean elements give the
-osculating position at each fix time (``mean_to_osculating``); the distance ``d_k`` to
-the fix is scaled by a robust sigma, ``median(d) / 1.538`` (1.538 sigma is the median of
-the length of an isotropic 3-D Gaussian vector; the median ignores up to half of the fixes
-being outliers). A fix beyond ``GATE_K`` = 6 sigma is rejected and the rest fitted again,
-at most ``GATE_ROUNDS`` times. For Gaussian fixes the chance of a false rejection is
-``P(chi_3 > 6) = 7.5e-8`` per fix (1e-5 per 180-fix contact); measured on 5,220 noisy
-fixes (5 m per axis, the theory's own residual included) the largest ratio was 4.7. A
-500 m fix error is ~50 sigma. With no outlier nothing is refitted: the estimate is bit for
-bit the plain fit, and the gate costs one ``mean_to_osculating`` over the arc (~0.3 ms of
-the ~4 ms). Not more than ``GATE_MAX_FRACTION`` of the fixes is ever rejected: an arc with
-a step in it (a firing) is not a few outliers, and the plain fit is kept (the flight
-software knows the firing and does not use such an estimate).
+gated after the fit (``gate_outliers``) in position: the fitted mean elements give the
+osculating position at each fix time (``mean_to_osculating``) and the residual vectors
+``D_k = r_k - r_model(t_k)``. Those hold the theory's own error (tens to hundreds of
+metres, smooth, largest at the arc ends: a plain k-sigma test on ``|D_k|`` rejects good
+fixes there), so each ``D_k`` is compared with a quadratic in time fitted to its
+``2 GATE_HALF_WINDOW`` nearest kept neighbours, itself left out (``local_innovation_m``):
+what is left is the receiver noise (measured on the 101-day mission: robust sigma 5.6-6.4 m
+for 5 m per axis, largest ratio to it of a good fix 10.1, at a firing's onset; outliers of
+0.5-2 km at 78 or more). A fix whose innovation exceeds ``GATE_K`` = 20 robust sigmas
+(``median / 1.538``, the median length of an isotropic 3-D Gaussian vector) and the largest
+in its window is rejected; the others are judged again without it (``gate_arc``, at most
+``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing is refitted: the estimate is bit for
+bit the plain fit, for ~0.5 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
+fixes is ever rejected: more is not a few outliers, and the plain fit is kept.
 
 The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in
 ``S``; the covariance is therefore an honest scatter-based figure, not the GNSS noise
@@ -57,10 +56,12 @@ PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
 _ANGLE_COLS = (3, 4, 5)
 _STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
 
-#: Fixes with a position residual beyond this many robust sigmas are rejected.
-GATE_K = 6.0
-#: At most this many gate-and-refit rounds.
-GATE_ROUNDS = 3
+#: Fixes whose local position innovation exceeds this many robust sigmas are rejected.
+GATE_K = 20.0
+#: Neighbours on each side of a fix that its local quadratic is fitted to.
+GATE_HALF_WINDOW = 5
+#: At most this many rounds of the gate (one refit at the end).
+GATE_ROUNDS = 10
 #: Never reject more than this fraction of the fixes (more is not outliers: keep the plain fit).
 GATE_MAX_FRACTION = 0.2
 #: Median of |x| for an isotropic 3-D Gaussian x of unit sigma per axis (chi_3 median).
@@ -193,26 +194,59 @@ def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return _ScaledSolver(normal).solve(rhs)
 
 
-def robust_gate(d_m: np.ndarray, k: float = GATE_K) -> np.ndarray:
-    """Fixes whose position residual ``d_m`` (N,, m, >= 0) is within ``k`` robust sigmas,
-    ``sigma = max(median(d) / 1.538, 1 cm)`` (bool, N)."""
-    sigma = max(float(np.median(d_m)) / _CHI3_MEDIAN, _SIGMA_FLOOR_M)
-    return d_m <= k * sigma
+def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
+                       half: int = GATE_HALF_WINDOW) -> np.ndarray:
+    """Length (m) of each residual vector ``d_m`` (N, 3) minus a quadratic in time fitted to
+    the kept (``keep``, bool N) of its ``2 half`` nearest neighbours, itself excluded (the
+    window of ``2 half + 1`` fixes is shifted inside the arc at its ends). ``t_s`` ascending.
+    Neighbours farther than ``half + 1`` median fix intervals (across a gap) are not used; a
+    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged)."""
+    n = t_s.size
+    w = min(2 * half + 1, n)
+    k = np.arange(n)
+    idx = np.clip(k - half, 0, n - w)[:, None] + np.arange(w)[None, :]          # (N, w)
+    step_min = float(np.median(np.diff(t_s))) / 60.0
+    tau = (t_s[idx] - t_s[:, None]) / 60.0                                      # min, 0 at the fix
+    used = (idx != k[:, None]) & keep[idx] & (np.abs(tau) <= (half + 1) * step_min)
+    m = used.astype(float)
+    # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from the
+    # moments S_j = sum m tau^j and T_j = sum m tau^j d (per axis)
+    mt = m * tau
+    mt2 = mt * tau
+    s0, s1, s2 = m.sum(1), mt.sum(1), mt2.sum(1)
+    s3, s4 = (mt2 * tau).sum(1), (mt2 * tau * tau).sum(1)
+    y = d_m[idx]                                                                # (N, w, 3)
+    t0 = np.einsum("nw,nwc->nc", m, y)
+    t1 = np.einsum("nw,nwc->nc", mt, y)
+    t2 = np.einsum("nw,nwc->nc", mt2, y)
+    m00 = s2 * s4 - s3 * s3
+    det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
+    ok = (used.sum(axis=1) >= 4) & (det > 1e-9 * np.maximum(s0 * m00, 1e-300))
+    c0 = (t0 * m00[:, None] - s1[:, None] * (t1 * s4[:, None] - s3[:, None] * t2)
+          + s2[:, None] * (t1 * s3[:, None] - s2[:, None] * t2)) / np.where(ok, det, 1.0)[:, None]
+    return np.where(ok, np.linalg.norm(d_m - c0, axis=1), 0.0)
 
 
-def position_residuals_m(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
-    """Distance (m) of each fix from the osculating position of the fitted mean elements."""
+def gate_outliers(innovation_m: np.ndarray, keep: np.ndarray, k: float = GATE_K) -> np.ndarray:
+    """Fixes whose innovation is within ``k`` robust sigmas, ``sigma = max(median of the kept
+    fixes' innovations / 1.538, 1 cm)`` (bool, N)."""
+    sigma = max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
+    return innovation_m <= k * sigma
+
+
+def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
+    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF)."""
     x = np.array(est.mean.as_tuple() + ((est.a_dot_m_s,) if len(est.params) > 6 else ()))
     m = _model(x, t_s - est.epoch_t_s, field)
     r_model, _ = me.mean_to_osculating(me.MeanElements(*(m[:, k] for k in range(6))), field)
-    return np.linalg.norm(r_gcrf_m - r_model, axis=1)
+    return r_gcrf_m - r_model
 
 
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
                            field: me.ZonalField = me.EGM96_ZONALS, fit_a_dot: bool = False,
                            max_iter: int = 20, gate: bool = True) -> MeanEstimate:
     """Weighted least-squares mean elements at an epoch from the fixes of one contact,
-    outliers gated (``robust_gate``, see the module docstring; ``gate=False``: none).
+    outliers gated (``gate_outliers``, see the module docstring; ``gate=False``: none).
 
     Parameters
     ----------
@@ -257,16 +291,43 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
     est = _fit(y, dt, epoch, field, fit_a_dot, max_iter, n)
     if not gate:
         return est
+    if n < 2 * GATE_HALF_WINDOW + 1:
+        return est
+    keep = gate_arc(t, position_residuals(est, t, r, field))
+    n_keep = int(np.count_nonzero(keep))
+    if n_keep == n or n - n_keep > GATE_MAX_FRACTION * n:
+        return est          # nothing to reject, or not a few outliers: the plain fit
+    return _fit(y[keep], dt[keep], epoch, field, fit_a_dot, max_iter, n)
+
+
+def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = GATE_ROUNDS) -> np.ndarray:
+    """The fixes of an arc that are not outliers (bool, N), from their position residuals
+    ``d_m`` (N, 3, m) at times ``t_s``.
+
+    Each round judges every fix against its kept neighbours (``local_innovation_m``,
+    ``gate_outliers``): a fix beyond the gate is rejected only if its innovation is the
+    largest in its window (an outlier also disturbs its neighbours' predictions, less than
+    its own), a rejected fix within the gate is taken back; until nothing changes.
+    """
+    n = t_s.size
+    order = np.argsort(t_s, kind="stable")
+    ts, ds = t_s[order], d_m[order]
+    w = min(2 * GATE_HALF_WINDOW + 1, n)
+    win = np.clip(np.arange(n) - GATE_HALF_WINDOW, 0, n - w)[:, None] + np.arange(w)[None, :]
     keep = np.ones(n, dtype=bool)
-    for _ in range(GATE_ROUNDS):
-        new = robust_gate(position_residuals_m(est, t, r, field))
+    for _ in range(rounds):
+        innov = local_innovation_m(ts, ds, keep)
+        bad = ~gate_outliers(innov, keep, k)
+        if not bad.any() and keep.all():
+            break
+        worst = innov >= np.max(np.where(keep[win], innov[win], 0.0), axis=1)
+        new = np.where(keep, ~(bad & worst), ~bad)
         if np.array_equal(new, keep):
             break
-        if n - np.count_nonzero(new) > GATE_MAX_FRACTION * n or np.count_nonzero(new) < (4 if fit_a_dot else 3):
-            break       # not a few outliers: keep the fit as it is
         keep = new
-        est = _fit(y[keep], dt[keep], epoch, field, fit_a_dot, max_iter, n)
-    return est
+    out = np.empty(n, dtype=bool)
+    out[order] = keep
+    return out
 
 
 def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,

@@ -134,22 +134,38 @@ def test_outliers_are_rejected_and_the_estimate_is_as_good_as_without():
         assert all(plain.sigma[k] > 1.15 * est.sigma[k] for k in es.PARAMS)
 
 
-def test_gate_never_takes_a_large_part_of_the_arc():
-    """A step in the arc (half of it moved by 1 km, like a firing) is not a few outliers:
-    nothing is rejected (the plain fit is kept)."""
+def test_a_firing_in_the_arc_is_not_an_outlier():
+    """A 900 s firing of 1.5 mm/s^2 along-track in the middle of the arc (the chaser's): a
+    smooth change, not rejected (the fit is poor, the flight software does not use it)."""
     t = np.arange(180) * 60.0
     r, v = _fixes(t, 7)
+    along = v / np.linalg.norm(v, axis=1)[:, None]
+    tb = np.clip(t - 5400.0, 0.0, 900.0)
+    shift = 0.5 * 1.5e-3 * tb ** 2 + 1.5e-3 * 900.0 * np.clip(t - 6300.0, 0.0, None)
+    est = es.estimate_mean_elements(t, r + shift[:, None] * along, v)
+    assert est.n_rejected == 0
+
+
+def test_gate_never_takes_a_large_part_of_the_arc():
+    """A quarter of the fixes off by 1 km is not a few outliers: the plain fit is kept."""
+    t = np.arange(180) * 60.0
+    r, v = _fixes(t, 8)
     r = r.copy()
-    r[120:] += np.array([1000.0, 0.0, 0.0])
+    r[::4] += np.array([1000.0, 0.0, 0.0])
     est = es.estimate_mean_elements(t, r, v)
     assert est.n_rejected == 0
     assert est.mean.as_tuple() == es.estimate_mean_elements(t, r, v, gate=False).mean.as_tuple()
 
 
-def test_robust_gate_scale():
-    """Isotropic Gaussian distances: the gate's sigma is the per-axis sigma (chi_3 median)."""
+def test_gate_scale_and_local_innovation():
+    """Isotropic Gaussian innovations: the gate's sigma is the per-axis sigma (chi_3 median);
+    a quadratic trend of any size leaves only the noise in the local innovation."""
     rng = np.random.default_rng(5)
     d = np.linalg.norm(rng.normal(0.0, 7.0, (200_000, 3)), axis=1)
-    keep = es.robust_gate(d, k=3.0)
+    keep = es.gate_outliers(d, np.ones(d.size, bool), k=3.0)
     # P(chi_3 > 3) = erfc(3/sqrt 2) + sqrt(2/pi) 3 exp(-4.5) = 0.02929
     assert 1 - keep.mean() == pytest.approx(0.02929, rel=0.05)
+    t = np.arange(100) * 60.0
+    trend = np.stack([1e-3 * t ** 2, -0.5 * t, 300.0 + 0 * t], axis=1)
+    innov = es.local_innovation_m(t, trend, np.ones(t.size, bool))
+    assert np.max(innov) < 1e-6 * np.max(np.abs(trend))

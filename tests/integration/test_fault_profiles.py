@@ -169,9 +169,9 @@ def test_outcome(run):
         assert dup or flip
         assert s["tc_rejected"] == len(dup) + len(flip)
     elif name == "gnss_outliers":
-        # the ground's gate takes out the injected outliers of the target (no firing in its
-        # arcs): each arc's injected outliers, recomputed from the fault's counter streams
-        # (interfaces.faults, as sim.sensors.gnss draws them), against the rejections
+        # the ground's gate takes out exactly the injected outliers of the target: each arc's
+        # injected outliers, recomputed from the fault's counter streams (interfaces.faults,
+        # as sim.sensors.gnss draws them), against the rejections
         assert s["ellipse_established"], s["phase_end_days"]
         assert r.events("ground", "gnss_outliers_rejected")
         from interfaces import faults as F
@@ -181,15 +181,14 @@ def test_outcome(run):
         hit = np.zeros(idx.size, bool)
         for k, p in enumerate(probs):
             hit |= F.counter_uniform(r.sc.seed, F.STREAM_OUTLIER + 10 * k, idx) < p
-        injected = rejected = 0
+        injected = 0
         downlinks = {d.t_ns: d for d in r.log["epg/ground/downlink/target"]}
         for est in r.log["epg/ground/estimate/target"]:
             dl = downlinks[est.t_ns]
             arc = (fix_t >= dl.first_fix_ns) & (fix_t <= dl.last_fix_ns)
-            assert est.n_fixes == arc.sum() and est.n_fixes_rejected <= hit[arc].sum()   # no good fix lost
+            assert est.n_fixes == arc.sum() and est.n_fixes_rejected == hit[arc].sum()   # all, and only them
             injected += hit[arc].sum()
-            rejected += est.n_fixes_rejected
-        assert injected >= 20 and rejected >= 0.9 * injected
+        assert injected >= 20
         assert not r.events("flight", "gnss_fix_rejected")      # 2 km is far inside the onboard gate
     elif name == "thruster_loss":
         # the thruster is gone from day 0.5: the ellipse is not set up; no firing after that flies
