@@ -209,8 +209,9 @@ class OnboardState:
             if dv > FIX_GATE_DV_CIRC_M_S:
                 return f"speed {math.sqrt(v2):.1f} m/s is {dv:.0f} m/s off the circular speed"
         else:
-            a = self.chaser.a_m
-            e = math.hypot(self.chaser.ex, self.chaser.ey)
+            c = self.chaser_at(t_ns)          # firings since the uplink included
+            a = c.a_m
+            e = math.hypot(c.ex, c.ey)
             inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
             if inv_a <= 0.0 or abs(1.0 / inv_a - a) > FIX_GATE_A_M:
                 return (f"osculating a {1.0 / inv_a / 1e3 if inv_a > 0 else math.inf:.1f} km vs mean "
