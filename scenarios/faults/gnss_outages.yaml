@@ -4,7 +4,13 @@
 # an outage have fewer fixes (fewer than 10: no estimate, no uplink); without a fix for
 # two orbits the flight software stops firing (firing_inhibited_no_gnss) and resumes with
 # the next fix (gnss_resumed).
-# Measured before ellipse keeping and the merges of 2026-12-15 (ep_gemini, seed 1; to re-measure): ellipse set up, RPO 24.6 d, 8.33 m/s; every rule kept.
+# Measured 2026-12-15 with ellipse keeping (ep_gemini, seed 1, in-process, 101 d): ellipse set
+# up, RPO 24.6 d, 8.33 m/s to the ellipse (RAAN 5.28, setup 3.05) + 15.92 m/s of keeping
+# (24.25 m/s), 46 firings; firing_inhibited_no_gnss at day 55.59 -> gnss_resumed 56.50,
+# firing_inhibited_stale_data 56.02 -> firing_resumed 56.53; 92 outages drawn, 7 contacts with
+# too few fixes (no estimate, uplink skipped); no commanded firing had to be withdrawn; min
+# sqrt(R^2+W^2) over the circumnavigation 1.60 km; every rule kept (<= 900 s, gap >= 5841 s,
+# SoC >= 0.80).
 # Run: epg run ep_gemini --faults gnss_outages
 faults:
   - {kind: gnss_random_outages, spacecraft: both, per_day: 1.0, duration_min: 90.0}
