@@ -224,7 +224,7 @@ class ThrusterHealth:
                                         f"burn {burn_id}: probe firing of the suspect thruster"))
 
     def on_refused(self, burn_id: int) -> None:
-        """The thruster refused a firing: a refused probe is no verdict (the next one may go)."""
+        """The thruster refused a firing, or flight withdrew it: such a probe is no verdict (the next may go)."""
         if self.probe_burn == burn_id:
             self.probe_burn = None
 

@@ -22,6 +22,22 @@ and an extra parameter correlated with a and alpha inflates their uncertainty. T
 along-track effect it leaves (an alpha bias ~ a_dot T^2 n / (4 a), ~1e-6 rad or ~6 m at
 the arc end) is within the noise. Turn it on for arcs of many hours or high drag.
 
+Outliers (GNSS fixes off by hundreds of metres or more, the ``gnss_outliers`` fault) are
+gated after the fit (``gate_outliers``) in position: the fitted mean elements give the
+osculating position at each fix time (``mean_to_osculating``) and the residual vectors
+``D_k = r_k - r_model(t_k)``. Those hold the theory's own error (tens to hundreds of
+metres, smooth, largest at the arc ends: a plain k-sigma test on ``|D_k|`` rejects good
+fixes there), so each ``D_k`` is compared with a quadratic in time fitted to its
+``2 GATE_HALF_WINDOW`` nearest kept neighbours, itself left out (``local_innovation_m``):
+what is left is the receiver noise (measured on the 101-day mission: robust sigma 5.6-6.4 m
+for 5 m per axis, largest ratio to it of a good fix 10.1, at a firing's onset; outliers of
+0.5-2 km at 78 or more). A fix whose innovation exceeds ``GATE_K`` = 20 robust sigmas
+(``median / 1.538``, the median length of an isotropic 3-D Gaussian vector) and the largest
+in its window is rejected; the others are judged again without it (``gate_arc``, at most
+``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing is refitted: the estimate is bit for
+bit the plain fit, for ~0.5 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
+fixes is ever rejected: more is not a few outliers, and the plain fit is kept.
+
 The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in
 ``S``; the covariance is therefore an honest scatter-based figure, not the GNSS noise
 model.
@@ -39,6 +55,19 @@ PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
 PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
 _ANGLE_COLS = (3, 4, 5)
 _STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
+
+#: Fixes whose local position innovation exceeds this many robust sigmas are rejected.
+GATE_K = 20.0
+#: Neighbours on each side of a fix that its local quadratic is fitted to.
+GATE_HALF_WINDOW = 5
+#: At most this many rounds of the gate (one refit at the end).
+GATE_ROUNDS = 10
+#: Never reject more than this fraction of the fixes (more is not outliers: keep the plain fit).
+GATE_MAX_FRACTION = 0.2
+#: Median of |x| for an isotropic 3-D Gaussian x of unit sigma per axis (chi_3 median).
+_CHI3_MEDIAN = 1.5382
+#: Robust sigma floor (m): a noise-free arc gates nothing.
+_SIGMA_FLOOR_M = 0.01
 
 __all__ = ["MeanEstimate", "estimate_mean_elements", "PARAMS", "PARAMS_WITH_A_DOT"]
 
@@ -61,6 +90,8 @@ class MeanEstimate:
     residual_rms: dict
     n_fixes: int
     iterations: int
+    #: fixes rejected by the outlier gate (``n_fixes`` counts every fix of the arc)
+    n_rejected: int = 0
 
     def to_dict(self) -> dict:
         """Plain-float dictionary (for messages and uplink payloads)."""
@@ -163,10 +194,59 @@ def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return _ScaledSolver(normal).solve(rhs)
 
 
+def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
+                       half: int = GATE_HALF_WINDOW) -> np.ndarray:
+    """Length (m) of each residual vector ``d_m`` (N, 3) minus a quadratic in time fitted to
+    the kept (``keep``, bool N) of its ``2 half`` nearest neighbours, itself excluded (the
+    window of ``2 half + 1`` fixes is shifted inside the arc at its ends). ``t_s`` ascending.
+    Neighbours farther than ``half + 1`` median fix intervals (across a gap) are not used; a
+    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged)."""
+    n = t_s.size
+    w = min(2 * half + 1, n)
+    k = np.arange(n)
+    idx = np.clip(k - half, 0, n - w)[:, None] + np.arange(w)[None, :]          # (N, w)
+    step_min = float(np.median(np.diff(t_s))) / 60.0
+    tau = (t_s[idx] - t_s[:, None]) / 60.0                                      # min, 0 at the fix
+    used = (idx != k[:, None]) & keep[idx] & (np.abs(tau) <= (half + 1) * step_min)
+    m = used.astype(float)
+    # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from the
+    # moments S_j = sum m tau^j and T_j = sum m tau^j d (per axis)
+    mt = m * tau
+    mt2 = mt * tau
+    s0, s1, s2 = m.sum(1), mt.sum(1), mt2.sum(1)
+    s3, s4 = (mt2 * tau).sum(1), (mt2 * tau * tau).sum(1)
+    y = d_m[idx]                                                                # (N, w, 3)
+    t0 = np.einsum("nw,nwc->nc", m, y)
+    t1 = np.einsum("nw,nwc->nc", mt, y)
+    t2 = np.einsum("nw,nwc->nc", mt2, y)
+    m00 = s2 * s4 - s3 * s3
+    det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
+    ok = (used.sum(axis=1) >= 4) & (det > 1e-9 * np.maximum(s0 * m00, 1e-300))
+    c0 = (t0 * m00[:, None] - s1[:, None] * (t1 * s4[:, None] - s3[:, None] * t2)
+          + s2[:, None] * (t1 * s3[:, None] - s2[:, None] * t2)) / np.where(ok, det, 1.0)[:, None]
+    return np.where(ok, np.linalg.norm(d_m - c0, axis=1), 0.0)
+
+
+def gate_outliers(innovation_m: np.ndarray, keep: np.ndarray, k: float = GATE_K) -> np.ndarray:
+    """Fixes whose innovation is within ``k`` robust sigmas, ``sigma = max(median of the kept
+    fixes' innovations / 1.538, 1 cm)`` (bool, N)."""
+    sigma = max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
+    return innovation_m <= k * sigma
+
+
+def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
+    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF)."""
+    x = np.array(est.mean.as_tuple() + ((est.a_dot_m_s,) if len(est.params) > 6 else ()))
+    m = _model(x, t_s - est.epoch_t_s, field)
+    r_model, _ = me.mean_to_osculating(me.MeanElements(*(m[:, k] for k in range(6))), field)
+    return r_gcrf_m - r_model
+
+
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
                            field: me.ZonalField = me.EGM96_ZONALS, fit_a_dot: bool = False,
-                           max_iter: int = 20) -> MeanEstimate:
-    """Weighted least-squares mean elements at an epoch from the fixes of one contact.
+                           max_iter: int = 20, gate: bool = True) -> MeanEstimate:
+    """Weighted least-squares mean elements at an epoch from the fixes of one contact,
+    outliers gated (``gate_outliers``, see the module docstring; ``gate=False``: none).
 
     Parameters
     ----------
@@ -208,6 +288,53 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
 
     mean_fix = me.osculating_to_mean(r, v, field)
     y = np.stack([np.atleast_1d(c) for c in mean_fix.as_tuple()], axis=-1)
+    est = _fit(y, dt, epoch, field, fit_a_dot, max_iter, n)
+    if not gate:
+        return est
+    if n < 2 * GATE_HALF_WINDOW + 1:
+        return est
+    keep = gate_arc(t, position_residuals(est, t, r, field))
+    n_keep = int(np.count_nonzero(keep))
+    if n_keep == n or n - n_keep > GATE_MAX_FRACTION * n:
+        return est          # nothing to reject, or not a few outliers: the plain fit
+    return _fit(y[keep], dt[keep], epoch, field, fit_a_dot, max_iter, n)
+
+
+def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = GATE_ROUNDS) -> np.ndarray:
+    """The fixes of an arc that are not outliers (bool, N), from their position residuals
+    ``d_m`` (N, 3, m) at times ``t_s``.
+
+    Each round judges every fix against its kept neighbours (``local_innovation_m``,
+    ``gate_outliers``): a fix beyond the gate is rejected only if its innovation is the
+    largest in its window (an outlier also disturbs its neighbours' predictions, less than
+    its own), a rejected fix within the gate is taken back; until nothing changes.
+    """
+    n = t_s.size
+    order = np.argsort(t_s, kind="stable")
+    ts, ds = t_s[order], d_m[order]
+    w = min(2 * GATE_HALF_WINDOW + 1, n)
+    win = np.clip(np.arange(n) - GATE_HALF_WINDOW, 0, n - w)[:, None] + np.arange(w)[None, :]
+    keep = np.ones(n, dtype=bool)
+    for _ in range(rounds):
+        innov = local_innovation_m(ts, ds, keep)
+        bad = ~gate_outliers(innov, keep, k)
+        if not bad.any() and keep.all():
+            break
+        worst = innov >= np.max(np.where(keep[win], innov[win], 0.0), axis=1)
+        new = np.where(keep, ~(bad & worst), ~bad)
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    out = np.empty(n, dtype=bool)
+    out[order] = keep
+    return out
+
+
+def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
+         n_arc: int) -> MeanEstimate:
+    """The weighted least-squares fit of mean elements ``y`` (N, 6) at offsets ``dt`` (s);
+    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected."""
+    n = y.shape[0]
     x = _initial_guess(y, dt, field)
     if fit_a_dot:
         x = np.append(x, 0.0)
@@ -261,4 +388,4 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
         epoch_t_s=epoch, mean=mean, a_dot_m_s=float(x[6]) if fit_a_dot else 0.0, params=names,
         covariance=cov, sigma=dict(zip(names, sig.tolist())),
         residual_rms=dict(zip(PARAMS, np.sqrt(np.mean(res * res, axis=0)).tolist())),
-        n_fixes=n, iterations=iterations)
+        n_fixes=n_arc, iterations=iterations, n_rejected=n_arc - n)

@@ -28,8 +28,8 @@ import numpy as np
 from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
-from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCommandMsg,
-                                 ThrusterEventMsg, TruthStateMsg)
+from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
+                                 ThrustCommandMsg, ThrusterEventMsg, TruthStateMsg)
 from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_S
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
@@ -94,7 +94,7 @@ class TruthSimulator:
     """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
 
     name = "sim"
-    inputs = (ThrustCommandMsg,)
+    inputs = (ThrustCommandMsg, ThrustCancelMsg)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
@@ -134,6 +134,8 @@ class TruthSimulator:
     def on_message(self, msg) -> None:
         if isinstance(msg, ThrustCommandMsg):
             self._accept_or_refuse(msg)
+        elif isinstance(msg, ThrustCancelMsg):
+            self._cancel(msg)
 
     def next_wakeup_ns(self) -> int | None:
         return None  # thrust switches are internal events; nobody else needs a grant for them
@@ -202,6 +204,33 @@ class TruthSimulator:
                                              self._propellant_kg(), float(self.y["chaser"][6])))
         self._events += [EventMsg(t, "sim", "warning", "fault_injected", f"burn {cmd.burn_id}: {note}")
                          for note in ex.notes]
+
+    def _cancel(self, msg: ThrustCancelMsg) -> None:
+        """Withdraw an accepted firing that has not started: no thrust, a 'cancelled' event.
+
+        The truth may have integrated past the firing's start already (work-ahead): it rolls
+        back to the segment before the start's break and integrates again without the firing
+        (the same segments, so the same bits, as a run that never had the command). A firing already started (its start at or before the last granted
+        time) or unknown is not touched: a warning event says so.
+        """
+        t = max(msg.t_ns, self.now_ns)
+        # a firing integrated past its stop is only in the rollback points
+        cmds = [b.cmd for b in self.burns] + [b.cmd for sn in reversed(self._snapshots) for b in sn.burns]
+        cmd = next((c for c in cmds if c.burn_id == msg.burn_id), None)
+        if cmd is None or cmd.start_ns <= t:
+            why = "unknown or already flown" if cmd is None else "already started"
+            self._events.append(EventMsg(t, "sim", "warning", "thrust_cancel_ignored",
+                                         f"burn {msg.burn_id}: cancel ({msg.reason}) ignored, {why}"))
+            return
+        if cmd.start_ns < self.t_end:
+            # back to before the segment break its start made: the segments (and the bits) of a
+            # run that never had the command
+            self._roll_back(cmd.start_ns - 1)
+        self.burns = [b for b in self.burns if b.cmd.burn_id != msg.burn_id]
+        # its 'started' is stamped at the rollback point itself (kept by the rollback): not sent
+        self._pending = [m for m in self._pending if not (isinstance(m, ThrusterEventMsg) and m.burn_id == msg.burn_id)]
+        self._events.append(ThrusterEventMsg(t, msg.burn_id, "cancelled", msg.reason, 0.0, self._propellant_kg(),
+                                             float(self.y["chaser"][6])))
 
     # ------------------------------------------------------------------ propagation
     def _grid(self, t0: int, t1: int, step: int) -> list[int]:

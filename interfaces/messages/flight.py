@@ -43,6 +43,7 @@ class FlightTelemetryMsg:
     e_vec_err_m: float = field("a |desired - current relative e-vector| (aimed at the setup end): radial amplitude error (m)", default=0.0)
     thruster_suspect: bool = field("thruster suspect after ineffective firings: no firing but probes", default=False)
     n_burns_ineffective: int = field("firings judged ineffective so far (thruster report or orbit)", default=0)
+    n_gnss_rejected: int = field("own GNSS fixes rejected by the onboard fix gate so far", default=0)
 
 
 @message("epg/flight/phase", version=1)
