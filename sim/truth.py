@@ -279,16 +279,49 @@ class TruthSimulator:
                     rows[gidx[j]].append(fix)
             yc = ys["chaser"][gidx]
             m = rsw_matrix(yc[:, :3], yc[:, 3:6])
-            for j, k in enumerate(gidx):
-                lit, sun = self.prop["chaser"].illumination((times[k] - e) / NS_PER_S, yc[j, :3])
-                sun = np.asarray(sun, float)
-                rows[k].append(IlluminationMsg(times[k], float(lit), tuple(sun.tolist()), tuple((m[j] @ sun).tolist())))
-        for k in np.flatnonzero(truth):
-            for name in SPACECRAFT:
-                y = ys[name][k].tolist()
-                rows[k].append(TruthStateMsg(times[k], name, tuple(y[:3]), tuple(y[3:6]), y[6]))
-            rows[k].append(relative_state(times[k], ys["target"][k], ys["chaser"][k]))
+            lit, sun = self.prop["chaser"].illumination_batch(np.array([(times[k] - e) / NS_PER_S for k in gidx]),
+                                                              yc[:, :3])
+            sun_rsw = _rows_mv(m, sun).tolist()
+            lit = lit.tolist()
+            sun = sun.tolist()
+            for j, k in enumerate(gidx.tolist()):
+                rows[k].append(IlluminationMsg(times[k], lit[j], tuple(sun[j]), tuple(sun_rsw[j])))
+        tidx = np.flatnonzero(truth)
+        if tidx.size:
+            yt = {name: ys[name][tidx].tolist() for name in SPACECRAFT}
+            rel = relative_states(ys["target"][tidx], ys["chaser"][tidx])
+            for j, k in enumerate(tidx.tolist()):
+                for name in SPACECRAFT:
+                    y = yt[name][j]
+                    rows[k].append(TruthStateMsg(times[k], name, tuple(y[:3]), tuple(y[3:6]), y[6]))
+                rel_r, rel_v, rng = rel[0][j], rel[1][j], rel[2][j]
+                rows[k].append(RelativeStateMsg(times[k], tuple(rel_r), tuple(rel_v), rng))
         return [msg for row in rows for msg in row]
+
+
+def _rows_mv(m: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Row-wise ``m[k] @ x[k]`` for m (n, 3, 3), x (n, 3). A stacked matmul: numpy runs the same
+    BLAS product per row as ``m[k] @ x[k]``, so the result is bit for bit the per-row one."""
+    return np.matmul(m, x[:, :, None])[:, :, 0]
+
+
+def _rows_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``np.dot(a[k], b[k])`` (n, 3) -> (n,), bit for bit (same BLAS dot per row)."""
+    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
+
+
+def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, list, list]:
+    """:func:`relative_state` for (n, >= 6) state rows at once: lists of rel_r, rel_v (RSW) and
+    ranges, bit for bit the per-row values."""
+    r1, v1 = y_target[:, :3], y_target[:, 3:6]
+    m = rsw_matrix(r1, v1)
+    dr = y_chaser[:, :3] - r1
+    dv = y_chaser[:, 3:6] - v1
+    w = np.cross(r1, v1) / _rows_dot(r1, r1)[:, None]
+    rel_v = _rows_mv(m, dv - np.cross(w, dr))
+    rel_r = _rows_mv(m, dr)
+    rng = np.sqrt(_rows_dot(dr, dr))  # = np.linalg.norm(dr[k]) per row, bit for bit
+    return rel_r.tolist(), rel_v.tolist(), rng.tolist()
 
 def relative_state(t_ns: int, y_target: np.ndarray, y_chaser: np.ndarray) -> RelativeStateMsg:
     """Chaser relative to target in the target's RSW frame (position, and velocity seen in that rotating frame)."""

@@ -22,6 +22,8 @@ import numba as nb
 import numpy as np
 
 from sim.dynamics import dop853_tableau as _dc
+from sim.environment.ephemeris import body_position
+from sim.environment.shadow import sunlit_fraction
 from sim.forces.composite import derivative, has_switches, regime, switch_g
 
 N_STAGES = _dc.N_STAGES                # 12
@@ -268,3 +270,12 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
         h_abs = h_next
         nsteps += 1
     return y, nfev, nsteps, nevents
+
+
+@nb.njit(cache=True)
+def sun_and_lit(t_s, r, eph, step_s, r_earth_m, r_sun_m, nu_out, sun_out):
+    """Sun position (m, GCRF; Hermite node table) and sunlit fraction (conical shadow) at each
+    time ``t_s[k]`` for the spacecraft at ``r[k]``: the illumination samples of a batch in one call."""
+    for k in range(t_s.shape[0]):
+        body_position(t_s[k], eph, step_s, 0, sun_out[k])
+        nu_out[k] = sunlit_fraction(r[k], sun_out[k], r_earth_m, r_sun_m)

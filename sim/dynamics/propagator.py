@@ -38,7 +38,7 @@ from sim.environment.ephemeris import body_position
 from sim.environment.shadow import sunlit_fraction
 from sim.forces import composite as cp
 from sim.forces.gravity import GravityField
-from sim.dynamics.integrator import integrate
+from sim.dynamics.integrator import integrate, sun_and_lit
 
 MAX_STEPS = 5_000_000
 
@@ -285,3 +285,19 @@ class Propagator:
         nu = sunlit_fraction(r, r_sun, self._fp[cp.P_R_EARTH_SHADOW], self._fp[cp.P_R_SUN])
         s = r_sun - r
         return float(nu), s / np.linalg.norm(s)
+
+    def illumination_batch(self, t_s: np.ndarray, r_gcrf_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`illumination` at many times at once: sunlit fractions (n,) and unit vectors
+        spacecraft -> Sun (n, 3, GCRF) for times ``t_s`` (n,) and positions ``r_gcrf_m`` (n, 3);
+        the same compiled Sun position and shadow function, one call for the batch."""
+        t = np.ascontiguousarray(t_s, dtype=float)
+        r = np.ascontiguousarray(r_gcrf_m, dtype=float)
+        if t.size:
+            self.env.ensure(float(t.max()))
+        nu = np.empty(t.size)
+        r_sun = np.empty((t.size, 3))
+        sun_and_lit(t, r, self.env.eph, self.env.node_step_s, self._fp[cp.P_R_EARTH_SHADOW],
+                    self._fp[cp.P_R_SUN], nu, r_sun)
+        s = r_sun - r
+        norm = np.sqrt(np.matmul(s[:, None, :], s[:, :, None])[:, 0])  # per-row BLAS dot: = np.linalg.norm(s[k])
+        return nu, s / norm

@@ -80,3 +80,14 @@ def test_illumination():
     assert nu_night == 0.0
     nu_day, _ = p.illumination(0.0, 7.0e6 * s_hat)
     assert nu_day == 1.0
+
+
+def test_illumination_batch_equals_the_single_sample_call_bit_for_bit():
+    p = make()
+    _, s = p.propagate(0.0, Y0, 86400.0, sample_times_s=np.arange(0.0, 86400.0, 60.0))
+    ts = np.arange(0.0, 86400.0, 60.0)
+    nu, s_hat = p.illumination_batch(ts, s[:, :3])
+    assert 0.0 < nu.mean() < 1.0  # the day holds sunlit and shadowed samples
+    for k in range(ts.size):
+        nu_k, s_k = p.illumination(ts[k], s[k, :3])
+        assert nu[k] == nu_k and np.array_equal(s_hat[k], s_k)

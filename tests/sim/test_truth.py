@@ -101,3 +101,18 @@ def test_the_truth_is_a_component_with_the_work_ahead_hook(sc):
     sim = composition.build_sim(sc)
     assert isinstance(sim, Component) and isinstance(sim, WorksAhead)
     assert sim.prop["target"].env is sim.prop["chaser"].env   # one environment per run
+
+
+def test_batched_relative_states_equal_the_single_state_function_bit_for_bit():
+    import numpy as np
+
+    from sim.truth import relative_state, relative_states
+
+    rng = np.random.default_rng(5)
+    yt = np.c_[rng.normal(0, 4e6, (200, 3)), rng.normal(0, 4e3, (200, 3))]
+    yc = yt + np.c_[rng.normal(0, 2e3, (200, 3)), rng.normal(0, 2.0, (200, 3))]
+    rel_r, rel_v, rng_m = relative_states(yt, yc)
+    for k in range(200):
+        one = relative_state(0, yt[k], yc[k])
+        assert (one.r_chaser_target_rsw_m, one.v_chaser_target_rsw_m_s, one.range_m) == \
+            (tuple(rel_r[k]), tuple(rel_v[k]), rng_m[k])
