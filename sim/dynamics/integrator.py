@@ -39,6 +39,14 @@ EVENT_TOL_S = 1e-6
 
 
 @nb.njit(cache=True)
+def _copy(dst, src):
+    """``dst[:] = src`` for state vectors, as a plain loop: numba's slice assignment compiles a
+    broadcasting check with its error text (~2 s of the cold-cache compile)."""
+    for i in range(NY):
+        dst[i] = src[i]
+
+
+@nb.njit(cache=True)
 def _stages(t, y, h, K, ystage, env, first, end):
     """Stages ``first .. end-1`` of the tableau: ``K[s] = f(t + C[s] h, y + h sum_j A[s, j] K[j])``."""
     codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
@@ -157,17 +165,19 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
     K = np.zeros((16, NY))
     F = np.zeros((7, NY))
     ystage = np.empty(NY)
-    y = y0.copy()
+    y = np.empty(NY)
+    _copy(y, y0)
     y_new = np.empty(NY)
     yd = np.empty(NY)
     t = t0
     derivative(t, y, K[0], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf)
-    f = K[0].copy()
+    f = np.empty(NY)
+    _copy(f, K[0])
     nfev = 1
     n_samp = samp_t.shape[0]
     isamp = 0
     while isamp < n_samp and samp_t[isamp] <= t0:
-        samp_out[samp_order[isamp], :] = y
+        _copy(samp_out[samp_order[isamp]], y)
         isamp += 1
     switches = has_switches(codes)
     reg = 0
@@ -187,7 +197,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
         h = h_abs
         if t + h >= t1 or (t1 - (t + h)) < 1e-9 * h:
             h = t1 - t
-        K[0, :] = f
+        _copy(K[0], f)
         _rk_step(t, y, h, K, y_new, ystage, env)
         nfev += N_STAGES
         err = _error_norm(K, h, y, y_new, rtol, atol)
@@ -241,7 +251,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
                 if n_bisect > 0 and tb < t_new:
                     # redo the step up to the boundary (new-regime side of the bracket)
                     h = tb - t
-                    K[0, :] = f
+                    _copy(K[0], f)
                     _rk_step(t, y, h, K, y_new, ystage, env)
                     nfev += N_STAGES
                     t_new = tb
@@ -259,14 +269,14 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
                 have_dense = True
             while isamp < n_samp and samp_t[isamp] <= t_new:
                 if samp_t[isamp] == t_new or not have_dense:
-                    samp_out[samp_order[isamp], :] = y_new
+                    _copy(samp_out[samp_order[isamp]], y_new)
                 else:
                     _dense_eval(t, h, y, F, samp_t[isamp], yd)
-                    samp_out[samp_order[isamp], :] = yd
+                    _copy(samp_out[samp_order[isamp]], yd)
                 isamp += 1
         t = t_new
-        y[:] = y_new
-        f[:] = K[N_STAGES]
+        _copy(y, y_new)
+        _copy(f, K[N_STAGES])
         h_abs = h_next
         nsteps += 1
     return y, nfev, nsteps, nevents

@@ -60,6 +60,13 @@ def _mtv_add(m, x, out):
         out[i] += m[0, i] * x[0] + m[1, i] * x[1] + m[2, i] * x[2]
 
 
+@nb.njit(cache=True, inline="always")
+def _add(acc, x):
+    """``acc += x`` for 3-vectors as a loop (the same sums; numba's array ``+=`` costs compile time)."""
+    for i in range(3):
+        acc[i] += x[i]
+
+
 @nb.njit(cache=True)
 def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf):
     """dy/dt for y = [r, v, m] (GCRF, SI) with the models in ``codes`` plus thrust if fp says so."""
@@ -85,7 +92,7 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
     for c in codes:
         if c == M_J2:
             accel_j2(r, fp[P_MU_J2], fp[P_J2], fp[P_RE_J2], tmp)
-            acc += tmp
+            _add(acc, tmp)
         elif c == M_HARMONIC:
             _mv(mrot, r, r_itrf)
             accel_harmonic(r_itrf, fp[P_GM], fp[P_RADIUS], cnm, snm, int(fp[P_NMAX]), int(fp[P_MMAX]),
@@ -101,14 +108,16 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
             while doy > fp[P_YEAR_DAYS]:
                 doy -= fp[P_YEAR_DAYS]
             rho = density_kg_m3(fn, buf, out, nbuf, doy, fp[P_SOD0] + t - dd * 86400.0, lat, lon, h)
-            om = fp[P_OMEGA_E] * mrot[2, :]
+            om = np.empty(3)
+            for i in range(3):
+                om[i] = fp[P_OMEGA_E] * mrot[2, i]
             accel_drag(r, v, rho, fp[P_CDA], mass, om, tmp)
-            acc += tmp
+            _add(acc, tmp)
         elif c == M_SRP:
             nu = sunlit_fraction(r, r_sun, fp[P_R_EARTH_SHADOW], fp[P_R_SUN])
             if nu > 0.0:
                 accel_srp(r, r_sun, nu, fp[P_P1AU], fp[P_AU], fp[P_CRA], mass, tmp)
-                acc += tmp
+                _add(acc, tmp)
         elif c == M_SUN:
             accel_third_body(r, r_sun, fp[P_MU_SUN], acc)
         elif c == M_MOON:
@@ -118,7 +127,7 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
     dmdt = 0.0
     if fp[P_THRUST_N] > 0.0:
         accel_thrust(r, v, mass, fp[P_DIR_R], fp[P_DIR_S], fp[P_DIR_W], fp[P_THRUST_N], tmp)
-        acc += tmp
+        _add(acc, tmp)
         dmdt = -fp[P_MDOT]
     dy[0] = y[3]
     dy[1] = y[4]

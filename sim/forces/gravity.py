@@ -68,7 +68,7 @@ def unnormalise(cbar: np.ndarray, sbar: np.ndarray):
     return c, s
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def accel_harmonic(r_itrf, gm, radius, cnm, snm, n_max, m_max, vv, ww, out):
     """Acceleration (m/s^2, ITRF) of the field truncated at degree n_max, order m_max.
 
