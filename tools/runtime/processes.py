@@ -16,7 +16,6 @@ from interfaces import topics
 from interfaces.scenario import Scenario
 from tools.runtime import composition
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
-from tools.runtime.recorder import Recorder, describe_mismatch
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
@@ -289,6 +288,7 @@ def who_sent_what(check: dict) -> str:
     """The count check's differences, each with its publisher (the topic's owner: the router
     lets no one else publish there)."""
     from tools.runtime.credentials import owner_of
+    from tools.runtime.recorder import describe_mismatch
 
     if check["run_end_status"] == "missing" or not check["differences"]:
         return describe_mismatch(check)
@@ -303,6 +303,8 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
                  keep_history: bool = False) -> int:
     """The recorder process; ``keep_history``: also keep in memory, and serve, what a
     restarted flight or ground needs to rejoin (``epg record --history``)."""
+    from tools.runtime.recorder import Recorder  # here: mcap is the recorder process's import only
+
     rec = Recorder(path, manifest, threaded=True)
     ended = threading.Event()
 

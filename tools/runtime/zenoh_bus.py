@@ -47,6 +47,9 @@ CONNECT_TIMEOUT_S = 120.0
 #: closed loses its liveliness token, which stops the run naming it; the simulator reports
 #: every stall longer than a few seconds. ``$EPG_ZENOH_BLOCK_BOUND_S`` overrides it (seconds).
 BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
+#: A client's connect retry while its router is not listening yet (zenoh's default starts at 1 s
+#: and doubles, so a router up 1.3 s after its clients was found at 3 s; this finds it at ~1.4 s).
+CONNECT_RETRY = {"period_init_ms": 50, "period_max_ms": 250, "period_increase_factor": 1.5}
 BLOCK_BOUND_ENV = "EPG_ZENOH_BLOCK_BOUND_S"
 
 
@@ -63,6 +66,9 @@ def make_config(mode: str, port: int, credentials=None, role: str | None = None,
     else:
         conf.insert_json5("connect/endpoints", json.dumps(endpoint))
         conf.insert_json5("connect/timeout_ms", str(int(connect_timeout_s * 1000)))
+        # zenoh retries a refused connect after 1 s, then 2 s, 4 s...: a client started with its
+        # router (which is still importing) joined ~3 s late. Retry every 50..250 ms instead.
+        conf.insert_json5("connect/retry", json.dumps(CONNECT_RETRY))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
