@@ -142,11 +142,6 @@ class TruthSimulator:
         while self.t_end < min(limit_ns, self.now_ns + SEGMENT_NS):
             self._integrate_segment()
 
-    def warm_up(self) -> None:
-        """Compile the propagators' kernels before the run (:meth:`Propagator.warm_up`); changes no state."""
-        for name in SPACECRAFT:
-            self.prop[name].warm_up(self.y[name])
-
     # ------------------------------------------------------------------ thrust
     def _propellant_kg(self) -> float:
         return self.y["chaser"][6] - self.dry_mass_kg

@@ -256,17 +256,6 @@ class Propagator:
         self.n_events += int(nev)
         return y1, samples
 
-    def warm_up(self, y0: np.ndarray) -> None:
-        """Compile (or load from numba's cache) the integrator and illumination kernels now, by a
-        throw-away 60 s propagation from ``y0`` [r, v, mass]: a process that builds its truth while
-        its peers start pays a cold-cache compile (~15 s CPU) there, not at its first grant.
-        Leaves no trace: the result is dropped, the counters are restored, and the node tables
-        it may extend are the same deterministic tables any later call would build."""
-        counters = (self.n_fev, self.n_steps, self.n_events)
-        y1, _ = self.propagate(0.0, y0, 60.0, np.array([30.0]))
-        self.illumination_batch(np.array([0.0]), np.asarray(y1[None, :3]))
-        self.n_fev, self.n_steps, self.n_events = counters
-
     def kernel_env(self, fp: np.ndarray | None = None) -> tuple:
         """The argument tuple of the compiled force function (``sim.forces.composite.derivative``)
         and of the integrator: models, parameters ``fp`` (default: this propagator's, no

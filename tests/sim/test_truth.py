@@ -117,12 +117,3 @@ def test_batched_relative_states_equal_the_single_state_function_bit_for_bit():
         assert (one.r_chaser_target_rsw_m, one.v_chaser_target_rsw_m_s, one.range_m) == \
             (tuple(rel_r[k]), tuple(rel_v[k]), rng_m[k])
 
-
-def test_warm_up_changes_nothing_the_run_sees(sc):
-    import numpy as np
-
-    a, b = composition.build_sim(sc), composition.build_sim(sc)
-    b.warm_up()
-    t = sc.epoch_ns + 7200 * 10**9
-    assert a.update(t) == b.update(t)
-    assert all(np.array_equal(a.y[n], b.y[n]) and a.prop[n].n_fev == b.prop[n].n_fev for n in a.y)

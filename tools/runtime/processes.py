@@ -198,12 +198,8 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
     stop = StopSignal()
     with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
-        # Build the simulator (its imports and models: ~1 s) while the others start, not after;
-        # with a cold numba cache its kernels compile here too, not at grant 1.
-        sim = composition.build_sim(scenario)
-        if hasattr(sim, "warm_up"):
-            sim.warm_up()
-        node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
+        # Build the simulator (its imports and models: ~1 s) while the others start, not after.
+        node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
