@@ -12,7 +12,7 @@ def _rows(n=200, seed=0):
         x, y = rng.uniform(0.02, 0.04), rng.uniform(70, 250)
         rows.append({"index": k, "seed": k, "status": "ok", "ellipse_established": k % 50 != 0, "rules_kept": True,
                      "drawn.chaser.drag_area_m2": x, "drawn.force_model.drag.f107_f107a_sfu": y,
-                     "total_dv_mps": 8.0 + 100.0 * (x - 0.03) ** 3 * 1e4, "rpo_days": 27.0 + rng.normal(),
+                     "rpo_dv_mps": 8.0 + 100.0 * (x - 0.03) ** 3 * 1e4, "rpo_days": 27.0 + rng.normal(),
                      "wall_s": 60.0, "reproduce": f"epg run x --seed 0 --campaign-index {k}"})
     rows.append({"index": n, "seed": n, "status": "failed", "error": "RuntimeError: boom", "wall_s": 1.0,
                  "reproduce": "epg run x"})
@@ -28,14 +28,14 @@ def test_success_rate_counts_failed_runs_and_missing_ellipses():
 
 def test_percentiles_are_numpys_over_the_flown_runs():
     rows = _rows()
-    dv = [r["total_dv_mps"] for r in rows if r["status"] == "ok"]
-    assert cr.pct(rows, "total_dv_mps", 95) == pytest.approx(np.percentile(dv, 95))
+    dv = [r["rpo_dv_mps"] for r in rows if r["status"] == "ok"]
+    assert cr.pct(rows, "rpo_dv_mps", 95) == pytest.approx(np.percentile(dv, 95))
 
 
 def test_a_monotonic_dependence_ranks_first_with_rho_one():
     (key, rho), *rest = cr.sensitivities(_rows())
-    assert key == "chaser.drag_area_m2" and rho["total_dv_mps"] == pytest.approx(1.0)
-    assert abs(dict(rest)["force_model.drag.f107_f107a_sfu"]["total_dv_mps"]) < 0.2   # independent draw
+    assert key == "chaser.drag_area_m2" and rho["rpo_dv_mps"] == pytest.approx(1.0)
+    assert abs(dict(rest)["force_model.drag.f107_f107a_sfu"]["rpo_dv_mps"]) < 0.2   # independent draw
 
 
 def test_the_page_lists_the_worst_runs_with_their_command(tmp_path):

@@ -57,6 +57,8 @@ def test_summary_keys_and_values():
                                                  "ellipse_setup": 33, "circumnavigation": 35})
     assert s["total_dv_mps"] == pytest.approx(2.8)
     assert s["dv_by_phase_mps"] == pytest.approx({"raan": 1.8, "ellipse_setup": 0.9, "keeping": 0.1})
+    assert s["rpo_dv_mps"] == pytest.approx(2.7)       # the RPO's firings: everything but keeping
+    assert s["keeping_dv_mps"] == pytest.approx(0.1)
     assert s["max_burn_s"] == 900
     assert s["min_gap_between_burns_s"] == pytest.approx(7000 - 1000)
     assert s["min_soc"] == 0.62

@@ -21,7 +21,10 @@ import pathlib
 
 import numpy as np
 
-METRICS = (("total_dv_mps", "ΔV (m/s)"), ("rpo_days", "RPO duration (d)"),
+#: the campaign's ΔV: to the ellipse (the RPO's firings, the paper's and issue 11's figure)
+DV_KEY = "rpo_dv_mps"
+METRICS = ((DV_KEY, "ΔV to the ellipse (m/s)"), ("rpo_days", "RPO duration (d)"),
+           ("keeping_dv_mps", "ellipse-keeping ΔV (m/s)"), ("total_dv_mps", "total ΔV (m/s)"),
            ("ellipse_km.radial", "ellipse R (km)"), ("ellipse_km.along_track", "ellipse A (km)"),
            ("ellipse_km.cross_track", "ellipse C (km)"), ("min_rw_separation_km", "min √(R²+W²) after approach (km)"),
            ("min_soc", "min SoC"), ("n_burns", "firings"))
@@ -43,7 +46,7 @@ def pct(rows: list[dict], key: str, q: float) -> float:
     return float(np.percentile(v, q)) if v.size else float("nan")
 
 
-def sensitivities(rows: list[dict], outcomes=("total_dv_mps", "rpo_days")) -> list[tuple[str, dict]]:
+def sensitivities(rows: list[dict], outcomes=(DV_KEY, "rpo_days")) -> list[tuple[str, dict]]:
     """[(drawn key, {outcome: Spearman rho})], most influential first (runs with both values only)."""
     from scipy.stats import spearmanr
 
@@ -71,7 +74,8 @@ def headline_table(rows: list[dict], wall_s: float | None = None) -> list[str]:
     rules = sum(bool(r.get("rules_kept")) for r in rows if r.get("status") == "ok")
     lines = [f"{n} runs: {ok} flown, {n - ok} failed/crashed; success (ellipse, rules kept) {good}/{n} = "
              f"{100.0 * good / max(n, 1):.1f} %; rules kept in {rules}/{ok}",
-             f"ΔV p50 {pct(rows, 'total_dv_mps', 50):.2f} / p95 {pct(rows, 'total_dv_mps', 95):.2f} m/s; "
+             f"ΔV to the ellipse p50 {pct(rows, DV_KEY, 50):.2f} / p95 {pct(rows, DV_KEY, 95):.2f} m/s "
+             f"(keeping p50 {pct(rows, 'keeping_dv_mps', 50):.2f} m/s); "
              f"RPO p50 {pct(rows, 'rpo_days', 50):.1f} / p95 {pct(rows, 'rpo_days', 95):.1f} d"]
     walls = [r["wall_s"] for r in rows if isinstance(r.get("wall_s"), (int, float))]
     if walls:
@@ -136,7 +140,7 @@ def _plots(out: pathlib.Path, rows: list[dict]) -> list[tuple[str, str]]:
         fig, axes = plt.subplots(2, len(sens), figsize=(4 * len(sens), 7), squeeze=False)
         ok = [r for r in rows if r.get("status") == "ok"]
         for j, (key, rho) in enumerate(sens):
-            for i, (o, label) in enumerate((("total_dv_mps", "ΔV (m/s)"), ("rpo_days", "RPO (d)"))):
+            for i, (o, label) in enumerate(((DV_KEY, "ΔV to the ellipse (m/s)"), ("rpo_days", "RPO (d)"))):
                 ax = axes[i][j]
                 col = key if key.startswith("derived.") else "drawn." + key
                 pts = [(r.get(col), r.get(o), success(r)) for r in ok]
@@ -163,12 +167,12 @@ def write_campaign_report(out: pathlib.Path, rows: list[dict], spec: dict, wall_
     stat = "".join(f"<tr><th>{esc(label)}</th><td>{pct(rows, key, 5):.3g}</td><td>{pct(rows, key, 50):.3g}</td>"
                    f"<td>{pct(rows, key, 95):.3g}</td><td>{values(rows, key).size}</td></tr>" for key, label in METRICS)
     sens = "".join(f"<tr><td>{esc(k)}</td>" + "".join(f"<td>{r.get(o, float('nan')):+.2f}</td>"
-                                                      for o in ("total_dv_mps", "rpo_days")) + "</tr>"
+                                                      for o in (DV_KEY, "rpo_days")) + "</tr>"
                    for k, r in sensitivities(rows))
     worst = "".join(
         f"<tr><td>{r['index']}</td><td>{r.get('seed')}</td><td>{esc(str(r.get('status')))}</td>"
         f"<td>{r.get('ellipse_established')}</td><td>{esc(str(r.get('rules_broken') or r.get('rules_kept')))}</td>"
-        f"<td>{_fmt(r.get('total_dv_mps'))}</td><td>{_fmt(r.get('rpo_days'))}</td>"
+        f"<td>{_fmt(r.get(DV_KEY))}</td><td>{_fmt(r.get('rpo_days'))}</td>"
         f"<td>{esc(str(r.get('error') or ''))}</td><td><code>{esc(str(r.get('reproduce')))}</code></td>"
         f"<td>{esc(str(r.get('log') or ''))}</td></tr>" for r in worst_rows(rows, n_worst))
     pics = "".join(f'<h2>{esc(name)}</h2><img src="data:image/png;base64,{b64}" style="max-width:100%">'

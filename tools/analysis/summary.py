@@ -103,6 +103,10 @@ def summarize(data, dense=None) -> dict:
                      if "raan" in starts and "ellipse_setup" in ends else None),
         "phase_end_days": {k: (v - data.epoch_ns) / DAY_NS for k, v in sorted(ends.items(), key=lambda kv: kv[1])},
         "total_dv_mps": float(sum(b.dv_m_s for b in burns)),
+        # the paper's figure: the delta-v of the RPO (every firing before the circumnavigation);
+        # ellipse keeping (which the paper does not fly) apart
+        "rpo_dv_mps": float(sum(v for k, v in dv_by.items() if k != "keeping")),
+        "keeping_dv_mps": float(dv_by.get("keeping", 0.0)),
         "dv_by_phase_mps": dv_by,
         "ellipse_km": None,
         "max_burn_s": max(((b.stop_ns - b.start_ns) / 1e9 for b in burns), default=0.0),

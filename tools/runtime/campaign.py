@@ -34,7 +34,8 @@ import traceback
 from typing import Callable, Iterable
 
 #: Summary figures a result row carries (flattened with dots), besides the drawn values.
-SUMMARY_KEYS = ("ellipse_established", "rpo_days", "total_dv_mps", "n_burns", "max_burn_s",
+SUMMARY_KEYS = ("ellipse_established", "rpo_days", "rpo_dv_mps", "keeping_dv_mps", "total_dv_mps", "n_burns",
+                "max_burn_s",
                 "min_gap_between_burns_s", "min_soc", "min_rw_separation_km", "min_rw_separation_first3d_km",
                 "burns_refused", "tc_rejected", "ellipse_km", "ellipse_centre_km", "dv_by_phase_mps",
                 "phase_end_days")
@@ -270,7 +271,7 @@ def _fly(client, jobs: list[dict], rows: dict, total: int, done: int, failed: in
 def badness(row: dict) -> tuple:
     """Sort key, worst first: crashed/failed, rules broken, no ellipse, then ΔV and RPO."""
     return (row.get("status") != "ok", not row.get("rules_kept", False), not row.get("ellipse_established", False),
-            row.get("total_dv_mps") or 0.0, row.get("rpo_days") or 0.0)
+            row.get("rpo_dv_mps") or 0.0, row.get("rpo_days") or 0.0)
 
 
 def worst_rows(rows: list[dict], n: int) -> list[dict]:
@@ -282,7 +283,7 @@ def write_results(out: pathlib.Path, rows: list[dict]) -> list[pathlib.Path]:
     import csv
 
     first = ["index", "seed", "status", "error", "wall_s", "ellipse_established", "rules_kept", "rpo_days",
-             "total_dv_mps", "n_burns"]
+             "rpo_dv_mps", "keeping_dv_mps", "total_dv_mps", "n_burns"]
     cols = first + sorted({k for r in rows for k in r} - set(first))
     paths = [out / "results.csv"]
     with open(paths[0], "w", newline="") as f:
