@@ -3,9 +3,9 @@ documented safe stop), the firing rules, the events, and that no firing is comma
 
 The profiles' times are for the 101-day default mission (e.g. a ground outage from day 33);
 here each given fault is moved to the start of the short scenario's ellipse setup (day 0.4
-or 0.5), durations kept. One profile also runs with the real processes and faked
-(simulated) time (`epg run short_setup --faults ...`, zenoh) and must give the flight
-software's messages of the in-process run, message for message.
+or 0.5), durations kept. Every profile runs with the real processes and faked (simulated)
+time (`epg run short_setup --faults ... --days D`, zenoh); one of them must also give the
+flight software's messages of the in-process run, message for message.
 """
 import math
 import pathlib
@@ -69,10 +69,15 @@ class Run:
 
 
 def _fly(name: str, tmp: pathlib.Path) -> Run:
+    """The profile on the short scenario with the real processes over zenoh and faked time
+    (`epg run short_setup --faults PROFILE --days D`): what a user runs."""
     start, days = SHORT[name]
     prof = shifted_profile(name, start, tmp)
+    p = subprocess.run([sys.executable, "-m", "tools.cli", "run", "short_setup", "--faults", str(prof), "--days",
+                        str(days), "--out", str(tmp / "run"), "--no-report", "--quiet"], capture_output=True,
+                       text=True, cwd=tmp, timeout=900)
+    assert p.returncode == 0, p.stderr
     sc = with_fault_profile(load(SCEN / "short_setup.yaml"), str(prof)).with_overrides(days=days)
-    run_in_process(sc, tmp / "run")
     return Run(tmp / "run", sc)
 
 
