@@ -60,6 +60,8 @@ def test_four_runs_one_row_each_with_their_seed_draws_and_figures(campaign):
         assert float(r["total_dv_mps"]) == s["total_dv_mps"]
     kept = sorted((d / "out" / "runs").glob("*/log.mcap"))
     assert len(kept) == 3                                      # no per-run log but the 3 worst runs'
+    # the worst runs, flown first without a log file (recorded in memory), then again with it: same rows
+    assert sorted(r["index"] for r in rows if r["refly_identical"] == "True") == sorted(k.parent.name for k in kept)
     assert (d / "out" / "campaign.html").exists() and (d / "out" / "distributions.png").exists()
     assert "4/4 runs" in p.stderr and "0 failed" in p.stderr and "ETA" in p.stderr
 

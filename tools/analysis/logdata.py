@@ -165,7 +165,12 @@ def load(log_path: str) -> LogData:
     """Read a log once (the topics in :data:`TOPICS`, the metadata and the message count)."""
     from tools.runtime.mcap_io import read_log
 
-    meta, raw, counts = read_log(log_path, list(TOPICS))
+    return from_parts(*read_log(log_path, list(TOPICS)))
+
+
+def from_parts(meta: dict, raw: dict[str, list[bytes]], counts: dict[str, int] | None) -> LogData:
+    """:class:`LogData` from ``mcap_io.read_log``'s (metadata, payloads of :data:`TOPICS` in
+    recorded order, message count per topic), read from a file or kept by the recorder."""
     man = dict(meta.get("manifest", {}))
     rows = {t: _json_list(p) for t, p in raw.items()}
     truth = {n: _truth(rows[topics.TRUTH[n]]) for n in ("target", "chaser")}

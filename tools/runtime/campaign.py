@@ -3,7 +3,10 @@
 Each run is :func:`fly_one` on a Dask worker: the campaign's scenario text (fault profile
 merged) with the run's seed (campaign seed + index), flown by the in-process runner (the
 same components and truth as every other run mode), summarised by
-``tools.analysis.summary.compute_summary``. The dispersions are drawn inside the run from
+``tools.analysis.summary.compute_summary``. A run whose log is not kept writes no file: its
+recorder (the same count check) keeps the few topics the summary reads in memory
+(``tools.runtime.mcap_io.MemoryLogWriter``), so the summary is that of the log it would have
+written, without the MCAP write and the read back. The dispersions are drawn inside the run from
 its seed (``interfaces.faults``), so run K of a campaign is re-flown exactly by
 ``epg run SCENARIO --seed S --campaign-index K`` (same profile, same days).
 
@@ -92,6 +95,7 @@ def fly_one(job: dict) -> dict:
            "reproduce": job["reproduce"]}
     wall0 = time.perf_counter()  # a benchmark figure, never simulation logic
     try:
+        from tools.analysis import logdata
         from tools.analysis.summary import compute_summary
         from tools.runtime import composition
         from tools.runtime.inprocess import run_in_process
@@ -104,17 +108,23 @@ def fly_one(job: dict) -> dict:
             b = {n: t[n].cd * t[n].drag_area_m2 / t[n].mass_kg
                  for n in ("target", "chaser")}
             row["derived.differential_ballistic_fraction"] = b["chaser"] / b["target"] - 1.0
-        facts = run_in_process(sc, run_dir, command_line=job["reproduce"].split())
+        # A log that would be deleted is not written: the recorder keeps the summary's topics in
+        # memory (same count check; the summary of what the file would hold, see MemoryLogWriter).
+        facts = run_in_process(sc, run_dir, command_line=job["reproduce"].split(),
+                               memory_topics=None if job["keep_log"] else logdata.TOPICS)
         if not facts["count_check"]["ok"]:
             raise RuntimeError("messages lost between the bus and the recorder")
-        summary = compute_summary(str(run_dir / "log.mcap"))
+        if job["keep_log"]:
+            summary = compute_summary(str(run_dir / "log.mcap"))
+        else:
+            summary = compute_summary(None, data=logdata.from_parts(*facts.pop("log_parts")))
         summary["wall_s"] = round(facts["wall_s"], 3)
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         row.update(_flatten({key: summary.get(key) for key in SUMMARY_KEYS}))
         ok, why = rules_kept(summary, sc.config)
         row["rules_kept"], row["rules_broken"] = ok, why
         row["log"] = str(run_dir / "log.mcap") if job["keep_log"] else ""
-        if not job["keep_log"]:
+        if not job["keep_log"]:   # one an earlier, interrupted --keep-logs attempt left
             (run_dir / "log.mcap").unlink(missing_ok=True)
     except Exception as exc:  # noqa: BLE001 - a failed run is a row, never a lost campaign
         row["status"] = "failed"

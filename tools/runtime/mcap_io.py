@@ -214,6 +214,72 @@ class McapLogWriter:
             self._fh = None
 
 
+
+class MemoryLogWriter(McapLogWriter):
+    """The recorder's writer when no log file is wanted (a campaign run whose log is deleted).
+
+    The same per-topic counts and sequence checks as :class:`McapLogWriter` (so the count check
+    is unchanged), but no file: only the payloads of ``keep_topics`` are kept, per topic in
+    recorded order, with the metadata records. :meth:`log_parts` returns them in the form of
+    :func:`read_log`, i.e. what reading the MCAP file back would give, without writing,
+    compressing and decoding a file that is deleted right after.
+    """
+
+    def __init__(self, manifest: dict[str, str] | None = None, keep_topics=()) -> None:
+        self.path = None
+        self._fh = None
+        self._channels = {}
+        self._topic_of: dict[int, str] = {}
+        self._kept: dict[str, list[bytes]] = {t: [] for t in keep_topics}
+        self._metadata: dict[str, dict[str, str]] = {}
+        self.counts = {}
+        self.rejected = 0
+        self._rejected_cid = None
+        self.gaps = []
+        self.first_log_ns = self.last_log_ns = None
+        self.chunk_span_ns = CHUNK_SPAN_NS
+        self._chunk_first_ns = None
+        if manifest:
+            self._metadata["manifest"] = {k: str(v) for k, v in manifest.items()}
+
+    def _channel(self, topic: str) -> int:
+        registry.type_for_topic(topic)   # an unknown topic fails as in the file writer
+        cid = self._channels[topic] = self.add_channel(topic, "", "", b"", "json")
+        return cid
+
+    def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
+                    message_encoding: str) -> int:
+        cid = len(self._topic_of) + 1
+        self._topic_of[cid] = topic
+        return cid
+
+    def _add(self, cid: int, log_ns: int, payload: bytes, pub_ns: int, seq: int) -> None:
+        kept = self._kept.get(self._topic_of[cid])
+        if kept is not None:
+            kept.append(payload)
+        if self.first_log_ns is None or log_ns < self.first_log_ns:
+            self.first_log_ns = log_ns
+        if self.last_log_ns is None or log_ns > self.last_log_ns:
+            self.last_log_ns = log_ns
+
+    def end_batch(self, now_ns: int) -> None:
+        pass
+
+    def add_metadata(self, name: str, data: dict) -> None:
+        self._metadata[name] = {k: v if isinstance(v, str) else json.dumps(v) for k, v in data.items()}
+
+    def close(self) -> None:
+        pass
+
+    def log_parts(self) -> tuple[dict, dict[str, list[bytes]], dict[str, int]]:
+        """(metadata, kept payloads per topic, message count per topic): :func:`read_log` of the
+        file :class:`McapLogWriter` would have written (rejected messages counted on their channel)."""
+        counts = dict(self.counts)
+        if self.rejected:
+            counts[REJECTED_TOPIC] = self.rejected
+        return dict(self._metadata), {t: list(p) for t, p in self._kept.items()}, counts
+
+
 def salvage(src: str, dst: str) -> dict:
     """Copy every complete message of a damaged MCAP file into a new, valid one.
 

@@ -42,13 +42,14 @@ class CountMismatch(RuntimeError):
 
 
 class Recorder:
-    """Records payloads into ``path``; ``validate`` decodes each one first (over zenoh anyone may
-    publish; the in-memory bus carries only this process's own encoder output)."""
+    """Records payloads into ``path`` (or into ``writer``); ``validate`` decodes each one first
+    (over zenoh anyone may publish; the in-memory bus carries only this process's own encoder output)."""
 
-    def __init__(self, path: str, manifest: dict[str, str] | None = None, threaded: bool = True,
-                 validate: bool = True) -> None:
+    def __init__(self, path: str | None, manifest: dict[str, str] | None = None, threaded: bool = True,
+                 validate: bool = True, writer=None) -> None:
         # Chunks end with the batches (a grant each), never inside one, so a crash loses whole grants.
-        self.writer = McapLogWriter(path, manifest, chunk_size=CHUNK_CAP_BYTES)
+        # ``writer`` instead of a file: e.g. a MemoryLogWriter (same counts and checks, no file).
+        self.writer = writer if writer is not None else McapLogWriter(path, manifest, chunk_size=CHUNK_CAP_BYTES)
         self.threaded = threaded
         self.validate = validate
         self.run_end = None
