@@ -141,16 +141,18 @@ class McapLogWriter:
         self._channels[topic] = cid
         return cid
 
-    def write(self, topic: str, payload: bytes, log_ns: int | None = None) -> None:
+    def write(self, topic: str, payload: bytes, log_ns: int | None = None,
+              seq_pub: tuple[int, int] | None = None) -> None:
         """One encoded message; ``log_ns`` = when it was received (simulated UTC ns, default and
         lower bound: its ``pub_ns``, as the MCAP specification has ``publish_time <= log_time``).
+        ``seq_pub``: the payload's (seq, pub_ns) when the caller has already read its :func:`envelope`.
 
         A copy of a recorded :data:`REJECTED_TOPIC` message keeps its channel and is not counted.
         """
         if topic == REJECTED_TOPIC:
             self.write_rejected(json.loads(payload)["t_ns"] if log_ns is None else log_ns, payload)
             return
-        seq, pub_ns, t_ns = envelope(payload)
+        seq, pub_ns = envelope(payload)[:2] if seq_pub is None else seq_pub
         log_ns = pub_ns if log_ns is None or log_ns < pub_ns else log_ns
         cid = self._channels.get(topic)
         if cid is None:

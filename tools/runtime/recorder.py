@@ -176,8 +176,8 @@ class Recorder:
                 self._lost.setdefault(topic, []).append((a, n))
             self._assigned[topic] = n
         batch.sort(key=lambda e: e[:5])
-        for pub_ns, _, _, topic, _, payload in batch:
-            self.writer.write(topic, payload, max(t_ns, pub_ns))
+        for pub_ns, _, _, topic, seq, payload in batch:   # (seq, pub_ns) read by _stage from this payload
+            self.writer.write(topic, payload, max(t_ns, pub_ns), (seq, pub_ns))
         self.writer.end_batch(t_ns)
 
     def _write_rest(self) -> None:
