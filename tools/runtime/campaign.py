@@ -211,8 +211,11 @@ def open_client(workers: int | None, scheduler: str | None):
 
 def run_campaign(spec: dict, out: pathlib.Path, runs: int, workers: int | None = None, scheduler: str | None = None,
                  keep_logs: bool = False, retry_failed: bool = False,
-                 progress: Callable[[int, int, int], None] | None = None, keep_worst: int = WORST_KEPT) -> list[dict]:
-    """Fly runs 0..runs-1 (skipping finished ones), keep the worst runs' logs; return all rows by index."""
+                 progress: Callable[[int, int, int], None] | None = None, keep_worst: int = WORST_KEPT,
+                 announce: Callable[[str], None] | None = None) -> list[dict]:
+    """Fly runs 0..runs-1 (skipping finished ones), keep the worst runs' logs; return all rows by index.
+
+    ``announce``: told (one line) before the worst runs are flown again with their logs."""
     prepare(out, spec)
     rows = load_rows(out)
     todo = [k for k in range(runs) if k not in rows
@@ -240,6 +243,9 @@ def run_campaign(spec: dict, out: pathlib.Path, runs: int, workers: int | None =
             r["index"] for r in worst_rows([rows[k] for k in range(runs) if k in rows], keep_worst)
             if r.get("status") == "ok" and not r.get("log")]
         if worst:   # re-fly the worst runs with their logs (deterministic: the same rows)
+            if announce:
+                announce(f"epg campaign: flying the {len(worst)} worst runs again to keep their logs "
+                         f"(runs {', '.join(map(str, worst))})")
             again: dict[int, dict] = {}
             _fly(client(), jobs_for(spec, out, worst, True), again, len(worst), 0, 0, None)
             for k, r in again.items():

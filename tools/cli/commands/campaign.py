@@ -74,7 +74,8 @@ def _campaign(args) -> int:
     try:
         rows = camp.run_campaign(spec, out, args.runs, workers=args.workers, scheduler=args.scheduler,
                                  keep_logs=args.keep_logs, retry_failed=args.retry_failed,
-                                 progress=None if args.quiet else CampaignProgress())
+                                 progress=None if args.quiet else CampaignProgress(),
+                                 announce=None if args.quiet else lambda s: print(s, file=sys.stderr))
     except camp.CampaignError as exc:
         raise InputError(str(exc)) from None
     wall = time.monotonic() - wall0
