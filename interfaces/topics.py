@@ -15,6 +15,7 @@ TRUTH = {s: t for s, t in zip(("target", "chaser"), topics_of(m.TruthStateMsg))}
 ILLUMINATION = m.IlluminationMsg.TOPIC
 RELATIVE = m.RelativeStateMsg.TOPIC
 THRUSTER = m.ThrusterEventMsg.TOPIC
+TRUTH_FIRING = m.TruthFiringMsg.TOPIC
 THRUST = m.ThrustCommandMsg.TOPIC
 THRUST_CANCEL = m.ThrustCancelMsg.TOPIC
 UPLINK = m.UplinkFrameMsg.TOPIC

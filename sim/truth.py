@@ -29,7 +29,7 @@ from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
-                                 ThrustCommandMsg, ThrusterEventMsg, TruthStateMsg)
+                                 ThrustCommandMsg, ThrusterEventMsg, TruthFiringMsg, TruthStateMsg)
 from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_S
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
@@ -47,6 +47,7 @@ class _Burn:
     isp_s: float | None = None    # truth Isp (None: nominal)
     direction_rsw: tuple | None = None  # truth thrust direction (None: exactly along the axis)
     reported_dv_m_s: float | None = None  # delta-v the thruster reports (None: the real one)
+    mass_start_kg: float = 0.0    # truth chaser mass at the start (set when it starts)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,7 +96,8 @@ class TruthSimulator:
 
     name = "sim"
     inputs = (ThrustCommandMsg, ThrustCancelMsg)
-    outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, EventMsg)
+    outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, TruthFiringMsg,
+               EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
                  propagators: dict, plan=None) -> None:
@@ -228,7 +230,8 @@ class TruthSimulator:
             self._roll_back(cmd.start_ns - 1)
         self.burns = [b for b in self.burns if b.cmd.burn_id != msg.burn_id]
         # its 'started' is stamped at the rollback point itself (kept by the rollback): not sent
-        self._pending = [m for m in self._pending if not (isinstance(m, ThrusterEventMsg) and m.burn_id == msg.burn_id)]
+        self._pending = [m for m in self._pending
+                         if not (isinstance(m, (ThrusterEventMsg, TruthFiringMsg)) and m.burn_id == msg.burn_id)]
         self._events.append(ThrusterEventMsg(t, msg.burn_id, "cancelled", msg.reason, 0.0, self._propellant_kg(),
                                              float(self.y["chaser"][6])))
 
@@ -282,6 +285,8 @@ class TruthSimulator:
         ts = np.array([(t - e) / NS_PER_S for t in times])
         out = []
         burn = self._active_burn(t0, t1)
+        if burn is not None and burn.cmd.start_ns == t0:
+            burn.mass_start_kg = float(self.y["chaser"][6])
         samples = {}
         for name in SPACECRAFT:
             thrust = None
@@ -305,9 +310,25 @@ class TruthSimulator:
             dv = burn.dv_m_s if burn.reported_dv_m_s is None else burn.reported_dv_m_s
             out.append(ThrusterEventMsg(t1, burn.cmd.burn_id, "stopped", "", dv, self._propellant_kg(),
                                         float(self.y["chaser"][6])))
+            out.append(self._firing_record(burn))
             self.burns.remove(burn)
         # a burn that starts exactly at t1 starts in the next segment; one that started at t0 is marked there
         return out
+
+    def _firing_record(self, burn: _Burn) -> TruthFiringMsg:
+        """The truth record of a firing at its stop: what was flown and delivered (module
+        ``interfaces.messages.state``); built where the 'stopped' event is, so a rollback or a
+        re-integration treats both alike (one record per executed firing, same order)."""
+        c = burn.cmd
+        if burn.direction_rsw is not None:
+            d = tuple(float(x) for x in burn.direction_rsw)
+        else:
+            e = [0.0, 0.0, 0.0]
+            e[AXES[c.axis]] = float(c.sign)
+            d = tuple(e)
+        return TruthFiringMsg(c.stop_ns, c.burn_id, c.start_ns, c.stop_ns, float(c.thrust_n),
+                              float(burn.isp_s or self.isp_s), d, float(burn.dv_m_s), burn.mass_start_kg,
+                              float(self.y["chaser"][6]))
 
     def _batch_messages(self, times: list[int], ys: dict) -> list:
         """GNSS fixes, illumination, truth and relative states at sample times (vectorised per batch).

@@ -1,4 +1,4 @@
-"""Truth-side outputs of the simulator: GNSS fixes, truth states, illumination, thruster events."""
+"""Truth-side outputs of the simulator: GNSS fixes, truth states, illumination, thruster events, truth firings."""
 from __future__ import annotations
 
 from interfaces.messages.base import Vec3, field, message
@@ -58,3 +58,27 @@ class ThrusterEventMsg:
     dv_m_s: float = field("delta-v delivered by this burn so far (m/s)")
     propellant_kg: float = field("propellant left (kg)")
     mass_kg: float = field("chaser mass (kg)")
+
+
+@message("epg/sim/firing", version=1)
+class TruthFiringMsg:
+    """Truth record of one executed firing, stamped at its stop (never an input to flight or ground).
+
+    What the truth integration really flew, whatever the thruster reports in its
+    :class:`ThrusterEventMsg` (a ``reports: commanded`` fault makes the 'stopped' event carry
+    the commanded delta-v): the post-run analysis books delta-v from this record. Exactly one
+    per firing that started (also a firing with zero thrust: misfire, stuck off, lost), in
+    the truth's time order. Not on ``epg/sim/truth/...``: that template's placeholder would
+    match ``firing`` as a spacecraft name.
+    """
+
+    t_ns: int = field("stop time of the firing, UTC ns since 1970 (= stop_ns)")
+    burn_id: int = field("burn id of the command")
+    start_ns: int = field("true start of thrust, UTC ns since 1970")
+    stop_ns: int = field("true end of thrust, UTC ns since 1970 (a cut-short firing stops early)")
+    thrust_n: float = field("true thrust level flown (N); 0 for a misfire or a thruster off")
+    isp_s: float = field("true specific impulse (s)")
+    direction_rsw: Vec3 = field("true thrust unit vector in the chaser's RSW frame (pointing error included)")
+    dv_m_s: float = field("true delta-v delivered, Isp g0 ln(m_start / m_stop) (m/s)")
+    mass_start_kg: float = field("true chaser mass at the start (kg)")
+    mass_kg: float = field("true chaser mass after the firing (kg)")

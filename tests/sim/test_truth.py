@@ -53,6 +53,31 @@ def test_a_command_for_a_time_already_integrated_rolls_back_to_the_same_truth(sc
     assert kinds == ["accepted", "started", "stopped"]
 
 
+def test_the_truth_records_each_executed_firing_once_with_the_rocket_equation(sc):
+    """Rolled back and re-integrated (work-ahead), the firing has one truth record at its stop:
+    600 s at 6 mN, mass flow F / (Isp g0), delta-v Isp g0 ln(m0 / m1) along +S, as reported."""
+    import math
+
+    from interfaces.astro.constants import G0_M_S2
+    from interfaces.messages import ThrusterEventMsg, TruthFiringMsg
+
+    e = sc.epoch_ns
+    cmd = _burn(sc, e + 30 * 60 * 10**9, e + 100 * 60 * 10**9)
+    for late in (False, True):
+        out = _fly(sc, [e, e + 30 * 60 * 10**9, e + 4 * HOUR], cmd if late else _burn(sc, e, cmd.start_ns),
+                   e + 30 * 60 * 10**9 if late else e, precompute=late)
+        (rec,) = [m for m in out if isinstance(m, TruthFiringMsg)]
+        (stopped,) = [m for m in out if isinstance(m, ThrusterEventMsg) and m.kind == "stopped"]
+        isp = sc.config.chaser.thruster.isp_s
+        assert (rec.t_ns, rec.start_ns, rec.stop_ns, rec.burn_id) == (cmd.stop_ns, cmd.start_ns, cmd.stop_ns, 1)
+        assert rec.mass_start_kg == sc.config.chaser.mass_kg        # nothing flew before
+        assert rec.mass_start_kg - rec.mass_kg == pytest.approx(0.006 * 600 / (isp * G0_M_S2), rel=1e-9)
+        assert rec.dv_m_s == pytest.approx(isp * G0_M_S2 * math.log(rec.mass_start_kg / rec.mass_kg), rel=1e-12)
+        assert rec.dv_m_s == stopped.dv_m_s and rec.mass_kg == stopped.mass_kg
+        assert (rec.thrust_n, rec.isp_s, rec.direction_rsw) == (0.006, isp, (0.0, 1.0, 0.0))
+        assert out.index(rec) == out.index(stopped) + 1
+
+
 def test_a_cancelled_firing_never_flies_even_when_integrated_ahead(sc):
     """Commanded, integrated past its start (work-ahead), then withdrawn before the start: the
     truth is that of a run without the command, and the thruster says 'cancelled'."""
@@ -71,6 +96,7 @@ def test_a_cancelled_firing_never_flies_even_when_integrated_ahead(sc):
     out += sim.update(end)
     events = [m for m in out if type(m).__name__ == "ThrusterEventMsg"]
     assert [(m.kind, m.reason) for m in events] == [("accepted", ""), ("cancelled", "stale_data")]
+    assert not [m for m in out if type(m).__name__ == "TruthFiringMsg"]       # nothing flew: no record
     assert [m for m in out if type(m).__name__ != "ThrusterEventMsg"] == never
     # a cancel that comes too late (or for an unknown burn) changes nothing and says so
     sim.on_message(ThrustCancelMsg(end, 7, "no_gnss"))

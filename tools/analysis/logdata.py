@@ -6,6 +6,14 @@ them out of the chunks through the message indexes); each topic's payloads are d
 the MCAP log time. The relative state (chaser minus target in the target's RSW frame) is
 computed here from the logged truth of both spacecraft (``interfaces.astro.frames.rsw_matrix``,
 the simulator's own formula), so ``epg/sim/relative`` is not read again.
+
+Firings (:class:`Burn`) come from the truth's own record of each executed firing
+(``TruthFiringMsg`` on ``epg/sim/firing``): the delta-v, thrust level and times the truth
+integration really flew. The thruster's events (``epg/sim/thruster``) are its telemetry to the
+flight software and may report the commanded delta-v although nothing was delivered (a
+``reports: commanded`` fault). Older logs without the truth record fall back to the thruster's
+'started' / 'stopped' events and the command's thrust level (right for every firing the thruster
+reports honestly, i.e. every log written before that fault existed).
 """
 from __future__ import annotations
 
@@ -16,13 +24,13 @@ import numpy as np
 
 from interfaces import topics
 from interfaces.astro.frames import rsw_matrix
-from interfaces.messages import EventMsg, ThrustCommandMsg, ThrusterEventMsg
+from interfaces.messages import EventMsg, ThrustCommandMsg, ThrusterEventMsg, TruthFiringMsg
 from interfaces.registry import topics_of
 from interfaces.timeutil import NS_PER_DAY
 
 EVENT_TOPICS = tuple(topics_of(EventMsg))
 TOPICS = (topics.TRUTH["target"], topics.TRUTH["chaser"], topics.PHASE, topics.THRUST, topics.THRUSTER,
-          topics.TELEMETRY, topics.TC_RESPONSE, *EVENT_TOPICS)
+          topics.TRUTH_FIRING, topics.TELEMETRY, topics.TC_RESPONSE, *EVENT_TOPICS)
 
 
 @dataclasses.dataclass
@@ -41,7 +49,9 @@ class Truth:
 
 @dataclasses.dataclass
 class Burn:
-    """One executed firing (thruster "started" / "stopped" events and its command)."""
+    """One executed firing: the truth's record of it (module docstring; older logs: the thruster's
+    "started" / "stopped" events and the command). ``thrust_n`` is the level flown (N), ``dv_m_s``
+    the delta-v delivered (m/s)."""
 
     burn_id: int
     start_ns: int
@@ -88,7 +98,7 @@ class LogData(PhaseTimeline):
     phase_changes: list         # [(t_ns, from, to, reason)] in time order
     thrust: list                # ThrustCommandMsg
     thruster: list              # ThrusterEventMsg in time order
-    burns: list                 # Burn (started and stopped), in time order
+    burns: list                 # Burn (executed firings, from the truth record when logged), in start order
     tm: dict                    # telemetry field -> array (t_ns under "t_ns")
     tc_rejected: int
     burns_refused: int
@@ -161,6 +171,29 @@ def _truth(rows: list[dict]) -> Truth:
     return Truth(t, r, v, m)
 
 
+def _burns(thrust: list, thruster: list, firings: list) -> list:
+    """Executed firings in start order: from the truth records when the log has any (module
+    docstring), else from the thruster's 'started' / 'stopped' events (older logs)."""
+    cmds = {c.burn_id: c for c in thrust}
+    started, burns = {}, []
+    for e in thruster:
+        if e.kind == "started":
+            started[e.burn_id] = e
+        elif e.kind == "stopped" and e.burn_id in started and not firings:
+            s = started.pop(e.burn_id)
+            c = cmds.get(e.burn_id)
+            burns.append(Burn(e.burn_id, s.t_ns, e.t_ns, e.dv_m_s, s.mass_kg, e.mass_kg,
+                              c.axis if c else "S", c.sign if c else 1, c.thrust_n if c else 0.0))
+    for f in firings:
+        c = cmds.get(f.burn_id)
+        # the mass the started event logged (the dense model's validated input) when there is one
+        s = started.get(f.burn_id)
+        burns.append(Burn(f.burn_id, f.start_ns, f.stop_ns, f.dv_m_s, s.mass_kg if s else f.mass_start_kg,
+                          f.mass_kg, c.axis if c else "S", c.sign if c else 1, f.thrust_n))
+    burns.sort(key=lambda b: b.start_ns)
+    return burns
+
+
 def load(log_path: str) -> LogData:
     """Read a log once (the topics in :data:`TOPICS`, the metadata and the message count)."""
     from tools.runtime.mcap_io import read_log
@@ -176,17 +209,7 @@ def load(log_path: str) -> LogData:
     tm_rows = sorted(rows[topics.TELEMETRY], key=lambda d: d["t_ns"])
     keys = [k for k in (tm_rows[-1] if tm_rows else {}) if k not in ("seq", "pub_ns")]
     tm = {k: np.array([d.get(k, 0) for d in tm_rows]) for k in keys}
-    cmds = {c.burn_id: c for c in thrust}
-    started, burns = {}, []
-    for e in thruster:
-        if e.kind == "started":
-            started[e.burn_id] = e
-        elif e.kind == "stopped" and e.burn_id in started:
-            s = started.pop(e.burn_id)
-            c = cmds.get(e.burn_id)
-            burns.append(Burn(e.burn_id, s.t_ns, e.t_ns, e.dv_m_s, s.mass_kg, e.mass_kg,
-                              c.axis if c else "S", c.sign if c else 1, c.thrust_n if c else 0.0))
-    burns.sort(key=lambda b: b.start_ns)
+    burns = _burns(thrust, thruster, _messages(TruthFiringMsg, rows.get(topics.TRUTH_FIRING, [])))
     refused = sum(1 for t in EVENT_TOPICS for d in rows[t] if str(d.get("event_id", "")).startswith("burn_refused"))
     if counts is None:  # a log without footer: count what was read
         counts = {t: len(p) for t, p in raw.items()}

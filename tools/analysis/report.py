@@ -12,7 +12,7 @@ blue, circumnavigation cyan; commissioning grey):
 * relative distance over time; the radial–cross-track separation after the approach from the
   dense truth (:mod:`tools.analysis.dense`); ΔOE (a, e, i, Ω, u) from ``epg/flight/telemetry`` against
   the scenario's ``flight.desired``; thrust commands (``epg/flight/thrust``); cumulative
-  ΔV (``epg/sim/thruster`` "stopped" events); battery state of charge;
+  ΔV (the truth's firing records, ``tools.analysis.logdata.Burn``); battery state of charge;
 * the summary beside the paper's figures (:mod:`tools.analysis.paper`).
 
 A plot whose topic is missing (a short run, no phase change yet) says "no data" instead
@@ -74,8 +74,8 @@ class Series(PhaseTimeline):
     phase_changes: list        # [(t_ns, from, to, reason)]
     tm: dict                   # telemetry field -> array (t_ns under "t_ns")
     thrust: list               # ThrustCommandMsg
-    stopped_t: np.ndarray      # thruster "stopped" events: time (ns)
-    stopped_dv: np.ndarray     # and delta-v of that burn (m/s)
+    stopped_t: np.ndarray      # executed firings (logdata.Burn): stop time (ns)
+    stopped_dv: np.ndarray     # and the delta-v the truth delivered (m/s)
     desired: dict              # flight.desired of the scenario (km, deg as in the YAML)
     scenario_name: str
     dense: object = None       # tools.analysis.dense.DenseRelative after the approach, if computed
@@ -92,10 +92,10 @@ def series(data, dense=None) -> Series:
     except scenario_mod.ScenarioError:
         desired = {}
     rel = data.rel
-    stopped = [e for e in data.thruster if e.kind == "stopped"]
+    stopped = sorted(data.burns, key=lambda b: b.stop_ns)   # delivered: the truth's record (logdata)
     s = Series(data.epoch_ns, data.end_ns, rel.t_ns, rel.r_m, rel.range_m, list(data.phase_changes), data.tm,
-               list(data.thrust), np.array([e.t_ns for e in stopped], dtype=np.int64),
-               np.array([e.dv_m_s for e in stopped], dtype=float), desired, data.scenario_name)
+               list(data.thrust), np.array([b.stop_ns for b in stopped], dtype=np.int64),
+               np.array([b.dv_m_s for b in stopped], dtype=float), desired, data.scenario_name)
     s.dense = dense
     return s
 
@@ -379,7 +379,7 @@ def _dv(plt, s: Series):
         cum = np.cumsum(s.stopped_dv)
         end = s.days([s.end_ns])[0] if s.end_ns else d[-1]
         ax.step(np.concatenate([[0.0], d, [end]]), np.concatenate([[0.0], cum, [cum[-1]]]), where="post",
-                color="k", lw=1.5, label="delivered (epg/sim/thruster, stopped burns)")
+                color="k", lw=1.5, label="delivered (truth, epg/sim/firing)")
     if len(s.tm.get("dv_used_m_s", [])):
         ax.plot(s.days(s.tm["t_ns"]), s.tm["dv_used_m_s"], color="tab:orange", lw=1.0, ls="--",
                 label="commanded, onboard (telemetry)")

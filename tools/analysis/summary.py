@@ -5,9 +5,11 @@ computing its own figures. Times in ``*_days`` / ``*_t_days`` are days since the
 (separation).
 
 Keys (issue 5): ``ellipse_established``, ``rpo_days`` (start of the RAAN phase to the end of the
-ellipse setup), ``phase_end_days``, ``total_dv_mps``, ``dv_by_phase_mps`` (delta-v the thruster
-reported per firing, by the phase at its start, for whatever phases the run has: ``keeping``
-appears when the flight software keeps the ellipse), ``max_burn_s``, ``min_gap_between_burns_s``
+ellipse setup), ``phase_end_days``, ``total_dv_mps``, ``dv_by_phase_mps`` (delta-v the truth
+delivered per firing, from its ``epg/sim/firing`` record, never the thruster's report, which a
+fault can make the commanded one; older logs: the thruster's 'stopped' events,
+:mod:`tools.analysis.logdata`; by the phase at the firing's start, for whatever phases the run
+has: ``keeping`` appears when the flight software keeps the ellipse), ``max_burn_s``, ``min_gap_between_burns_s``
 (end of one firing to the start of the next), ``min_soc``, ``wall_s``, ``messages``, ``n_burns``,
 ``tc_rejected``, ``burns_refused``.
 
