@@ -78,7 +78,7 @@ class TruthFiringMsg:
     stop_ns: int = field("true end of thrust, UTC ns since 1970 (a cut-short firing stops early)")
     thrust_n: float = field("true thrust level flown (N); 0 for a misfire or a thruster off")
     isp_s: float = field("true specific impulse (s)")
-    direction_rsw: Vec3 = field("true thrust unit vector in the chaser's RSW frame (pointing error included)")
+    thrust_rsw_unit: Vec3 = field("true thrust unit vector in the chaser's RSW frame (pointing error included)")
     dv_m_s: float = field("true delta-v delivered, Isp g0 ln(m_start / m_stop) (m/s)")
     mass_start_kg: float = field("true chaser mass at the start (kg)")
     mass_kg: float = field("true chaser mass after the firing (kg)")

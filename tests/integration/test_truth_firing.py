@@ -88,7 +88,7 @@ def test_a_nominal_run_truth_record_equals_the_thruster_report(tmp_path):
         assert (r.start_ns, r.stop_ns, r.thrust_n, r.isp_s) == (c.start_ns, c.stop_ns, c.thrust_n, isp)
         e = [0.0, 0.0, 0.0]
         e["RSW".index(c.axis)] = float(c.sign)
-        assert r.direction_rsw == tuple(e)
+        assert r.thrust_rsw_unit == tuple(e)
         # constant thrust: mass flow F / (Isp g0) over the firing
         assert r.mass_start_kg - r.mass_kg == pytest.approx(
             c.thrust_n * (c.stop_ns - c.start_ns) / 1e9 / (isp * G0_M_S2), rel=1e-9)

@@ -74,7 +74,7 @@ def test_the_truth_records_each_executed_firing_once_with_the_rocket_equation(sc
         assert rec.mass_start_kg - rec.mass_kg == pytest.approx(0.006 * 600 / (isp * G0_M_S2), rel=1e-9)
         assert rec.dv_m_s == pytest.approx(isp * G0_M_S2 * math.log(rec.mass_start_kg / rec.mass_kg), rel=1e-12)
         assert rec.dv_m_s == stopped.dv_m_s and rec.mass_kg == stopped.mass_kg
-        assert (rec.thrust_n, rec.isp_s, rec.direction_rsw) == (0.006, isp, (0.0, 1.0, 0.0))
+        assert (rec.thrust_n, rec.isp_s, rec.thrust_rsw_unit) == (0.006, isp, (0.0, 1.0, 0.0))
         assert out.index(rec) == out.index(stopped) + 1
 
 
