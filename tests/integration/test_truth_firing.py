@@ -7,6 +7,7 @@ fallback, the thruster's events, gives the same firings).
 Short scenario, in-process; thruster_loss moved to day 0.5 (as in test_fault_profiles.py).
 """
 import dataclasses
+import json
 import math
 
 import pytest
@@ -98,3 +99,25 @@ def test_a_nominal_run_truth_record_equals_the_thruster_report(tmp_path):
     old = logdata._burns(list(cmds.values()), log["epg/sim/thruster"], [])
     new = logdata._burns(list(cmds.values()), log["epg/sim/thruster"], recs)
     assert [dataclasses.astuple(b) for b in old] == [dataclasses.astuple(b) for b in new]
+
+
+def test_the_records_are_the_same_over_zenoh_as_in_process(tmp_path):
+    """Real processes over zenoh (faked time) and the in-process run: the same truth records and
+    thruster events, payload for payload, in the same order (short_setup fires within 1.5 days)."""
+    import subprocess
+    import sys
+
+    from tools.runtime.mcap_io import iter_raw
+
+    logs = []
+    for mode in ("zenoh", "inproc"):
+        p = subprocess.run([sys.executable, "-m", "tools.cli", "run", "short_setup", "--days", "1.5", "--seed", "7",
+                            "--out", str(tmp_path / mode), "--no-report", "--quiet"]
+                           + (["--in-process"] if mode == "inproc" else []),
+                           capture_output=True, text=True, cwd=tmp_path, timeout=600)
+        assert p.returncode == 0, p.stderr
+        msgs = [(log_t, topic, json.loads(data)["seq"], data) for topic, data, log_t, _ in
+                iter_raw(str(tmp_path / mode / "log.mcap")) if topic in ("epg/sim/firing", "epg/sim/thruster")]
+        logs.append(sorted(msgs))    # the sim's publication sequence (seq) within each time and topic
+    z, i = logs
+    assert z == i and len([m for m in z if m[1] == "epg/sim/firing"]) >= 2
