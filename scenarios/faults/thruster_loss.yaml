@@ -8,8 +8,8 @@
 # the orbit check finds eta 0.0 +- 0.01 (burn_ineffective) and the thruster is suspect at day
 # 53.96 (thruster_suspect, 6 firings after the loss); then 7 probe firings after back-offs of 1,
 # 2, 4, 8, 8, 8, 8 d, all ineffective (thruster_probe_failed). 13 firings after the loss (was 355),
-# 16 in all; truth delta-v 3.36 m/s, all before the loss (the summary's total_dv_mps, 17.0 m/s,
-# sums the thruster's reports, false after the loss); every rule kept.
+# 16 in all; truth delta-v 3.36 m/s, all before the loss (the summary's total_dv_mps, from the
+# truth's firing records; the thruster's reports sum to 17.0 m/s, false after the loss); every rule kept.
 # Run: epg run ep_gemini --faults thruster_loss
 faults:
   - {kind: thruster_loss, start_days: 40.0, reports: commanded}
