@@ -23,6 +23,8 @@ import numpy as np
 
 #: the campaign's ΔV: to the ellipse (the RPO's firings, the paper's and issue 11's figure)
 DV_KEY = "rpo_dv_mps"
+#: short names of the outcomes in the one-line sensitivity list
+OUTCOME_LABELS = {DV_KEY: "ΔV", "rpo_days": "RPO"}
 METRICS = ((DV_KEY, "ΔV to the ellipse (m/s)"), ("rpo_days", "RPO duration (d)"),
            ("keeping_dv_mps", "ellipse-keeping ΔV (m/s)"), ("total_dv_mps", "total ΔV (m/s)"),
            ("ellipse_km.radial", "ellipse R (km)"), ("ellipse_km.along_track", "ellipse A (km)"),
@@ -86,7 +88,7 @@ def headline_table(rows: list[dict], wall_s: float | None = None) -> list[str]:
     sens = sensitivities(rows)[:3]
     if sens:
         lines.append("most influential: " + "; ".join(
-            f"{k} (" + ", ".join(f"ρ {o.split('_')[0]} {v:+.2f}" for o, v in r.items()) + ")" for k, r in sens))
+            f"{k} (" + ", ".join(f"ρ {OUTCOME_LABELS.get(o, o)} {v:+.2f}" for o, v in r.items()) + ")" for k, r in sens))
     return lines
 
 
