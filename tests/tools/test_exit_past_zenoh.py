@@ -9,7 +9,7 @@ import sys
 import textwrap
 
 SPINNING_OPENS = textwrap.dedent("""
-    import json, sys, threading, time
+    import atexit, json, pathlib, sys, threading, time
     import zenoh
     from tools.cli import exit_past_zenoh
 
@@ -24,6 +24,7 @@ SPINNING_OPENS = textwrap.dedent("""
             except Exception:
                 pass
 
+    atexit.register(lambda: pathlib.Path(sys.argv[1]).write_text("atexit ran"))
     for _ in range(4):
         threading.Thread(target=opener, daemon=True).start()
     time.sleep(0.5)
@@ -33,13 +34,17 @@ SPINNING_OPENS = textwrap.dedent("""
 """)
 
 
-def test_a_thread_inside_zenoh_at_exit_neither_aborts_nor_loses_output_or_exit_code():
-    for _ in range(3):
-        p = subprocess.run([sys.executable, "-c", SPINNING_OPENS], capture_output=True, text=True, timeout=120)
+def test_a_thread_inside_zenoh_at_exit_neither_aborts_nor_loses_output_or_exit_code(tmp_path):
+    """...and the atexit handlers still run (`epg bench mission`'s timers dump their figures there)."""
+    for k in range(3):
+        marker = tmp_path / f"atexit{k}"
+        p = subprocess.run([sys.executable, "-c", SPINNING_OPENS, str(marker)], capture_output=True, text=True,
+                           timeout=120)
         assert "FATAL" not in p.stderr
         assert p.returncode == 3, p.stderr
         assert p.stdout == "written before the exit"
         assert p.stderr == "and to stderr"
+        assert marker.read_text() == "atexit ran"
 
 
 def test_without_zenoh_the_exit_is_an_ordinary_return():

@@ -62,13 +62,15 @@ def exit_past_zenoh(rc: int) -> int:
     exception not rethrown", exit -6, *after* the command finished and wrote everything
     (seen on a loaded machine at the end of `epg run`, so at random in CI). The command's
     files are closed by then (logs, manifest, summary: every writer closes its own), so
-    the process flushes standard output and error, shuts logging down, and leaves with
-    ``os._exit(rc)``: same exit code, no finalisation. Without zenoh loaded it returns
+    the process runs the atexit handlers (as a normal exit would), flushes standard output
+    and error, shuts logging down, and leaves with ``os._exit(rc)``: same exit code, no finalisation. Without zenoh loaded it returns
     ``rc`` for a normal exit."""
     if "zenoh" not in sys.modules:
         return rc
+    import atexit
     import logging
 
+    atexit._run_exitfuncs()        # what a normal exit runs first (e.g. the bench timers' dump)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
