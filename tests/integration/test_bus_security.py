@@ -4,7 +4,7 @@ While a SIL run of `short_setup` goes on over zenoh (`epg sim/flight/ground/reco
 one `--credentials` directory), a rogue tries to connect without credentials
 and with a wrong password (refused: the session does not open), then logs in with every
 *other* process's credentials (as a same-user attacker could read them)
-and sends valid, well-formed forgeries: a thrust command (burn 999, 900 s), a chaser GNSS
+and sends valid, well-formed forgeries: a thrust command (burn 999, 900 s), a cancel of burn 1, a chaser GNSS
 fix, a clock grant at the end time, and a run end, before the first grant and during the
 run; as an observer it declares the components' liveliness tokens. The router must deliver none of them (a witness subscribed to ``epg/**`` sees none,
 the log holds none), and the run must finish exactly as the same run in one process.
@@ -18,7 +18,7 @@ import time
 import pytest
 
 from interfaces import codec, topics
-from interfaces.messages import ClockGrantMsg, GnssFixMsg, RunEndMsg, ThrustCommandMsg
+from interfaces.messages import ClockGrantMsg, GnssFixMsg, RunEndMsg, ThrustCancelMsg, ThrustCommandMsg
 from interfaces.scenario import load, resolve
 from tools.cli.runargs import free_port
 from tools.runtime import credentials
@@ -36,8 +36,11 @@ def _forgeries(t_ns: int, end_ns: int) -> dict[str, bytes]:
                      sigma_pos_m=float(MARK), sigma_vel_m_s=0.05)
     grant = ClockGrantMsg(t_ns=end_ns, step=MARK, epoch_ns=t_ns, end_ns=end_ns, published={})
     end = RunEndMsg(t_ns=t_ns, status="completed", reason=f"forged {MARK}", published={}, steps=MARK)
+    # withdraw the run's first firing (burn ids count from 1): a denial of the thruster
+    cancel = ThrustCancelMsg(t_ns=t_ns, burn_id=1, reason=f"forged {MARK}")
     return {topics.THRUST: codec.encode(thrust, 0, t_ns), topics.GNSS["chaser"]: codec.encode(fix, 10**6, t_ns),
-            topics.CLOCK: codec.encode(grant, 0, t_ns), topics.RUN_END: codec.encode(end, 0, t_ns)}
+            topics.CLOCK: codec.encode(grant, 0, t_ns), topics.RUN_END: codec.encode(end, 0, t_ns),
+            topics.THRUST_CANCEL: codec.encode(cancel, 0, t_ns)}
 
 
 def _connect(name, port, creds, timeout_s=20.0):
@@ -126,7 +129,7 @@ def attacked_run(tmp_path_factory):
                         genuine_alive = witness.alive()
                     for name, bus in sessions.items():
                         for topic, payload in forged.items():
-                            if topic == topics.THRUST and name == "flight":
+                            if topic in (topics.THRUST, topics.THRUST_CANCEL) and name == "flight":
                                 continue  # flight owns it: not a forgery
                             for _ in range(5):
                                 bus.publish(topic, payload)
@@ -157,7 +160,8 @@ def test_no_forged_message_reaches_any_subscriber_and_the_run_completes(attacked
     r = attacked_run
     print("\nforged messages tried per topic:", json.dumps(r["tried"]), "accepted:", len(r["seen"]))
     assert r["codes"] == {"sim": 0, "recorder": 0, "flight": 0, "ground": 0}, r["err"]
-    assert set(r["tried"]) == {topics.THRUST, topics.GNSS["chaser"], topics.CLOCK, topics.RUN_END}
+    assert set(r["tried"]) == {topics.THRUST, topics.GNSS["chaser"], topics.CLOCK, topics.RUN_END,
+                               topics.THRUST_CANCEL}
     assert r["seen"] == []
     logged = [t for t, p, _, _ in iter_raw(str(r["log"])) if str(MARK).encode() in p]
     assert logged == []
