@@ -128,7 +128,6 @@ class FlightController:
         self.started: dict[int, int] = {}
         #: commanded firings withdrawn (ThrustCancelMsg sent), waiting for the 'cancelled' event
         self.cancelling: set[int] = set()
-        self.n_burns_cancelled = 0
         self.dv_used_m_s = 0.0
         self.dv_by_phase: dict[str, float] = {}
         self.mass_kg = self.mass0_kg
@@ -241,20 +240,18 @@ class FlightController:
             self.started[msg.burn_id] = msg.t_ns
         elif msg.kind == "stopped":
             start = self.started.pop(msg.burn_id, req.start_ns)
-            self._burn_executed(req, start, msg.t_ns, msg.dv_m_s)
+            self._burn_executed(msg.burn_id, req, start, msg.t_ns, msg.dv_m_s)
         elif msg.kind == "cancelled":
             self._release(msg.burn_id, req, msg.t_ns)
             self.outbox.append(EventMsg(msg.t_ns, "flight", "info", "burn_cancelled",
                                         f"burn {msg.burn_id} withdrawn before its start ({msg.reason})"))
-            self.health.on_refused(msg.burn_id)      # a withdrawn probe is no verdict either
         elif msg.kind == "refused":
             self._release(msg.burn_id, req, msg.t_ns)
             self.outbox.append(EventMsg(msg.t_ns, "flight", "warning", "thruster_refused",
                                         f"burn {msg.burn_id} refused by the thruster: {msg.reason}"))
             self.retry_ns = msg.t_ns + THRUSTER_REFUSAL_RETRY_S * NS_PER_S
-            self.health.on_refused(msg.burn_id)
 
-    def _burn_executed(self, req: BurnRequest, start_ns: int, stop_ns: int, dv_m_s: float) -> None:
+    def _burn_executed(self, bid: int, req: BurnRequest, start_ns: int, stop_ns: int, dv_m_s: float) -> None:
         """Book a finished firing as what the thruster reports it delivered.
 
         The planned delta-v is ``F / m * T_commanded``; a report below ``NO_EFFECT_FRACTION``
@@ -267,7 +264,6 @@ class FlightController:
         orbit's verdict (:class:`flight.thruster_health.ThrusterHealth`).
         """
         dur = (stop_ns - start_ns) * 1e-9
-        bid = next((b for b, r in self.commanded.items() if r is req), self.burn_id)
         planned = self._accel() * req.duration_s
         ratio = dv_m_s / planned if planned > 0 else 1.0
         accel = dv_m_s / dur if dur > 0 else 0.0
@@ -299,9 +295,7 @@ class FlightController:
         self.health.on_report(stop_ns, bid, ratio, booked)
         self._health_events(self.outbox)
         self.tm_now = True
-        for b, r in list(self.commanded.items()):
-            if r is req:
-                del self.commanded[b]
+        del self.commanded[bid]
 
     def _health_events(self, out: list) -> None:
         """Send the health monitor's events (telemetry at once when the thruster's state changes)."""
@@ -316,7 +310,7 @@ class FlightController:
             if t_ns > req.stop_ns + BURN_CONFIRM_TIMEOUT_S * NS_PER_S:
                 out.append(EventMsg(t_ns, "flight", "warning", "burn_unconfirmed",
                                     f"burn {bid}: no 'stopped' event; assuming it flew as commanded"))
-                self._burn_executed(req, req.start_ns, req.stop_ns, self.thrust_n / self.mass_kg * req.duration_s)
+                self._burn_executed(bid, req, req.start_ns, req.stop_ns, self.thrust_n / self.mass_kg * req.duration_s)
 
     @property
     def gnss_stale_s(self) -> float:
@@ -330,8 +324,10 @@ class FlightController:
 
     def _release(self, bid: int, req: BurnRequest, t_ns: int) -> None:
         """A commanded firing that will not fly (refused, cancelled): free its scheduler and
-        battery bookings; a half-flown firing sequence is re-planned from fresh data."""
+        battery bookings; a half-flown firing sequence is re-planned from fresh data; a probe
+        that did not fly is no health verdict."""
         del self.commanded[bid]
+        self.health.on_refused(bid)
         self.cancelling.discard(bid)
         self.sched.pending = None
         self.battery.firings = [f for f in self.battery.firings if f != (req.start_ns, req.stop_ns)]
@@ -361,7 +357,6 @@ class FlightController:
             if bid in self.started or bid in self.cancelling or t_ns >= req.start_ns:
                 continue
             self.cancelling.add(bid)
-            self.n_burns_cancelled += 1
             out.append(ThrustCancelMsg(t_ns, bid, reason))
             out.append(EventMsg(t_ns, "flight", "warning", f"burn_cancelled_{reason}",
                                 f"burn {bid} ({req.block} {'+' if req.sign > 0 else '-'}{req.axis} "

@@ -395,6 +395,7 @@ def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, l
     rng = np.sqrt(_rows_dot(dr, dr))  # = np.linalg.norm(dr[k]) per row, bit for bit
     return rel_r.tolist(), rel_v.tolist(), rng.tolist()
 
+
 def relative_state(t_ns: int, y_target: np.ndarray, y_chaser: np.ndarray) -> RelativeStateMsg:
     """Chaser relative to target in the target's RSW frame (position, and velocity seen in that rotating frame)."""
     r1, v1 = y_target[:3], y_target[3:6]
