@@ -184,6 +184,14 @@ def _read(path: pathlib.Path, shown: str) -> str:
         raise ScenarioError(f"{shown}: not UTF-8 text (byte {exc.start})") from None
 
 
+def read_yaml_file(path: pathlib.Path) -> tuple[str, Any]:
+    """A YAML file of ours (a scenario, a fault profile): its text and its data, with the
+    scenario's checks (regular file, size, UTF-8, duplicate keys, depth) and one-line
+    :class:`ScenarioError` messages."""
+    text = _read(path, str(path))
+    return text, _yaml(text, str(path))
+
+
 # ---------------------------------------------------------------------- inheritance
 def merge(base: dict, over: dict) -> dict:
     """Deep merge: mappings key by key (``over`` wins), anything else (lists too) replaced."""

@@ -142,16 +142,8 @@ def fault_profile_path(name: str):
 def with_fault_profile(sc, name: str):
     """The scenario with a fault profile's ``faults:``/``dispersions:`` appended to its text (the
     text stays the exact scenario that runs: the manifest stores it, replay re-parses it)."""
-    import yaml
-
     path = fault_profile_path(name)
-    try:
-        if path.stat().st_size > scenario_mod.MAX_BYTES:
-            raise scenario_mod.ScenarioError(f"{path}: larger than {scenario_mod.MAX_BYTES // 1024} KiB")
-        text = path.read_text(encoding="utf-8")
-        raw = yaml.safe_load(text)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise scenario_mod.ScenarioError(f"{path}: cannot read the fault profile ({exc})") from None
+    text, raw = scenario_mod.read_yaml_file(path)    # the scenario's checks and one-line errors
     if not isinstance(raw, dict) or not raw or set(raw) - {"faults", "dispersions"}:
         raise scenario_mod.ScenarioError(f"{path}: a fault profile holds only faults: and/or dispersions:, "
                                          f"got {sorted(raw) if isinstance(raw, dict) else raw!r}")
