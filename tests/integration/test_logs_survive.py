@@ -139,6 +139,7 @@ def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
         assert check["run_end_status"] == "aborted" and "flight" in check["run_end_reason"]
         # nothing counted is missing (ground's answer to the last grant may be recorded beyond the counts)
         assert all(d["recorded"] >= d["published"] for d in check["differences"].values()), check["differences"]
+        assert "LOST" not in err      # ...and messages sent after the last count report are no loss
     else:  # no RunEnd: the recorder says it saw the simulator go
         assert check["run_end_status"] == "interrupted" and "sim" in check["run_end_reason"]
     assert check["recorded"]["epg/sim/clock"] > 10

@@ -218,6 +218,13 @@ class Recorder:
         written = dict(sorted(self.writer.counts.items()))
         diff = {t: {"published": expected.get(t, 0), "recorded": written.get(t, 0)}  # none without a RunEnd
                 for t in sorted(set(expected) | set(written)) if self.run_end and expected.get(t, 0) != written.get(t, 0)}
+        # An aborted run's RunEnd carries each participant's totals as of its last report (its
+        # last time request): what it sent after that is in the log but not counted. Only fewer
+        # messages than counted is a loss there (duplicates show as sequence gaps).
+        after_report = {}
+        if self.run_end and self.run_end.status != "completed":
+            after_report = {t: d for t, d in diff.items() if d["recorded"] > d["published"]}
+            diff = {t: d for t, d in diff.items() if t not in after_report}
         if self.run_end:
             status, reason = self.run_end.status, self.run_end.reason
         elif interrupted:
@@ -230,6 +237,7 @@ class Recorder:
             "recorded": written,
             "published": dict(sorted(expected.items())),
             "differences": diff,
+            "after_last_report": after_report,
             "sequence_gaps": self.writer.gaps,
             "rejected": dict(sorted(self.rejected.items())),
             "peak_queue": self.peak_queue,
