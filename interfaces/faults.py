@@ -555,6 +555,18 @@ STREAM_CONTACT_SHIFT = 9            # normal: counter streams 1018, 1019
 STREAM_UPLINK_DELAY = 9000          # +0 pick, +1 delay (uniform)
 STREAM_OUTLIER = 10      # + 10 * fault index + 3 * spacecraft index (+0 pick, +1..3 direction)
 STREAM_GNSS_OUTAGE = 500  # + fault index
+#: GNSS outlier streams of a fault at index >= OUTLIER_NARROW_FAULTS: STREAM_OUTLIER's range
+#: would reach the uplink-corruption streams 70..72 at fault index 6 (and the outage streams
+#: at 49), so those faults use a range of their own (the first six keep theirs: never renumber).
+OUTLIER_NARROW_FAULTS = 6
+STREAM_OUTLIER_WIDE = 100_000  # + 10 * fault index + 3 * spacecraft index
+
+
+def outlier_stream(fault_index: int, spacecraft_index: int) -> int:
+    """Base counter stream of a GNSS outlier fault's draws for one spacecraft (target 0,
+    chaser 1): +0 the hit pick (uniform), +1..+3 the error direction (normals)."""
+    base = STREAM_OUTLIER if fault_index < OUTLIER_NARROW_FAULTS else STREAM_OUTLIER_WIDE
+    return base + 10 * fault_index + 3 * spacecraft_index
 
 
 def contact_shift_s(seed: int, index, sigma_s: float) -> np.ndarray:

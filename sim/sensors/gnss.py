@@ -100,7 +100,7 @@ class GnssReceivers:
         for k, f in self.outliers:
             if f.spacecraft not in (name, "both"):
                 continue
-            base = F.STREAM_OUTLIER + 10 * k + 3 * sc
+            base = F.outlier_stream(k, sc)
             hit = F.counter_uniform(self.plan.seed, base, idx) < f.probability
             if hit.any():
                 d = np.stack([F.counter_normal(self.plan.seed, base + j, idx[hit]) for j in (1, 2, 3)], axis=1)

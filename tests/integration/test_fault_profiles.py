@@ -195,7 +195,7 @@ def test_outcome(run):
         idx = (fix_t - r.sc.epoch_ns) // (60 * 10**9)
         hit = np.zeros(idx.size, bool)
         for k, p in enumerate(probs):
-            hit |= F.counter_uniform(r.sc.seed, F.STREAM_OUTLIER + 10 * k, idx) < p
+            hit |= F.counter_uniform(r.sc.seed, F.outlier_stream(k, 0), idx) < p
         injected = 0
         downlinks = {d.t_ns: d for d in r.log["epg/ground/downlink/target"]}
         for est in r.log["epg/ground/estimate/target"]:

@@ -205,3 +205,29 @@ def test_uplink_delays_are_seeded_per_frame_with_the_declared_probability_and_ra
     assert stats.kstest(late / 5000.0, "uniform").pvalue > 1e-3
     assert [F.uplink_delay_s(2, k, f) for k in (9, 3)] == [d[9], d[3]]
     assert F.uplink_delay_s(2, 1, F.UplinkErrors(drop_probability=0.5)) is None
+
+
+def test_counter_streams_of_every_draw_are_distinct_with_many_faults():
+    """No two kinds of draw share a raw counter stream, even with 200 faults in one run: a
+    shared stream would correlate, e.g., GNSS outliers with uplink corruption (a seventh fault
+    in a profile once reached the uplink streams 70..72)."""
+    n = 200
+
+    def normal(s):
+        return [1000 + 2 * s, 1001 + 2 * s]
+
+    raw = [F.STREAM_MISFIRE, F.STREAM_CUT, F.STREAM_CONTACT, F.STREAM_UPLINK_BIT,
+           F.STREAM_UPLINK_DELAY, F.STREAM_UPLINK_DELAY + 1]
+    raw += [F.STREAM_UPLINK * 10 + j for j in range(3)]          # ground/component.py uplink corruption
+    raw += [F.STREAM_GNSS_OUTAGE + k for k in range(n)]
+    for s in (F.STREAM_LEVEL, F.STREAM_POINT_CONE, F.STREAM_POINT_CLOCK, F.STREAM_CONTACT_SHIFT):
+        raw += normal(s)
+    for k in range(n):
+        for sc in (0, 1):
+            base = F.outlier_stream(k, sc)
+            raw.append(base)
+            for j in (1, 2, 3):
+                raw += normal(base + j)
+    assert len(raw) == len(set(raw))
+    # the first six outlier faults keep the streams seeded runs were drawn with
+    assert [F.outlier_stream(k, 1) for k in range(6)] == [F.STREAM_OUTLIER + 10 * k + 3 for k in range(6)]
