@@ -25,12 +25,17 @@ import hashlib
 import json
 import os
 import re
+import struct
+import zlib
 from typing import Iterator
 
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, Message, Metadata, Schema
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, Metadata, MetadataIndex,
+                          Schema, Statistics)
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from interfaces import codec, registry
 
@@ -65,7 +70,8 @@ def envelope(payload: bytes) -> tuple[int, int, int]:
     m = _HEAD.match(payload)
     if not m:
         raise ValueError(f"not an epg message payload: {payload[:60]!r}")
-    return int(m.group(1)), int(m.group(2)), int(m.group(3))
+    seq, pub_ns, t_ns = m.groups()
+    return int(seq), int(pub_ns), int(t_ns)
 
 
 def rejected_record(t_ns: int, topic: str, payload: bytes, reason: str) -> bytes:
@@ -106,17 +112,173 @@ class _UnbufferedFile:
             self._fd = -1
 
 
+#: zstd level of the chunks: level 1 compresses the recorder's JSON chunks both faster (0.6 against
+#: 0.9 µs per message) and smaller (-0.7 %) than level 3, the mcap library's default.
+ZSTD_LEVEL = 1
+_MSG_HEAD = struct.Struct("<BQHIQQ")   # Message record: opcode, record length, channel id, sequence, log time, publish time
+_INDEX_HEAD = struct.Struct("<BQHI")   # MessageIndex record: opcode, record length, channel id, entries length
+_OP_MESSAGE, _OP_MESSAGE_INDEX = int(Opcode.MESSAGE), int(Opcode.MESSAGE_INDEX)
+_MSG_FIELDS = _MSG_HEAD.size - 9       # channel id, sequence, log time, publish time: 22 bytes
+
+
+class ChunkedWriter:
+    """The file :class:`mcap.writer.Writer` writes (chunked, zstd, every index, statistics, no summary
+    offsets), at a fraction of its CPU per message.
+
+    The library builds each Message record with ~8 ``struct.pack`` calls and ~10 ``BytesIO``
+    writes (~4 µs); here a message is one precompiled pack of its 31-byte head and the data
+    appended to the open chunk's ``bytearray``, and two integers on its channel's message index
+    (a flat ``[log_time, offset, ...]`` list per channel, packed in one call when the chunk ends).
+    Every other record (header, schema, channel, chunk, chunk index, metadata and its index,
+    statistics, data end, footer) is written with the library's own record classes, in the
+    library's order and with its rules (schemas and channels inside the open chunk, a chunk ends
+    once its uncompressed records exceed ``chunk_size`` or at :meth:`flush`, a chunk without
+    messages is never written, metadata between chunks), so with ``zstd_level=3`` (the level of
+    the library's ``zstandard.compress``) the file is byte for byte the library's
+    (tests/tools/test_chunked_writer.py).
+
+    Hot-path callers may append a message themselves exactly as :meth:`add_message` does:
+    ``chunk`` and ``index`` are only ever cleared in place, never replaced.
+    """
+
+    def __init__(self, stream, chunk_size: int = 1024 * 1024, zstd_level: int = ZSTD_LEVEL) -> None:
+        import zstandard
+
+        self.stream = stream
+        self.chunk_size = chunk_size
+        self.chunk = bytearray()                 # the open chunk's records, uncompressed
+        self.index: dict[int, list[int]] = {}    # channel id -> [log_time, offset, ...] of the open chunk
+        self.chunk_first_ns: int | None = None   # log time of the open chunk's first message
+        self._zstd = zstandard.ZstdCompressor(level=zstd_level)
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._counts: dict[int, int] = {}        # channel id -> messages, in order of first message
+        self._n_chunks = self._n_metadata = self._n_messages = 0
+        self._start_ns = self._end_ns = 0
+
+    # ------------------------------------------------------------------ records
+    def start(self, profile: str = "", library: str = "") -> None:
+        rb = RecordBuilder()
+        Header(profile, library).write(rb)
+        self.stream.write(MCAP0_MAGIC + rb.end())
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema = Schema(id=len(self._schemas) + 1, name=name, encoding=encoding, data=data)
+        self._schemas.append(schema)
+        self._in_chunk(schema)
+        return schema.id
+
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int,
+                         metadata: dict[str, str] | None = None) -> int:
+        channel = Channel(id=len(self._channels) + 1, topic=topic, message_encoding=message_encoding,
+                          schema_id=schema_id, metadata=dict(metadata or {}))
+        self._channels.append(channel)
+        self._in_chunk(channel)
+        return channel.id
+
+    def _in_chunk(self, record) -> None:
+        rb = RecordBuilder()
+        record.write(rb)
+        self.chunk += rb.end()
+        if len(self.chunk) > self.chunk_size:
+            self._end_chunk()
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
+        chunk, index = self.chunk, self.index
+        entries = index.get(channel_id)
+        if entries is None:
+            if not index:
+                self.chunk_first_ns = log_time
+            entries = index[channel_id] = []
+        entries += (log_time, len(chunk))
+        chunk += _MSG_HEAD.pack(_OP_MESSAGE, _MSG_FIELDS + len(data), channel_id, sequence, log_time, publish_time)
+        chunk += data
+        if len(chunk) > self.chunk_size:
+            self._end_chunk()
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        rb = RecordBuilder()
+        Metadata(name=name, metadata=data).write(rb)
+        rec = rb.end()
+        self._metadata_indexes.append(MetadataIndex(offset=self.stream.tell(), length=len(rec), name=name))
+        self._n_metadata += 1
+        self.stream.write(rec)
+
+    def flush(self) -> None:
+        """End the open chunk (if it holds a message): the chunk and its message indexes in one write."""
+        self._end_chunk()
+
+    def _end_chunk(self) -> None:
+        index = self.index
+        if not index:
+            return
+        chunk = self.chunk
+        start_ns = min(min(e[0::2]) for e in index.values())
+        end_ns = max(0, max(max(e[0::2]) for e in index.values()))
+        compressed = self._zstd.compress(chunk)
+        rb = RecordBuilder()
+        Chunk(compression="zstd", data=compressed, message_start_time=start_ns, message_end_time=end_ns,
+              uncompressed_crc=zlib.crc32(chunk), uncompressed_size=len(chunk)).write(rb)
+        parts = [rb.end()]
+        offset = self.stream.tell()
+        pos = index_start = offset + len(parts[0])
+        offsets, counts = {}, self._counts
+        for cid, e in index.items():
+            n = len(e)
+            rec = _INDEX_HEAD.pack(_OP_MESSAGE_INDEX, 6 + 8 * n, cid, 8 * n) + struct.pack(f"<{n}Q", *e)
+            parts.append(rec)
+            offsets[cid] = pos
+            pos += len(rec)
+            counts[cid] = counts.get(cid, 0) + n // 2
+            self._n_messages += n // 2
+        self._start_ns = start_ns if self._n_chunks == 0 else min(self._start_ns, start_ns)
+        self._end_ns = max(self._end_ns, end_ns)
+        self._n_chunks += 1
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start_ns, message_end_time=end_ns, chunk_start_offset=offset,
+            chunk_length=len(parts[0]), message_index_offsets=offsets, message_index_length=pos - index_start,
+            compression="zstd", compressed_size=len(compressed), uncompressed_size=len(chunk)))
+        self.stream.write(b"".join(parts))
+        chunk.clear()
+        index.clear()
+        self.chunk_first_ns = None
+
+    def finish(self) -> None:
+        """The data end, the summary (schemas, channels, statistics, chunk and metadata indexes), the footer."""
+        self._end_chunk()
+        rb = RecordBuilder()
+        DataEnd(0).write(rb)
+        self.stream.write(rb.end())
+        summary_start = self.stream.tell()
+        rb = RecordBuilder()
+        for rec in (*self._schemas, *self._channels):
+            rec.write(rb)
+        Statistics(message_count=self._n_messages, schema_count=len(self._schemas),
+                   channel_count=len(self._channels), attachment_count=0, metadata_count=self._n_metadata,
+                   chunk_count=self._n_chunks, message_start_time=self._start_ns, message_end_time=self._end_ns,
+                   channel_message_counts=self._counts).write(rb)
+        for rec in (*self._chunk_indexes, *self._metadata_indexes):
+            rec.write(rb)
+        summary = rb.end()
+        summary_start = summary_start if summary else 0
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, 0), zlib.crc32(summary))
+        rb = RecordBuilder()
+        Footer(summary_start=summary_start, summary_offset_start=0, summary_crc=crc).write(rb)
+        self.stream.write(summary + rb.end() + MCAP0_MAGIC)
+
+
 class McapLogWriter:
     """Writes encoded messages to an MCAP file and counts them per topic."""
 
     def __init__(self, path: str, manifest: dict[str, str] | None = None, chunk_size: int = CHUNK_BYTES,
-                 chunk_span_ns: int = CHUNK_SPAN_NS) -> None:
+                 chunk_span_ns: int = CHUNK_SPAN_NS, zstd_level: int = ZSTD_LEVEL) -> None:
         self.path = str(path)
         self._fh = _UnbufferedFile(self.path)
         # No summary offsets: mcap 1.6 writes one to an absent index group (an error in MCAP doctor);
         # readers find the summary records without them.
-        self._w = Writer(self._fh, chunk_size=chunk_size, compression=CompressionType.ZSTD,
-                         use_summary_offsets=False)
+        self._w = ChunkedWriter(self._fh, chunk_size, zstd_level)
         self._w.start(profile="", library="epgemini")
         self._channels: dict[str, int] = {}
         self._schemas: dict[type, int] = {}
@@ -124,10 +286,7 @@ class McapLogWriter:
         self.rejected = 0
         self._rejected_cid: int | None = None
         self.gaps: list[str] = []
-        self.first_log_ns: int | None = None
-        self.last_log_ns: int | None = None
         self.chunk_span_ns = chunk_span_ns
-        self._chunk_first_ns: int | None = None
         if manifest:
             self._w.add_metadata("manifest", {k: str(v) for k, v in manifest.items()})
 
@@ -140,6 +299,10 @@ class McapLogWriter:
         cid = self._w.register_channel(topic, "json", sid, {"schema_version": str(cls.SCHEMA_VERSION)})
         self._channels[topic] = cid
         return cid
+
+    def _gap(self, topic: str, expected: int, seq: int) -> None:
+        if len(self.gaps) < 20:
+            self.gaps.append(f"{topic}: expected seq {expected}, got {seq}")
 
     def write(self, topic: str, payload: bytes, log_ns: int | None = None,
               seq_pub: tuple[int, int] | None = None) -> None:
@@ -158,29 +321,54 @@ class McapLogWriter:
         if cid is None:
             cid = self._channel(topic)
         n = self.counts.get(topic, 0)
-        if seq != n and len(self.gaps) < 20:
-            self.gaps.append(f"{topic}: expected seq {n}, got {seq}")
+        if seq != n:
+            self._gap(topic, n, seq)
         self.counts[topic] = n + 1
         self._add(cid, log_ns, payload, pub_ns, seq)
 
+    def write_batch(self, log_ns: int, entries) -> None:
+        """The messages one grant delivers (simulated UTC ns ``log_ns``), in the order given, then
+        :meth:`end_batch`: what :meth:`write` of each and ``end_batch(log_ns)`` would do, in one loop.
+
+        ``entries``: tuples ``(pub_ns, _, _, topic, seq, payload, ...)`` (the recorder's batch
+        entries), ``seq`` and ``pub_ns`` read from the payload's envelope, topics of the message
+        registry only; each message's log time is ``max(log_ns, pub_ns)``.
+        """
+        w = self._w
+        chunk, index, size, pack = w.chunk, w.index, w.chunk_size, _MSG_HEAD.pack
+        channels, counts = self._channels, self.counts
+        for e in entries:
+            pub_ns, topic, seq, payload = e[0], e[3], e[4], e[5]
+            cid = channels.get(topic)
+            if cid is None:
+                cid = self._channel(topic)
+            n = counts.get(topic, 0)
+            if seq != n:
+                self._gap(topic, n, seq)
+            counts[topic] = n + 1
+            t = log_ns if log_ns > pub_ns else pub_ns
+            # ChunkedWriter.add_message, inlined
+            ent = index.get(cid)
+            if ent is None:
+                if not index:
+                    w.chunk_first_ns = t
+                ent = index[cid] = []
+            ent += (t, len(chunk))
+            chunk += pack(_OP_MESSAGE, _MSG_FIELDS + len(payload), cid, seq, t, pub_ns)
+            chunk += payload
+            if len(chunk) > size:
+                w.flush()
+        self.end_batch(log_ns)
+
     def _add(self, cid: int, log_ns: int, payload: bytes, pub_ns: int, seq: int) -> None:
-        before = self._fh.tell()
-        self._w.add_message(cid, log_time=log_ns, data=payload, publish_time=pub_ns, sequence=seq)
-        if self._fh.tell() != before:  # the Writer ended a chunk (size rule) with this message
-            self._chunk_first_ns = None
-        elif self._chunk_first_ns is None:
-            self._chunk_first_ns = log_ns
-        if self.first_log_ns is None or log_ns < self.first_log_ns:
-            self.first_log_ns = log_ns
-        if self.last_log_ns is None or log_ns > self.last_log_ns:
-            self.last_log_ns = log_ns
+        self._w.add_message(cid, log_ns, payload, pub_ns, seq)
 
     def end_batch(self, now_ns: int) -> None:
         """The recorder finished the messages of one grant (simulated time ``now_ns``): end the
         open chunk if it is :attr:`chunk_span_ns` old, so a crash loses little."""
-        if self._chunk_first_ns is not None and now_ns - self._chunk_first_ns >= self.chunk_span_ns:
+        first = self._w.chunk_first_ns
+        if first is not None and now_ns - first >= self.chunk_span_ns:
             self._w.flush()
-            self._chunk_first_ns = None
 
     def write_rejected(self, log_ns: int, record: bytes) -> None:
         """A :func:`rejected_record` on the log-only :data:`REJECTED_TOPIC` channel (not counted)."""
@@ -238,9 +426,7 @@ class MemoryLogWriter(McapLogWriter):
         self.rejected = 0
         self._rejected_cid = None
         self.gaps = []
-        self.first_log_ns = self.last_log_ns = None
         self.chunk_span_ns = CHUNK_SPAN_NS
-        self._chunk_first_ns = None
         if manifest:
             self._metadata["manifest"] = {k: str(v) for k, v in manifest.items()}
 
@@ -259,10 +445,20 @@ class MemoryLogWriter(McapLogWriter):
         kept = self._kept.get(self._topic_of[cid])
         if kept is not None:
             kept.append(payload)
-        if self.first_log_ns is None or log_ns < self.first_log_ns:
-            self.first_log_ns = log_ns
-        if self.last_log_ns is None or log_ns > self.last_log_ns:
-            self.last_log_ns = log_ns
+
+    def write_batch(self, log_ns: int, entries) -> None:
+        channels, counts, kept = self._channels, self.counts, self._kept
+        for e in entries:
+            topic, seq, payload = e[3], e[4], e[5]
+            if topic not in channels:
+                self._channel(topic)
+            n = counts.get(topic, 0)
+            if seq != n:
+                self._gap(topic, n, seq)
+            counts[topic] = n + 1
+            k = kept.get(topic)
+            if k is not None:
+                k.append(payload)
 
     def end_batch(self, now_ns: int) -> None:
         pass

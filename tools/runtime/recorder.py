@@ -57,9 +57,10 @@ class Recorder:
         self.rejected: dict[str, int] = {}
         self.max_pending = 0   # most grants waiting at once for messages they count
         self.peak_queue = 0    # most payloads seen waiting for the writer thread (sampled by pending())
-        self._known: dict[str, bool] = {}
-        self._held: dict[str, dict[int, tuple[int, int, bytes]]] = {}   # topic -> seq -> (pub_ns, t_ns, payload)
+        self._known: dict[str, dict | bool] = {}                       # topic -> its _held dict, False: unknown
+        self._held: dict[str, dict[int, tuple]] = {}                   # topic -> seq -> batch entry (_write_batch)
         self._assigned: dict[str, int] = {}                            # topic -> seqs below are written or lost
+        self._ready: dict[str, int] = {}                               # topic -> seqs below are written, lost or held
         self._lost: dict[str, list[tuple[int, int]]] = {}              # seq ranges written past without them
         self._late: dict[str, set[int]] = {}                           # ... and those of them since written
         self._triggers: deque = deque()                                # (t_ns, published) of grants / RunEnd
@@ -97,32 +98,35 @@ class Recorder:
 
     def _stage(self, topic: str, payload: bytes) -> str | None:
         """Hold a good message for its batch; return why not, for a bad one."""
-        known = self._known.get(topic)
-        if known is None:
-            known = self._known[topic] = topic != REJECTED_TOPIC and is_message_topic(topic)
-        if not known:
+        held = self._known.get(topic)
+        if held is None:
+            ok = topic != REJECTED_TOPIC and is_message_topic(topic)
+            held = self._known[topic] = self._held.setdefault(topic, {}) if ok else False
+        if held is False:
             return "unknown topic"
         seq, pub_ns, t_ns = envelope(payload)
-        msg = None
-        if self.validate or topic in _TRIGGERS:
+        trigger = topic in _TRIGGERS
+        if trigger or self.validate:
             msg, seq_d, pub_d = codec.decode(topic, payload)
             if (seq_d, pub_d, msg.t_ns) != (seq, pub_ns, t_ns):
                 return "envelope fields out of order"
-        held = self._held.setdefault(topic, {})
         if seq < 0 or seq in held:
             return f"duplicate seq {seq}" if seq >= 0 else "negative seq"
-        if seq < self._assigned.get(topic, 0):
+        ready = self._ready.get(topic, 0)
+        if seq < ready:  # not held, so below the written ones (see _ready)
             if not self._is_lost(topic, seq):
                 return f"duplicate seq {seq}"
             self._late.setdefault(topic, set()).add(seq)  # late: its grant was written without it
             self.writer.write(topic, payload, max(pub_ns, self._now_ns))
             return None
-        if topic in _TRIGGERS:
+        if trigger:
             bad = [k for k, v in msg.published.items() if not isinstance(k, str) or type(v) is not int or v < 0]
             if bad:
                 return f"bad published counts for {bad[:3]}"
-        held[seq] = (pub_ns, t_ns, payload)
-        if topic in _TRIGGERS:
+        held[seq] = (pub_ns, trigger, t_ns, topic, seq, payload)   # a batch entry, see _write_batch
+        if seq == ready:
+            self._advance(topic, held, seq + 1)
+        if trigger:
             self._triggers.append((msg.t_ns, dict(msg.published)))
             self._now_ns = max(self._now_ns, msg.t_ns)
             if topic == topics.RUN_END:
@@ -132,6 +136,11 @@ class Recorder:
             self._flush_ready()
         return None
 
+    def _advance(self, topic: str, held: dict, seq: int) -> None:
+        while seq in held:
+            seq += 1
+        self._ready[topic] = seq
+
     def _reject(self, topic: str, payload, reason: str) -> None:
         data = bytes(payload) if isinstance(payload, (bytes, bytearray, memoryview)) else repr(payload).encode()
         key = reason.split(":")[0] if not reason.startswith("duplicate") else "duplicate seq"
@@ -140,12 +149,10 @@ class Recorder:
 
     # ------------------------------------------------------------------ batches
     def _complete(self, published: dict[str, int]) -> bool:
+        ready = self._ready
         for topic, n in published.items():
-            a = self._assigned.get(topic, 0)
-            if n > a:
-                held = self._held.get(topic, {})
-                if any(s not in held for s in range(a, n)):
-                    return False
+            if n > ready.get(topic, 0):
+                return False
         return True
 
     def _flush_ready(self, force: bool = False) -> None:
@@ -161,29 +168,31 @@ class Recorder:
                 and seq not in self._late.get(topic, ()))
 
     def _write_batch(self, t_ns: int, published: dict[str, int]) -> None:
+        # Entries (pub_ns, is_trigger, t_ns, topic, seq, payload) sort in the batch order: (topic, seq)
+        # is unique in a batch, so the payloads are never compared.
         batch = []
         for topic, n in published.items():
             a = self._assigned.get(topic, 0)
             if n <= a:
                 continue
-            held = self._held.get(topic, {})
-            found = sorted(k for k in held if a <= k < n) if n - a > len(held) else \
-                [k for k in range(a, n) if k in held]
-            for k in found:
-                e = held.pop(k)
-                batch.append((e[0], topic in _TRIGGERS, e[1], topic, k, e[2]))
-            if len(found) < n - a:
-                self._lost.setdefault(topic, []).append((a, n))
+            held = self._held.setdefault(topic, {})
+            pop = held.pop
+            if self._ready.get(topic, 0) >= n:  # all held
+                batch += [pop(k) for k in range(a, n)]
+            else:  # written without some (lost, or not in yet): MAX_PENDING_GRANTS or close
+                found = [pop(k) for k in sorted(k for k in held if k < n)]
+                batch += found
+                if len(found) < n - a:
+                    self._lost.setdefault(topic, []).append((a, n))
+                self._advance(topic, held, n)
             self._assigned[topic] = n
-        batch.sort(key=lambda e: e[:5])
-        for pub_ns, _, _, topic, seq, payload in batch:   # (seq, pub_ns) read by _stage from this payload
-            self.writer.write(topic, payload, max(t_ns, pub_ns), (seq, pub_ns))
-        self.writer.end_batch(t_ns)
+        batch.sort()
+        self.writer.write_batch(t_ns, batch)   # log time max(t_ns, pub_ns); (seq, pub_ns) read by _stage
 
     def _write_rest(self) -> None:
         """At close: grants still waiting, then messages no grant counted (the run did not end)."""
         self._flush_ready(force=True)
-        rest = sorted((e[0], e[1], topic, s, e[2]) for topic, held in self._held.items() for s, e in held.items())
+        rest = sorted((e[0], e[2], e[3], e[4], e[5]) for held in self._held.values() for e in held.values())
         for pub_ns, _, topic, _, payload in rest:
             self.writer.write(topic, payload, max(pub_ns, self._now_ns))
         self._held.clear()
