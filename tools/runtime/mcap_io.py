@@ -330,15 +330,14 @@ class McapLogWriter:
         """The messages one grant delivers (simulated UTC ns ``log_ns``), in the order given, then
         :meth:`end_batch`: what :meth:`write` of each and ``end_batch(log_ns)`` would do, in one loop.
 
-        ``entries``: tuples ``(pub_ns, _, _, topic, seq, payload, ...)`` (the recorder's batch
+        ``entries``: tuples ``(pub_ns, _, _, topic, seq, payload)`` (the recorder's batch
         entries), ``seq`` and ``pub_ns`` read from the payload's envelope, topics of the message
         registry only; each message's log time is ``max(log_ns, pub_ns)``.
         """
         w = self._w
         chunk, index, size, pack = w.chunk, w.index, w.chunk_size, _MSG_HEAD.pack
         channels, counts = self._channels, self.counts
-        for e in entries:
-            pub_ns, topic, seq, payload = e[0], e[3], e[4], e[5]
+        for pub_ns, _, _, topic, seq, payload in entries:
             cid = channels.get(topic)
             if cid is None:
                 cid = self._channel(topic)
@@ -448,8 +447,7 @@ class MemoryLogWriter(McapLogWriter):
 
     def write_batch(self, log_ns: int, entries) -> None:
         channels, counts, kept = self._channels, self.counts, self._kept
-        for e in entries:
-            topic, seq, payload = e[3], e[4], e[5]
+        for _, _, _, topic, seq, payload in entries:
             if topic not in channels:
                 self._channel(topic)
             n = counts.get(topic, 0)

@@ -124,8 +124,11 @@ class Recorder:
             if bad:
                 return f"bad published counts for {bad[:3]}"
         held[seq] = (pub_ns, trigger, t_ns, topic, seq, payload)   # a batch entry, see _write_batch
-        if seq == ready:
-            self._advance(topic, held, seq + 1)
+        if seq == ready:  # advance the frontier past the held ones (_advance, inlined)
+            seq += 1
+            while seq in held:
+                seq += 1
+            self._ready[topic] = seq
         if trigger:
             self._triggers.append((msg.t_ns, dict(msg.published)))
             self._now_ns = max(self._now_ns, msg.t_ns)

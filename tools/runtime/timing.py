@@ -13,7 +13,7 @@ Categories (exclusive thread CPU time: a call nested in another is charged to it
 category, not to the caller's): ``truth`` (the simulator component), ``flight``,
 ``ground`` (the participant components), ``codec`` (JSON encode and decode),
 ``transport`` (bus publish and subscriber callbacks, zenoh's Python side), ``recorder``
-(MCAP writing), ``node`` (the time protocol's bookkeeping), ``post-run`` (summary and
+(the recorder's intake, batching and MCAP writing), ``node`` (the time protocol's bookkeeping), ``post-run`` (summary and
 report). ``cpu_s`` is the whole process (every thread, zenoh's own included, from
 ``os.times``), so ``cpu_s - sum(categories)`` is start-up, zenoh's threads and the rest.
 
@@ -189,10 +189,10 @@ def _truth() -> None:
 
 
 def _recorder(first: bool) -> None:
-    from tools.runtime.mcap_io import McapLogWriter
     from tools.runtime.recorder import Recorder
 
-    _patch(McapLogWriter, "write", _cpu("recorder"))
+    # every payload's intake (checks, holding for its grant), its batch and the MCAP writing
+    _patch(Recorder, "_accept", _cpu("recorder"))
     _patch(Recorder, "close", _cpu("recorder"))
     if first:
         _patch(Recorder, "on_payload", lambda fn: mark_first("first_grant", fn))
