@@ -110,15 +110,16 @@ class Recorder:
             msg, seq_d, pub_d = codec.decode(topic, payload)
             if (seq_d, pub_d, msg.t_ns) != (seq, pub_ns, t_ns):
                 return "envelope fields out of order"
-        if seq < 0 or seq in held:
-            return f"duplicate seq {seq}" if seq >= 0 else "negative seq"
         ready = self._ready.get(topic, 0)
-        if seq < ready:  # not held, so below the written ones (see _ready)
-            if not self._is_lost(topic, seq):
-                return f"duplicate seq {seq}"
-            self._late.setdefault(topic, set()).add(seq)  # late: its grant was written without it
-            self.writer.write(topic, payload, max(pub_ns, self._now_ns))
-            return None
+        if seq != ready:  # (the next one is neither held nor written: no check)
+            if seq < 0 or seq in held:
+                return f"duplicate seq {seq}" if seq >= 0 else "negative seq"
+            if seq < ready:  # not held, so below the written ones (see _ready)
+                if not self._is_lost(topic, seq):
+                    return f"duplicate seq {seq}"
+                self._late.setdefault(topic, set()).add(seq)  # late: its grant was written without it
+                self.writer.write(topic, payload, max(pub_ns, self._now_ns))
+                return None
         if trigger:
             bad = [k for k, v in msg.published.items() if not isinstance(k, str) or type(v) is not int or v < 0]
             if bad:
