@@ -23,7 +23,7 @@ from tools.runtime.recorder import CHUNK_CAP_BYTES, Recorder
 
 @pytest.fixture(scope="module")
 def log(default_run):
-    return default_run(1.0, "chunked")
+    return default_run(1.0, "mcap_io")
 
 
 def _payloads(path):
