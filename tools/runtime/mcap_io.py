@@ -192,13 +192,15 @@ class ChunkedWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0) -> None:
         chunk, index = self.chunk, self.index
+        # the head first: a field out of range (struct.error) changes nothing
+        head = _MSG_HEAD.pack(_OP_MESSAGE, _MSG_FIELDS + len(data), channel_id, sequence, log_time, publish_time)
         entries = index.get(channel_id)
         if entries is None:
             if not index:
                 self.chunk_first_ns = log_time
             entries = index[channel_id] = []
         entries += (log_time, len(chunk))
-        chunk += _MSG_HEAD.pack(_OP_MESSAGE, _MSG_FIELDS + len(data), channel_id, sequence, log_time, publish_time)
+        chunk += head
         chunk += data
         if len(chunk) > self.chunk_size:
             self._end_chunk()
@@ -346,19 +348,20 @@ class McapLogWriter:
             cid = channels.get(topic)
             if cid is None:
                 cid = self._channel(topic)
+            t = log_ns if log_ns > pub_ns else pub_ns
+            # ChunkedWriter.add_message, inlined (the head first: a field out of range changes nothing)
+            head = pack(_OP_MESSAGE, _MSG_FIELDS + len(payload), cid, seq, t, pub_ns)
             n = counts.get(topic, 0)
             if seq != n:
                 self._gap(topic, n, seq)
             counts[topic] = n + 1
-            t = log_ns if log_ns > pub_ns else pub_ns
-            # ChunkedWriter.add_message, inlined
             ent = index.get(cid)
             if ent is None:
                 if not index:
                     w.chunk_first_ns = t
                 ent = index[cid] = []
             ent += (t, len(chunk))
-            chunk += pack(_OP_MESSAGE, _MSG_FIELDS + len(payload), cid, seq, t, pub_ns)
+            chunk += head
             chunk += payload
             if len(chunk) > size:
                 w.flush()
