@@ -7,6 +7,14 @@ shortest round-trip decimal (msgspec: ``1.5e-5``; Python's ``json`` wrote ``1.5e
 log format 1: the same values, so either form decodes to the same bits). NaN and
 infinities are refused (not JSON, and never a valid value).
 
+Frames (what one bus publication carries): the payloads one node publishes on one topic
+in one step, each exactly as above, joined by ``\n`` (newline-delimited JSON). Compact JSON
+never holds a raw newline (msgspec escapes it inside strings), so a frame of one message
+is that message's payload: logs, replay and any one-message publisher stay valid. A
+frame is refused whole when it is larger than :data:`MAX_FRAME_BYTES` or holds more than
+:data:`MAX_FRAME_MESSAGES` lines (:class:`FrameError`); :func:`frames` cuts a publisher's
+payloads below both. The log (MCAP) keeps one message per payload, never a frame.
+
 Decoding parses straight into the message's frozen dataclass through msgspec and
 validates it against the declared field types: a wrong type, a missing or unknown field,
 a tuple of the wrong length, malformed JSON or an unknown topic all raise
@@ -36,7 +44,14 @@ from interfaces import registry
 #: 1: Python ``json`` (floats as ``repr``, ASCII only); 2: msgspec (shortest floats, UTF-8).
 FORMAT_VERSION = 2
 
-__all__ = ["DecodeError", "FORMAT_VERSION", "decode", "encode"]
+#: A frame larger than this is refused whole (far above any step's output: ~20 GNSS fixes).
+MAX_FRAME_BYTES = 8 << 20
+#: A frame with more lines than this is refused whole.
+MAX_FRAME_MESSAGES = 10_000
+FRAME_SEP = b"\n"
+
+__all__ = ["DecodeError", "FORMAT_VERSION", "FrameError", "MAX_FRAME_BYTES", "MAX_FRAME_MESSAGES", "decode",
+           "decode_frame", "encode", "frame_len", "frames", "join_frame", "split_frame"]
 
 
 class DecodeError(ValueError, KeyError):
@@ -49,6 +64,10 @@ class DecodeError(ValueError, KeyError):
     """
 
     __str__ = Exception.__str__  # not KeyError's quoted repr
+
+
+class FrameError(ValueError):
+    """A frame refused whole: too large, or too many lines (see :data:`MAX_FRAME_BYTES`)."""
 
 
 def _enc_hook(obj):
@@ -91,6 +110,20 @@ def _decoder(cls: type) -> tuple:
 
 
 _last: dict[str, tuple[bytes, tuple]] = {}
+_types: dict[str, type] = {}
+
+
+def _type_of(topic: str) -> type:
+    """The message type of ``topic`` (remembered); :class:`DecodeError` for an unknown topic."""
+    cls = _types.get(topic)
+    if cls is None:
+        try:
+            cls = registry.type_for_topic(topic)
+        except (KeyError, TypeError) as exc:
+            raise DecodeError(f"bad payload on {topic!r}: no message type is registered for this topic") from exc
+        if len(_types) < 4096:  # (a bound: a topic template may match many names)
+            _types[topic] = cls
+    return cls
 
 
 def _refuse_constant(name: str):
@@ -102,10 +135,7 @@ def decode(topic: str, payload: bytes):
     hit = _last.get(topic)
     if hit is not None and hit[0] == payload:
         return hit[1]
-    try:
-        cls = registry.type_for_topic(topic)
-    except (KeyError, TypeError) as exc:
-        raise DecodeError(f"bad payload on {topic!r}: no message type is registered for this topic") from exc
+    cls = _type_of(topic)
     dec, astuple = _decoder(cls)
     try:
         values = astuple(dec(payload))
@@ -116,3 +146,99 @@ def decode(topic: str, payload: bytes):
     if type(payload) is bytes:
         _last[topic] = (payload, out)
     return out
+
+
+# ---------------------------------------------------------------------------- frames
+def join_frame(payloads: list[bytes]) -> bytes:
+    """Encoded payloads -> one frame (a single payload is its own frame, unchanged)."""
+    return payloads[0] if len(payloads) == 1 else FRAME_SEP.join(payloads)
+
+
+def frames(payloads: list[bytes]):
+    """The frames that carry ``payloads`` in order, each within :data:`MAX_FRAME_BYTES` and
+    :data:`MAX_FRAME_MESSAGES` (one frame, in every step this system has)."""
+    if len(payloads) <= MAX_FRAME_MESSAGES and sum(map(len, payloads)) + len(payloads) <= MAX_FRAME_BYTES:
+        yield join_frame(payloads)
+        return
+    part: list[bytes] = []
+    size = 0
+    for p in payloads:
+        if part and (len(part) == MAX_FRAME_MESSAGES or size + len(p) + 1 > MAX_FRAME_BYTES):
+            yield join_frame(part)
+            part, size = [], 0
+        part.append(p)
+        size += len(p) + 1
+    if part:
+        yield join_frame(part)
+
+
+def frame_len(frame: bytes) -> int:
+    """How many payloads a frame carries (its lines)."""
+    return frame.count(FRAME_SEP) + 1
+
+
+def _check_frame(frame: bytes) -> int:
+    n = frame.count(FRAME_SEP) + 1
+    if len(frame) > MAX_FRAME_BYTES:
+        raise FrameError(f"a frame of {len(frame)} bytes, more than {MAX_FRAME_BYTES}")
+    if n > MAX_FRAME_MESSAGES:
+        raise FrameError(f"a frame of {n} lines, more than {MAX_FRAME_MESSAGES}")
+    return n
+
+
+def split_frame(frame: bytes) -> list[bytes]:
+    """A frame -> its payloads, in order. Raises :class:`FrameError` for an oversized frame."""
+    if FRAME_SEP not in frame:
+        if len(frame) > MAX_FRAME_BYTES:
+            _check_frame(frame)
+        return [frame]
+    _check_frame(frame)
+    return frame.split(FRAME_SEP)
+
+
+def decode_frame(topic: str, frame: bytes) -> list:
+    """A frame on ``topic`` -> one item per line, in order: ``(message, seq, pub_ns)``, or the
+    :class:`DecodeError` of a line that does not decode (the others are still decoded).
+
+    Raises :class:`FrameError` for an oversized frame and :class:`DecodeError` for a topic no
+    message type is registered for. The last frame of every topic is remembered (as
+    :func:`decode` does): a process's several subscribers share one decoding.
+    """
+    cls = _type_of(topic)
+    if FRAME_SEP not in frame and len(frame) <= MAX_FRAME_BYTES:
+        try:
+            return [decode(topic, frame)]
+        except DecodeError as exc:
+            return [exc]
+    hit = _last_frame.get(topic)
+    if hit is not None and hit[0] == frame:
+        return hit[1]
+    n = _check_frame(frame)
+    dec_lines, astuple = _lines_decoder(cls)
+    out: list = []
+    try:
+        wires = dec_lines(frame)  # one call for the whole frame (every line good: the usual case)
+        if len(wires) != n:
+            raise ValueError("blank lines")  # decode_lines skips them: find the bad one line by line
+        for w in wires:
+            values = astuple(w)
+            out.append((cls(*values[2:]), values[0], values[1]))
+    except (msgspec.DecodeError, TypeError, ValueError):
+        out = []
+        for line in frame.split(FRAME_SEP):
+            try:
+                out.append(decode(topic, line))
+            except DecodeError as exc:
+                out.append(exc)
+    if type(frame) is bytes:
+        _last_frame[topic] = (frame, out)
+    return out
+
+
+_last_frame: dict[str, tuple[bytes, list]] = {}
+
+
+@lru_cache(maxsize=None)
+def _lines_decoder(cls: type) -> tuple:
+    dec, astuple = _decoder(cls)
+    return dec.__self__.decode_lines, astuple

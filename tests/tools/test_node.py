@@ -139,9 +139,9 @@ def test_only_messages_another_component_consumes_call_for_a_delta_cycle():
 # ----------------------------------------------------------------- defence in depth
 def _events(bus_log, source="flight"):
     out = []
-    for topic, payload in bus_log:
+    for topic, frame in bus_log:
         if topic == f"epg/{source}/event":
-            out.append(codec.decode(topic, payload)[0].event_id)
+            out += [codec.decode(topic, payload)[0].event_id for payload in codec.split_frame(frame)]
     return out
 
 

@@ -11,9 +11,15 @@ step ``k`` wait for grant ``k + 1``, whatever the transport's timing), sorted by
 before delivering: the counts turn "delivers every message stamped up to that time"
 into a check, and a missing message into a loud error instead of a silent difference.
 
+Frames: a node sends what it publishes in one step as one bus publication per topic (a
+frame of that step's payloads, :mod:`interfaces.codec`), then the message that ends its
+step (time request, grant or run end) alone; a receiver checks and counts each message of
+a frame on its own (its seq), so the rule above is per message, whatever the framing.
+
 Bad input is refused, never fatal (behind the router's access control, which already keeps
 everyone but a topic's owner off it): a payload that does not decode or names an unknown
-topic, a seq received twice or implausibly far ahead, a message stamped after the grant
+topic, a seq received twice or implausibly far ahead, a frame too large or whose seqs do not
+increase (refused whole; one bad line of a frame is refused alone), a message stamped after the grant
 that delivers it, a grant out of sequence, a run end that does not close the grants
 received, a time request for another grant or from another participant are counted and
 published as events (``epg/<node>/event``) at the node's next step, in simulated time.
@@ -42,8 +48,19 @@ def immediate_waiter(predicate: Callable[[], bool], what: Callable[[], str]) -> 
         raise ProtocolError(f"in-process run: {what()} has not arrived (a node or bus bug)")
 
 
+#: The messages that end a node's step: publishing one sends the step's frames, then it.
+_STEP_ENDS = (TimeRequestMsg, ClockGrantMsg, RunEndMsg)
+
+
 class _Counter:
-    """Per-topic publish counter and the publish call itself."""
+    """Per-topic publish counter, and the step's frames.
+
+    A node's messages of one step are held per topic (encoded, each with its own seq) and
+    sent as one frame per topic (:mod:`interfaces.codec`), topics in the order of their
+    first message, when the node publishes the message that ends its step (its time
+    request, the grant or the run end, :data:`_STEP_ENDS`), which goes out last: one bus
+    publication per topic and step instead of one per message.
+    """
 
     def __init__(self, bus) -> None:
         self.bus = bus
@@ -51,14 +68,29 @@ class _Counter:
         #: Per topic, how many messages an earlier run of this process already published
         #: (a restarted participant re-lives its steps: those are counted, not sent again).
         self.already_sent: dict[str, int] = {}
+        self._held: dict[str, list[bytes]] = {}
 
     def publish(self, msg, pub_ns: int) -> str:
         topic = registry.topic_of(msg)
         seq = self.sent_total.get(topic, 0)
         self.sent_total[topic] = seq + 1
         if seq >= self.already_sent.get(topic, 0):
-            self.bus.publish(topic, codec.encode(msg, seq, pub_ns))
+            held = self._held.get(topic)
+            if held is None:
+                self._held[topic] = [codec.encode(msg, seq, pub_ns)]
+            else:
+                held.append(codec.encode(msg, seq, pub_ns))
+        if type(msg) in _STEP_ENDS:
+            self.flush()
         return topic
+
+    def flush(self) -> None:
+        """Send the held frames (topics in first-published order)."""
+        held, self._held = self._held, {}
+        publish = self.bus.publish
+        for topic, payloads in held.items():
+            for frame in codec.frames(payloads):
+                publish(topic, frame)
 
 
 #: Seqs accepted ahead of the next one expected on a topic (a far-ahead seq is refused).
@@ -120,6 +152,47 @@ def _decode(topic: str, payload: bytes, anomalies: Anomalies, expected: type | N
     return msg, seq, pub_ns
 
 
+def _decode_frame(topic: str, frame: bytes, anomalies: Anomalies) -> list | None:
+    """The good messages of a frame as (msg, seq), in order, or None after recording why the
+    whole frame was refused. Never raises.
+
+    Each line is checked as a single payload is (:func:`_decode`): a bad line is refused and
+    counted, the good ones are kept. Refused whole: a frame on an unknown topic, one larger
+    than the codec's bounds, and one whose messages' seqs do not increase line by line (a
+    publisher numbers a topic's messages in the order it frames them: only a forger mixes them).
+    """
+    try:
+        items = codec.decode_frame(topic, frame)
+    except codec.FrameError as exc:
+        anomalies.add("input_bad_frame", f"frame on {topic} refused: {exc}")
+        return None
+    except codec.DecodeError:
+        anomalies.add("input_unknown_topic", f"message on {topic!r}, a topic the schema does not know")
+        return None
+    except Exception as exc:  # noqa: BLE001 - any undecodable payload is refused, never fatal
+        anomalies.add("input_undecodable", f"undecodable payload on {topic} ({type(exc).__name__}, "
+                                           f"{len(frame)} bytes)")
+        return None
+    good = []
+    last = -1
+    for k, item in enumerate(items):
+        if type(item) is not tuple:
+            anomalies.add("input_undecodable", f"undecodable payload on {topic} ({type(item).__name__}, "
+                                               f"line {k + 1} of {len(items)})")
+            continue
+        msg, seq, pub_ns = item
+        if not (type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):
+            anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
+            continue
+        if seq <= last:
+            anomalies.add("input_bad_frame", f"frame of {len(items)} messages on {topic}: seq {seq} after {last} "
+                                             f"(seqs must increase; the whole frame is refused)")
+            return None
+        last = seq
+        good.append((msg, seq))
+    return good
+
+
 def _counts_ok(counts) -> bool:
     return type(counts) is dict and all(type(k) is str and type(v) is int and v >= 0 for k, v in counts.items())
 
@@ -144,26 +217,30 @@ class _Inbox:
         self.anomalies = Anomalies()
 
     def put(self, topic: str, payload: bytes, quiet_duplicates: bool = False) -> None:
-        got = _decode(topic, payload, self.anomalies)
-        if got is None:
+        """Take a frame (one message or several, :func:`_decode_frame`); each message is checked
+        on its own: a duplicate or far-ahead seq is refused, the frame's other messages kept."""
+        got = _decode_frame(topic, payload, self.anomalies)
+        if not got:
             return
-        msg, seq, _ = got
         with self.lock:
             box = self.pending.setdefault(topic, {})
-            nxt = self.contiguous.get(topic, 0)
-            if seq in box or seq < self.delivered.get(topic, 0) or seq < nxt:
-                if not quiet_duplicates:
-                    self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
-                return
-            if seq >= nxt + MAX_SEQ_AHEAD:
-                self.anomalies.add("input_seq_far_ahead", f"{topic} seq {seq}, expected about {nxt} (refused)")
-                return
-            box[seq] = msg
-            while nxt in box:
-                nxt += 1
-            self.contiguous[topic] = nxt
-            if self.watching:
-                self.lock.notify_all()
+            nxt = start = self.contiguous.get(topic, 0)
+            done = self.delivered.get(topic, 0)
+            for msg, seq in got:
+                if seq in box or seq < done or seq < nxt:
+                    if not quiet_duplicates:
+                        self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
+                    continue
+                if seq >= nxt + MAX_SEQ_AHEAD:
+                    self.anomalies.add("input_seq_far_ahead", f"{topic} seq {seq}, expected about {nxt} (refused)")
+                    continue
+                box[seq] = msg
+                while nxt in box:
+                    nxt += 1
+            if nxt != start:
+                self.contiguous[topic] = nxt
+                if self.watching:
+                    self.lock.notify_all()
 
     def complete(self, counts: dict[str, int], topics_: set[str]) -> bool:
         return all(self.contiguous.get(t, 0) >= counts.get(t, 0) for t in topics_)
@@ -269,7 +346,7 @@ class ParticipantNode:
     def restore(self, history: list[tuple[str, bytes]]) -> dict[str, int]:
         """Rebuild a restarted participant from the run's history (the recorder's copy).
 
-        ``history``: (topic, payload) in arrival order. Every grant issued so far is
+        ``history``: (topic, frame) in arrival order (a frame: one payload or several). Every grant issued so far is
         queued again with the inputs it counts, so the main loop re-lives each step: the
         component is deterministic (same inputs, same seeded generator), so it ends in the
         state it had. What this participant published before (its outputs and time
@@ -283,11 +360,11 @@ class ParticipantNode:
         for topic, payload in history:
             if topic in self.input_topics:
                 self.inbox.put(topic, payload, quiet_duplicates=True)
-                n_inputs += 1
+                n_inputs += codec.frame_len(payload)
             elif topic == topics.CLOCK:
                 grants.append(payload)
             elif topic.startswith(f"epg/{self.name}/") or topic == self._request_topic:
-                own[topic] = own.get(topic, 0) + 1
+                own[topic] = own.get(topic, 0) + codec.frame_len(payload)
         self.out.already_sent = own
         for payload in grants:
             self._on_clock(topics.CLOCK, payload)

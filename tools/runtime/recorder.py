@@ -1,5 +1,9 @@
 """The recorder: every ``epg/**`` message into one MCAP file, and the proof nothing was lost.
 
+Frames: a bus publication may carry several payloads of one topic (one node's step,
+:mod:`interfaces.codec`); the recorder splits it and records each payload as its own MCAP
+message, so the log is the same whatever the framing.
+
 Transport callbacks only enqueue (a slow disk must never block zenoh, whose blocked puts
 eventually close the link and lose messages silently); a writer thread drains the queue
 into MCAP. At the run end the per-topic counts written are compared with the totals every
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import json
 import queue
+import re
 import threading
 from collections import deque
 
@@ -35,6 +40,7 @@ from tools.runtime.mcap_io import REJECTED_TOPIC, McapLogWriter, envelope, is_me
 MAX_PENDING_GRANTS = 64
 _TRIGGERS = (topics.CLOCK, topics.RUN_END)
 CHUNK_CAP_BYTES = 64 << 20  # a chunk ends with each batch; this only caps a pathological one
+_LINE_SEQ = re.compile(rb'(?:^|\n)\{"seq":(\d+),')  # each line's seq (a raw newline only ends a line)
 
 
 class CountMismatch(RuntimeError):
@@ -71,10 +77,30 @@ class Recorder:
 
     # transport callback: enqueue only
     def on_payload(self, topic: str, payload: bytes) -> None:
+        """A frame (one payload or several, :mod:`interfaces.codec`): each payload is recorded
+        as its own message, exactly as if it had been published alone."""
         if self.threaded:
             self._q.put((topic, payload))
         else:
-            self._accept(topic, payload)
+            self._accept_frame(topic, payload)
+
+    def _accept_frame(self, topic: str, frame) -> None:
+        """Split a frame into its payloads; a frame too large, or whose seqs do not increase line
+        by line (a forgery: publishers number a topic's messages in framing order), is rejected
+        whole, as the nodes refuse it; otherwise each line is accepted or rejected on its own."""
+        try:
+            if b"\n" not in frame and len(frame) <= codec.MAX_FRAME_BYTES:
+                lines = [frame]
+            else:
+                lines = codec.split_frame(bytes(frame))
+                seqs = [int(s) for s in _LINE_SEQ.findall(frame)]
+                if any(a >= b for a, b in zip(seqs, seqs[1:])):
+                    raise codec.FrameError(f"{len(lines)} messages whose seqs do not increase")
+        except Exception as exc:  # noqa: BLE001 - a frame must never stop the recorder
+            self._reject(topic, frame, f"bad frame: {exc}")
+            return
+        for line in lines:
+            self._accept(topic, line)
 
     def _drain(self) -> None:
         try:
@@ -82,7 +108,7 @@ class Recorder:
                 item = self._q.get()
                 if item is None:
                     return
-                self._accept(*item)
+                self._accept_frame(*item)
         except BaseException as exc:  # noqa: BLE001 - only a failing disk gets here; reported by close()
             self.error = exc
 

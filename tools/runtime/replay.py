@@ -38,7 +38,7 @@ import time
 from collections import deque
 from typing import Callable, Iterable, Iterator
 
-from interfaces import registry, topics
+from interfaces import codec, registry, topics
 from interfaces.bus import InMemoryBus, key_matches
 from interfaces.messages import TimeRequestMsg
 from interfaces.timeutil import NS_PER_S, iso_to_ns, ns_to_iso
@@ -336,7 +336,7 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
     node = ParticipantNode(component, bus)
     new_out: dict[str, list[bytes]] = {t: [] for t in outs}
     for t in outs:
-        bus.subscribe(t, lambda topic, payload: new_out[topic].append(payload))
+        bus.subscribe(t, lambda topic, frame: new_out[topic].extend(codec.split_frame(frame)))
     rec_out: dict[str, list[bytes]] = {t: [] for t in outs}
 
     pending: dict[str, dict[int, bytes]] = {t: {} for t in ins}  # recorded, not yet on the bus
@@ -372,8 +372,6 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
                 raise ComponentCrashed(f"{name} raised {type(exc).__name__} at grant {grant.step} "
                                        f"({ns_to_iso(grant.t_ns)}): {exc}") from exc
             n_grants += 1
-
-    from interfaces import codec
 
     for topic, payload, _, _ in iter_raw(log_path, [topics.CLOCK, *ins, *outs]):
         if topic == topics.CLOCK:
