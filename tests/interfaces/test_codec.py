@@ -72,3 +72,44 @@ def test_a_payload_is_decoded_once_and_its_message_shared_per_topic():
     assert again[0] is first[0] and again[1:] == (1, 5)
     other = codec.encode(ClockGrantMsg(6, 2, 0, 10, {"epg/sim/clock": 3}), 2, 6)
     assert codec.decode("epg/sim/clock", other)[0].t_ns == 6
+
+
+# ---------------------------------------------------------------------------- frames
+def _fixes(n):
+    return [codec.encode(GnssFixMsg(FIX.t_ns + k, "chaser", FIX.r_gcrf_m, FIX.v_gcrf_m_s, 5.0, 0.05),
+                         k, FIX.t_ns) for k in range(n)]
+
+
+def test_a_frame_of_one_message_is_its_payload_and_a_frame_splits_back_into_its_payloads():
+    ps = _fixes(3) + [codec.encode(EventMsg(FIX.t_ns, "sim", "info", "x", "two\nlines"), 0, FIX.t_ns)]
+    assert all(b"\n" not in p for p in ps)           # compact JSON escapes a newline in a string
+    assert codec.join_frame(ps[:1]) is ps[0]
+    frame = codec.join_frame(ps)
+    assert codec.split_frame(frame) == ps and codec.frame_len(frame) == 4 and codec.frame_len(ps[0]) == 1
+
+
+def test_a_frames_decoding_is_the_decoding_of_each_line_and_a_bad_line_spoils_only_itself():
+    ps = _fixes(3)
+    one_by_one = [codec.decode(TOPIC, p) for p in ps]
+    assert codec.decode_frame(TOPIC, codec.join_frame(ps)) == one_by_one
+    for bad in (b"", b"junk", _payload(extra_field=1)):
+        got = codec.decode_frame(TOPIC, codec.join_frame([ps[0], bad, ps[1], ps[2]]))
+        assert isinstance(got[1], codec.DecodeError)
+        assert got[:1] + got[2:] == one_by_one
+    with pytest.raises(codec.DecodeError):
+        codec.decode_frame("epg/evil/topic", codec.join_frame(ps))
+
+
+def test_publishers_cut_frames_within_the_bounds_receivers_refuse_beyond(monkeypatch):
+    ps = _fixes(10)
+    assert list(codec.frames(ps)) == [codec.join_frame(ps)]
+    monkeypatch.setattr(codec, "MAX_FRAME_MESSAGES", 4)
+    assert [codec.frame_len(f) for f in codec.frames(ps)] == [4, 4, 2]
+    with pytest.raises(codec.FrameError, match="lines"):
+        codec.split_frame(codec.join_frame(ps))
+    monkeypatch.setattr(codec, "MAX_FRAME_MESSAGES", 10_000)
+    monkeypatch.setattr(codec, "MAX_FRAME_BYTES", 3 * len(ps[0]) + 2)
+    cut = list(codec.frames(ps))
+    assert b"\n".join(cut) == codec.join_frame(ps) and all(len(f) <= codec.MAX_FRAME_BYTES for f in cut)
+    with pytest.raises(codec.FrameError, match="bytes"):
+        codec.decode_frame(TOPIC, codec.join_frame(ps))

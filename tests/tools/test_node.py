@@ -262,3 +262,87 @@ def test_the_simulator_refuses_requests_for_other_grants_topics_or_owners():
     assert g.step == 1
     assert sim.inbox.anomalies.counts == {"request_refused": 4}
     assert _events(seen, "sim").count("request_refused") == 4
+
+
+# ---------------------------------------------------------------------------- frames
+def _frame(*payloads):
+    return codec.join_frame(list(payloads))
+
+
+def test_a_frame_delivers_each_of_its_messages_as_if_published_alone():
+    """One publication of three fixes = three publications of one (same delivery, same counts)."""
+    fixes = [codec.encode(_fix(E - 9 + k, "chaser"), k, E) for k in range(3)]
+    got = []
+    for framing in ([_frame(*fixes)], [_frame(*fixes[:2]), fixes[2]], fixes):
+        bus = InMemoryBus()
+        comp = Echo()
+        node = ParticipantNode(comp, bus)
+        for f in framing:
+            node.inbox.put("epg/sim/gnss/chaser", f)
+        _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 3})
+        assert node.inbox.anomalies.counts == {}
+        got.append(comp.seen)
+    assert got[0] == got[1] == got[2] == [(E - 9, "chaser"), (E - 8, "chaser"), (E - 7, "chaser")]
+
+
+def test_a_bad_line_of_a_frame_is_refused_alone_and_the_good_ones_are_kept():
+    bus, seen = _logged_bus()
+    comp = Echo()
+    node = ParticipantNode(comp, bus)
+    good = [codec.encode(_fix(E - 9 + k, "chaser"), k, E) for k in range(2)]
+    for bad in (b"\x00\xffjunk", b"", b'{"seq":5}', b'{"seq":-1,"pub_ns":0,"t_ns":0}'):
+        node.inbox.put("epg/sim/gnss/chaser", _frame(good[0], bad, good[1]))
+    _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 2})
+    assert comp.seen == [(E - 9, "chaser"), (E - 8, "chaser")]
+    # the first frame brought both good fixes; the next three repeat them: duplicates
+    assert node.inbox.anomalies.counts == {"input_undecodable": 4, "input_duplicate": 6}
+    assert sorted(_events(seen)) == sorted(["input_undecodable"] * 4 + ["input_duplicate"] * 6)
+
+
+def test_forged_frames_mixing_seqs_or_oversized_are_refused_whole_loudly_and_never_raise(monkeypatch):
+    bus, seen = _logged_bus()
+    comp = Echo()
+    node = ParticipantNode(comp, bus)
+    fx = [codec.encode(_fix(E - 9 + k, "chaser"), k, E) for k in range(4)]
+    node.inbox.put("epg/sim/gnss/chaser", _frame(fx[1], fx[0]))            # seqs going back
+    node.inbox.put("epg/sim/gnss/chaser", _frame(fx[0], fx[0]))            # a seq twice
+    node.inbox.put("epg/sim/gnss/chaser", _frame(fx[2], fx[3], fx[2]))     # mixed
+    monkeypatch.setattr(codec, "MAX_FRAME_BYTES", 3 * len(fx[0]))
+    node.inbox.put("epg/sim/gnss/chaser", _frame(*fx))                     # too large
+    node.inbox.put("epg/sim/gnss/chaser", fx[0] + b" " * (3 * len(fx[0])))  # one message, too large
+    monkeypatch.setattr(codec, "MAX_FRAME_BYTES", 8 << 20)
+    monkeypatch.setattr(codec, "MAX_FRAME_MESSAGES", 3)
+    node.inbox.put("epg/sim/gnss/chaser", _frame(*fx))                     # too many lines
+    node.inbox.put("epg/sim/gnss/chaser", b"\n" * 10)                      # nothing but newlines
+    assert node.inbox.anomalies.counts == {"input_bad_frame": 7}
+    assert node.inbox.contiguous == {} and node.inbox.pending == {}        # nothing of them kept
+    monkeypatch.setattr(codec, "MAX_FRAME_MESSAGES", 10_000)
+    node.inbox.put("epg/sim/gnss/chaser", _frame(*fx))                     # the genuine frame
+    _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 4})
+    assert comp.seen == [(E - 9 + k, "chaser") for k in range(4)]
+    assert _events(seen).count("input_bad_frame") == 7
+
+
+def test_a_frame_on_a_control_topic_is_refused_the_grants_are_single_messages():
+    bus, seen = _logged_bus()
+    node = ParticipantNode(Echo(), bus)
+    g = [codec.encode(ClockGrantMsg(E, k, E, E + 100, {}), k, E) for k in range(2)]
+    bus.publish("epg/sim/clock", _frame(*g))
+    assert not node.grants and node.inbox.anomalies.counts == {"input_undecodable": 1}
+
+
+def test_a_node_sends_one_frame_per_topic_and_step_then_the_message_that_ends_the_step():
+    class Chatty(Echo):
+        outputs = (GnssFixMsg,)
+
+        def update(self, t):
+            return [_fix(t, "chaser"), _fix(t, "target"), _fix(t, "chaser")]
+
+    bus, seen = _logged_bus()
+    node = ParticipantNode(Chatty(), bus)
+    _grant(node, bus, 0, E, {})
+    mine = [(t, codec.split_frame(f)) for t, f in seen if t != "epg/sim/clock"]
+    assert [t for t, _ in mine] == ["epg/sim/gnss/chaser", "epg/sim/gnss/target", "epg/time/request/flight"]
+    assert [[codec.decode(t, p)[1] for p in ps] for t, ps in mine] == [[0, 1], [0], [0]]
+    req = codec.decode("epg/time/request/flight", mine[2][1][0])[0]
+    assert req.sent_total == {"epg/sim/gnss/chaser": 2, "epg/sim/gnss/target": 1, "epg/time/request/flight": 1}

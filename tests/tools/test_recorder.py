@@ -210,3 +210,47 @@ def test_pymcap_cli_agrees_on_salvage_and_finds_no_problem(log, tmp_path):
                            env={"COLUMNS": "200", "PATH": "/usr/bin:/bin"})
         assert d.returncode == 0 and "passed MCAP doctor checks" in d.stdout, d.stdout[-2000:]
         assert "PUBLISH_TIME_AFTER_LOG_TIME" not in d.stdout
+
+
+def _framed(msgs):
+    """The messages as nodes send them: what a grant delivers, one frame per topic, then the grant alone."""
+    out, batch = [], {}
+    for t, _, _, _, d in msgs:
+        if t in (topics.CLOCK, topics.RUN_END):
+            out += [(topic, codec.join_frame(ps)) for topic, ps in batch.items()] + [(t, d)]
+            batch = {}
+        else:
+            batch.setdefault(t, []).append(d)
+    return out + [(topic, codec.join_frame(ps)) for topic, ps in batch.items()]
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+def test_frames_are_recorded_as_their_messages_the_same_file(log, tmp_path, threaded):
+    msgs = file_order(log)
+    frames = _framed(msgs)
+    assert len(frames) < len(msgs) / 2
+    check = _record(tmp_path / "f.mcap", frames, threaded=threaded).close()
+    assert check["ok"] and check["rejected"] == {}
+    assert file_order(tmp_path / "f.mcap") == msgs
+
+
+def test_forged_frames_are_rejected_whole_or_line_by_line_and_every_good_message_is_kept(log, tmp_path):
+    msgs = file_order(log)
+    fixes = [d for t, _, _, _, d in msgs if t == topics.GNSS["chaser"]][:3]
+    mixed = codec.join_frame([fixes[1], fixes[0]])                 # seqs going back: rejected whole
+    twice = codec.join_frame([fixes[2], fixes[2]])                 # a seq twice: rejected whole
+    bad_line = codec.join_frame([fixes[0], b"\x00\xffjunk"])       # the junk line alone (and a duplicate)
+    huge = codec.join_frame([fixes[0], b" " * codec.MAX_FRAME_BYTES])  # over the bound: rejected whole
+    items = _framed(msgs)
+    for k, f in enumerate((mixed, twice, bad_line, huge)):  # (after the fixes' own frame)
+        items.insert(100 + 50 * k, (topics.GNSS["chaser"], f))
+    assert items.index((topics.GNSS["chaser"], mixed)) > next(
+        k for k, (t, f) in enumerate(items) if t == topics.GNSS["chaser"] and fixes[2] in f)
+    check = _record(tmp_path / "x.mcap", items).close()
+    assert check["ok"]
+    written = file_order(tmp_path / "x.mcap")
+    assert [m for m in written if m[0] != REJECTED_TOPIC] == msgs
+    rejected = [json.loads(m[4]) for m in written if m[0] == REJECTED_TOPIC]
+    assert [(r["size_bytes"], r["sha256"]) for r in rejected] == [
+        (len(b), hashlib.sha256(b).hexdigest()) for b in (mixed, twice, fixes[0], b"\x00\xffjunk", huge)]
+    assert check["rejected"] == {"bad frame": 3, "duplicate seq": 1, "does not decode": 1}

@@ -137,7 +137,7 @@ def _component(cls, category: str) -> None:
 def _codec() -> None:
     from interfaces import codec
 
-    for attr in ("encode", "decode"):
+    for attr in ("encode", "decode", "decode_frame"):
         _patch(codec, attr, _cpu("codec"))
 
 
