@@ -1,7 +1,9 @@
 """The bus protocol, and the in-memory bus used for in-process runs and tests.
 
 A bus moves encoded payloads (bytes) between nodes; it knows nothing of message types
-or time. Key expressions follow zenoh: ``*`` matches one chunk, ``**`` any number.
+or time. A publication is a frame (:mod:`interfaces.codec`): one payload, or the several a
+node publishes on one topic in one step, joined by newlines; every subscriber of a topic
+gets the same frames, in publication order, over every bus. Key expressions follow zenoh: ``*`` matches one chunk, ``**`` any number.
 Transports (zenoh) implement the same protocol in ``tools/runtime/zenoh_bus.py``.
 """
 from __future__ import annotations

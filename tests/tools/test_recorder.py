@@ -254,3 +254,15 @@ def test_forged_frames_are_rejected_whole_or_line_by_line_and_every_good_message
     assert [(r["size_bytes"], r["sha256"]) for r in rejected] == [
         (len(b), hashlib.sha256(b).hexdigest()) for b in (mixed, twice, fixes[0], b"\x00\xffjunk", huge)]
     assert check["rejected"] == {"bad frame": 3, "duplicate seq": 1, "does not decode": 1}
+
+
+def test_the_log_is_the_same_whether_messages_travel_in_frames_or_one_by_one(log, tmp_path, monkeypatch):
+    """The log of a run over a bus carrying one message per publication (the bus before frames)
+    is the framed run's log, message for message: topics, times, order, sequence and bytes."""
+    from tools.runtime.inprocess import run_in_process
+
+    monkeypatch.setattr(codec, "frames", lambda payloads: iter(payloads))
+    monkeypatch.setenv("EPG_UPLINK_KEY", KEY_HEX)
+    facts = run_in_process(load(default_path()).with_overrides(days=1.0), tmp_path, ["pytest"])
+    assert facts["count_check"]["ok"]
+    assert file_order(tmp_path / "log.mcap") == file_order(log)

@@ -12,7 +12,10 @@ put may wait before the link is closed is raised from zenoh's 5 s to a bound
 (the recorder only enqueues in its callback), which still stops a foreign slow subscriber
 from holding the run for good.
 
-No writer-side filtering: every message goes out through ``Session.put``, never through a
+One put per frame (:mod:`interfaces.codec`): a node's messages of one step on one topic go
+out together (a 101-day run: ~70,000 puts for its ~515,000 messages, instead of one each).
+
+No writer-side filtering: every frame goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
 which routes it by the subscriptions it knows; a declared publisher instead filters its
 writes by what it has heard of matching subscribers, and a publisher declared just before
