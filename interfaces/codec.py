@@ -44,7 +44,7 @@ from interfaces import registry
 #: 1: Python ``json`` (floats as ``repr``, ASCII only); 2: msgspec (shortest floats, UTF-8).
 FORMAT_VERSION = 2
 
-#: A frame larger than this is refused whole (far above any step's output: ~20 GNSS fixes).
+#: A frame larger than this is refused whole (far above any step's output: at most ~30 GNSS fixes, ~10 kB).
 MAX_FRAME_BYTES = 8 << 20
 #: A frame with more lines than this is refused whole.
 MAX_FRAME_MESSAGES = 10_000

@@ -13,7 +13,7 @@ put may wait before the link is closed is raised from zenoh's 5 s to a bound
 from holding the run for good.
 
 One put per frame (:mod:`interfaces.codec`): a node's messages of one step on one topic go
-out together (a 101-day run: ~70,000 puts for its ~515,000 messages, instead of one each).
+out together (a 101-day run: ~73,000 puts for its 515,355 messages, instead of one each).
 
 No writer-side filtering: every frame goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
