@@ -213,14 +213,16 @@ print("received", n[0], flush=True)
 
 def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
     """Without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day run
-    for good (measured: still stalled after 180 s)."""
+    for good (measured: still stalled after 180 s). 12 days: since a step's messages travel in
+    one frame per topic, a 6-day run's ~4,000 publications fit in the slow client's buffers
+    (no stall at all); 12 days' do not."""
     port = free_port()
     env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
     slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials")],
                             stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     try:
         t0 = time.monotonic()
-        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "6", "--out", str(tmp_path / "r"),
+        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "12", "--out", str(tmp_path / "r"),
                               "--no-report", "--quiet", "--port", str(port)],
                              capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
         wall = time.monotonic() - t0
