@@ -44,8 +44,10 @@ model.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ground import mean_elements as me
@@ -53,7 +55,6 @@ from interfaces.astro import elements as _el
 
 PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
 PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
-_ANGLE_COLS = (3, 4, 5)
 _STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
 
 #: Fixes whose local position innovation exceeds this many robust sigmas are rejected.
@@ -123,75 +124,7 @@ def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
     return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, shape), p.raan_rad, alpha], axis=-1)
 
 
-def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    res = y - _model(x, dt, field)
-    res[:, _ANGLE_COLS] = _el.wrap_pi(res[:, _ANGLE_COLS])
-    return res
-
-
 _FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
-
-
-def _jacobian(x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """d model / d x by central differences, shape (N, 6, p): the 2p perturbed models in one
-    batched evaluation."""
-    nparam = x.shape[0]
-    steps = _FD_STEPS[:nparam]
-    xs = np.repeat(x[None, :], 2 * nparam, axis=0)
-    for j, h in enumerate(steps):
-        xs[2 * j, j] += h
-        xs[2 * j + 1, j] -= h
-    m = _model(xs, dt, field)                      # (2p, N, 6)
-    d = m[0::2] - m[1::2]                          # (p, N, 6)
-    d[:, :, _ANGLE_COLS] = _el.wrap_pi(d[:, :, _ANGLE_COLS])
-    d /= (2.0 * steps)[:, None, None]
-    return np.ascontiguousarray(np.moveaxis(d, 0, -1))  # the layout einsum saw before: same sums
-
-
-_PATHS: dict = {}
-
-
-def _einsum(spec: str, *ops: np.ndarray) -> np.ndarray:
-    """``np.einsum(spec, *ops, optimize=True)`` with the contraction path found once per shapes
-    (the search cost more than the sums; the same path gives the same bits)."""
-    key = (spec, *(o.shape for o in ops))
-    path = _PATHS.get(key)
-    if path is None:
-        path = _PATHS[key] = np.einsum_path(spec, *ops, optimize="greedy")[0]
-    return np.einsum(spec, *ops, optimize=path)
-
-
-def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """Each fix's mean elements mapped to the epoch with the secular drift, then averaged."""
-    mapped = me.propagate_mean(me.MeanElements(*(y[:, k] for k in range(6))), -dt, field)
-    m = np.stack([np.broadcast_to(c, dt.shape) for c in mapped.as_tuple()], axis=-1)
-    x = np.mean(m, axis=0)
-    for k in _ANGLE_COLS:
-        x[k] = np.arctan2(np.mean(np.sin(m[:, k])), np.mean(np.cos(m[:, k])))
-    return x
-
-
-class _ScaledSolver:
-    """Solves normal @ x = rhs after equilibration (parameters have very different units);
-    the scaling and the conditioning check are done once per normal matrix."""
-
-    def __init__(self, normal: np.ndarray) -> None:
-        d = np.sqrt(np.diag(normal))
-        if not np.all(d > 0) or not np.all(np.isfinite(d)):
-            raise ValueError("singular normal matrix: the fixes do not determine the elements")
-        self.scaled = normal / np.outer(d, d)
-        if np.linalg.cond(self.scaled) > 1e12:
-            raise ValueError("singular normal matrix: the fixes do not determine the elements")
-        self.d = d
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        d = self.d
-        sol = np.linalg.solve(self.scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
-        return sol / (d if sol.ndim == 1 else d[:, None])
-
-
-def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    return _ScaledSolver(normal).solve(rhs)
 
 
 def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
@@ -333,52 +266,18 @@ def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = 
 def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
          n_arc: int) -> MeanEstimate:
     """The weighted least-squares fit of mean elements ``y`` (N, 6) at offsets ``dt`` (s);
-    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected."""
-    n = y.shape[0]
-    x = _initial_guess(y, dt, field)
-    if fit_a_dot:
-        x = np.append(x, 0.0)
-    nparam = x.shape[0]
+    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected.
 
-    # initial weights: a rough per-element scale, replaced by the residual covariance
-    s_cov = np.diag(np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]) ** 2)
-    iterations = 0
-    normal = np.eye(nparam)
-    for outer in range(3):
-        w = np.linalg.inv(s_cov)
-        # The model is close to linear in x (secular drift over a few hours), so the
-        # Jacobian of the first iteration serves the following ones (a chord method: the
-        # same solution, a quarter of the model evaluations); the covariance below uses a
-        # fresh one at the solution.
-        jac = _jacobian(x, dt, field)
-        solver = None  # the normal matrix depends on jac and w only: once per pass
-        for _ in range(max_iter):
-            iterations += 1
-            res = _residuals(y, x, dt, field)
-            if solver is None:
-                normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
-                solver = _ScaledSolver(normal)
-            rhs = _einsum("kip,ij,kj->p", jac, w, res)
-            dx = solver.solve(rhs)
-            x = x + dx
-            # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
-            # level where finite-difference Jacobian noise makes the steps wander
-            if np.all(np.abs(dx) <= _STEP_TOL[:nparam]):
-                break
-        res = _residuals(y, x, dt, field)
-        dof = max(n - nparam / 6.0, 1.0)
-        if n >= 20:
-            s_new = res.T @ res / dof
-        else:
-            s_new = np.diag(np.sum(res * res, axis=0) / dof)
-        # guard against a zero residual (noise-free input): keep a tiny floor
-        floor = np.diag([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14]) ** 2
-        s_cov = s_new + floor
-    w = np.linalg.inv(s_cov)
-    jac = _jacobian(x, dt, field)
-    normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
-    cov = _solve_scaled(normal, np.eye(nparam))
-    res = _residuals(y, x, dt, field)
+    Initial guess: each fix mapped to the epoch by the secular drift, averaged. Three passes
+    of Gauss-Newton, each with the weight ``W = S^-1`` of the previous pass's residual
+    covariance (first pass: a rough per-element scale) and a chord method (the model is
+    close to linear in x over a few hours: the first iteration's Jacobian serves the pass);
+    the covariance uses a fresh Jacobian at the solution. Compiled (``_fit_k``)."""
+    n = y.shape[0]
+    x, cov, rms, iterations, ok = _fit_k(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(dt, dtype=float),
+                                         np.array(field.args()), bool(fit_a_dot), int(max_iter), _STEP_TOL, _FD_STEPS)
+    if not ok:
+        raise ValueError("singular normal matrix: the fixes do not determine the elements")
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
     sig = np.sqrt(np.diag(cov))
     x[4] = _el.wrap_2pi(x[4])
@@ -387,5 +286,210 @@ def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, ma
     return MeanEstimate(
         epoch_t_s=epoch, mean=mean, a_dot_m_s=float(x[6]) if fit_a_dot else 0.0, params=names,
         covariance=cov, sigma=dict(zip(names, sig.tolist())),
-        residual_rms=dict(zip(PARAMS, np.sqrt(np.mean(res * res, axis=0)).tolist())),
+        residual_rms=dict(zip(PARAMS, rms.tolist())),
         n_fixes=n_arc, iterations=iterations, n_rejected=n_arc - n)
+
+
+# ------------------------------------------------------------------ compiled fit
+# The Gauss-Newton fit below in one compiled call: per contact the numpy version spent
+# ~4 ms in some 500 small-array calls (the model of ~180 fixes is a few microseconds of
+# arithmetic). Same algorithm, same steps, same stopping rule; sums in a plain loop order.
+
+_norm_angle = numba.njit(cache=True, error_model="numpy")(_el.wrap_pi_one)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _model_k(x, dt, mu, rref, c20, c30, c40, c50, c60, out):
+    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6)."""
+    (n0, apsidal, eps1, eps2, raan_rate, alpha_rate, _rdl, _g2, _g3, _g4, _g5, _g6, _si, _ci, _s2, _s4, _s6,
+     _rdpom) = me._coefficients(x[0], x[3], mu, rref, c20, c30, c40, c50, c60)
+    a_dot = x[6] if x.shape[0] > 6 else 0.0
+    dalpha_da = -1.5 * (alpha_rate * n0) / x[0]
+    for k in range(dt.shape[0]):
+        t = dt[k]
+        ang = n0 * apsidal * t
+        cx = math.cos(ang)
+        sx = math.sin(ang)
+        out[k, 0] = x[0] + a_dot * t
+        out[k, 1] = cx * x[1] + sx * (eps2 - (1.0 - eps1) * x[2])
+        out[k, 2] = sx * (1.0 + eps1) * x[1] + cx * (x[2] - eps2) + eps2
+        out[k, 3] = x[3]
+        out[k, 4] = x[4] + raan_rate * n0 * t
+        out[k, 5] = x[5] + alpha_rate * n0 * t + 0.5 * dalpha_da * a_dot * t * t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _residuals_k(y, x, dt, field, out):
+    _model_k(x, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], out)
+    for k in range(y.shape[0]):
+        for c in range(6):
+            r = y[k, c] - out[k, c]
+            out[k, c] = _norm_angle(r) if c >= 3 else r
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _jacobian_k(x, dt, field, steps, jac, work_p, work_m):
+    """d model / d x by central differences into ``jac`` (N, 6, p)."""
+    p = x.shape[0]
+    for j in range(p):
+        xp = x.copy()
+        xm = x.copy()
+        xp[j] += steps[j]
+        xm[j] -= steps[j]
+        _model_k(xp, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], work_p)
+        _model_k(xm, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], work_m)
+        for k in range(dt.shape[0]):
+            for c in range(6):
+                d = work_p[k, c] - work_m[k, c]
+                if c >= 3:
+                    d = _norm_angle(d)
+                jac[k, c, j] = d / (2.0 * steps[j])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _normal_k(jac, w):
+    """sum_k J_k^T W J_k (p, p)."""
+    n, _, p = jac.shape
+    normal = np.zeros((p, p))
+    wj = np.empty((6, p))
+    for k in range(n):
+        for i in range(6):
+            for q in range(p):
+                s = 0.0
+                for m in range(6):
+                    s += w[i, m] * jac[k, m, q]
+                wj[i, q] = s
+        for a in range(p):
+            for q in range(p):
+                s = 0.0
+                for i in range(6):
+                    s += jac[k, i, a] * wj[i, q]
+                normal[a, q] += s
+    return normal
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_k(jac, w, res):
+    """sum_k J_k^T W res_k (p,)."""
+    n, _, p = jac.shape
+    rhs = np.zeros(p)
+    wr = np.empty(6)
+    for k in range(n):
+        for i in range(6):
+            s = 0.0
+            for m in range(6):
+                s += w[i, m] * res[k, m]
+            wr[i] = s
+        for a in range(p):
+            s = 0.0
+            for i in range(6):
+                s += jac[k, i, a] * wr[i]
+            rhs[a] += s
+    return rhs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _scaled_k(normal):
+    """(scaled normal, scale d, ok): the equilibration and conditioning check of ``_ScaledSolver``."""
+    p = normal.shape[0]
+    d = np.empty(p)
+    ok = True
+    for a in range(p):
+        d[a] = math.sqrt(normal[a, a]) if normal[a, a] >= 0.0 else np.nan
+        if not (d[a] > 0.0) or not np.isfinite(d[a]):
+            ok = False
+    scaled = np.eye(p)
+    if ok:
+        for a in range(p):
+            for q in range(p):
+                scaled[a, q] = normal[a, q] / (d[a] * d[q])
+        if not np.all(np.isfinite(scaled)) or np.linalg.cond(scaled) > 1e12:
+            ok = False
+    return scaled, d, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _initial_guess_k(y, dt, field):
+    """Each fix's mean elements mapped to the epoch with the secular drift, then averaged."""
+    n = y.shape[0]
+    one = np.empty((1, 6))
+    acc = np.zeros(6)
+    sn = np.zeros(3)
+    cs = np.zeros(3)
+    t = np.empty(1)
+    for k in range(n):
+        t[0] = -dt[k]
+        _model_k(y[k].copy(), t, field[0], field[1], field[2], field[3], field[4], field[5], field[6], one)
+        for c in range(3):
+            acc[c] += one[0, c]
+        for c in range(3):
+            sn[c] += math.sin(one[0, 3 + c])
+            cs[c] += math.cos(one[0, 3 + c])
+    x = acc / n
+    for c in range(3):
+        x[3 + c] = math.atan2(sn[c] / n, cs[c] / n)
+    return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol, fd_steps):
+    """The weighted least-squares fit (see ``_fit``). Returns (x, cov, rms (6,), iterations, ok)."""
+    n = y.shape[0]
+    x6 = _initial_guess_k(y, dt, field)
+    nparam = 7 if fit_a_dot else 6
+    x = np.zeros(nparam)
+    x[:6] = x6
+    s_cov = np.zeros((6, 6))
+    scale0 = np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5])
+    floor = np.array([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14])
+    for c in range(6):
+        s_cov[c, c] = scale0[c] ** 2
+    jac = np.empty((n, 6, nparam))
+    res = np.empty((n, 6))
+    wp = np.empty((n, 6))
+    wm = np.empty((n, 6))
+    iterations = 0
+    for _outer in range(3):
+        w = np.linalg.inv(s_cov)
+        # chord method: the first iteration's Jacobian and normal matrix serve the pass
+        _jacobian_k(x, dt, field, fd_steps, jac, wp, wm)
+        scaled, d, ok = _scaled_k(_normal_k(jac, w))
+        if not ok:
+            return x, np.eye(nparam), np.zeros(6), iterations, False
+        for _ in range(max_iter):
+            iterations += 1
+            _residuals_k(y, x, dt, field, res)
+            dx = np.linalg.solve(scaled, _rhs_k(jac, w, res) / d) / d
+            x = x + dx
+            # converged when the step is far below any physical resolution (mm, 1e-10 rad)
+            if np.all(np.abs(dx) <= step_tol[:nparam]):
+                break
+        _residuals_k(y, x, dt, field, res)
+        dof = max(n - nparam / 6.0, 1.0)
+        s_cov = np.zeros((6, 6))
+        for a in range(6):
+            for b in range(6):
+                if n >= 20 or a == b:
+                    s = 0.0
+                    for k in range(n):
+                        s += res[k, a] * res[k, b]
+                    s_cov[a, b] = s / dof
+            # a zero residual (noise-free input) keeps a tiny floor
+            s_cov[a, a] += floor[a] ** 2
+    w = np.linalg.inv(s_cov)
+    _jacobian_k(x, dt, field, fd_steps, jac, wp, wm)
+    scaled, d, ok = _scaled_k(_normal_k(jac, w))
+    if not ok:
+        return x, np.eye(nparam), np.zeros(6), iterations, False
+    cov = np.linalg.inv(scaled)
+    for a in range(nparam):
+        for b in range(nparam):
+            cov[a, b] /= d[a] * d[b]
+    _residuals_k(y, x, dt, field, res)
+    rms = np.zeros(6)
+    for c in range(6):
+        s = 0.0
+        for k in range(n):
+            s += res[k, c] * res[k, c]
+        rms[c] = math.sqrt(s / n)
+    return x, cov, rms, iterations, True
