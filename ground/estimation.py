@@ -104,26 +104,6 @@ class MeanEstimate:
         return out
 
 
-def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
-    """Predicted mean elements at offsets dt (s) from parameters x: (N, 6) for x of shape (p,),
-    (B, N, 6) for a batch of B parameter vectors, x of shape (B, p) (the same arithmetic
-    element by element, so a batch gives the single evaluations' bits)."""
-    xs = x[:, :, None] if x.ndim == 2 else x      # a batch: each parameter (B, 1) broadcasts over dt
-    mean0 = me.MeanElements(xs[:, 0], xs[:, 1], xs[:, 2], xs[:, 3], xs[:, 4], xs[:, 5]) \
-        if x.ndim == 2 else me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
-    p = me.propagate_mean(mean0, dt, field)
-    shape = np.broadcast_shapes(np.shape(mean0.a_m), dt.shape)
-    a = np.broadcast_to(p.a_m, shape).copy()
-    alpha = np.asarray(p.alpha_rad, dtype=float)
-    if x.shape[-1] > 6:
-        a_dot = xs[:, 6] if x.ndim == 2 else x[6]
-        rates = me.secular_rates(mean0, field)
-        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / mean0.a_m
-        a = a + a_dot * dt
-        alpha = alpha + 0.5 * dalpha_da * a_dot * dt * dt
-    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, shape), p.raan_rad, alpha], axis=-1)
-
-
 _FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
 
 
@@ -133,46 +113,115 @@ def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
     the kept (``keep``, bool N) of its ``2 half`` nearest neighbours, itself excluded (the
     window of ``2 half + 1`` fixes is shifted inside the arc at its ends). ``t_s`` ascending.
     Neighbours farther than ``half + 1`` median fix intervals (across a gap) are not used; a
-    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged)."""
-    n = t_s.size
+    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged). Compiled
+    (``_local_innovation_k``)."""
+    t = np.ascontiguousarray(t_s, dtype=float)
+    return _local_innovation_k(t, np.ascontiguousarray(d_m, dtype=float), np.ascontiguousarray(keep, dtype=np.bool_),
+                               int(half), float(np.median(np.diff(t))) / 60.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _local_innovation_k(t, d, keep, half, step_min):
+    """``local_innovation_m`` with the median fix interval ``step_min`` (min) given."""
+    n = t.shape[0]
     w = min(2 * half + 1, n)
-    k = np.arange(n)
-    idx = np.clip(k - half, 0, n - w)[:, None] + np.arange(w)[None, :]          # (N, w)
-    step_min = float(np.median(np.diff(t_s))) / 60.0
-    tau = (t_s[idx] - t_s[:, None]) / 60.0                                      # min, 0 at the fix
-    used = (idx != k[:, None]) & keep[idx] & (np.abs(tau) <= (half + 1) * step_min)
-    m = used.astype(float)
-    # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from the
-    # moments S_j = sum m tau^j and T_j = sum m tau^j d (per axis)
-    mt = m * tau
-    mt2 = mt * tau
-    s0, s1, s2 = m.sum(1), mt.sum(1), mt2.sum(1)
-    s3, s4 = (mt2 * tau).sum(1), (mt2 * tau * tau).sum(1)
-    y = d_m[idx]                                                                # (N, w, 3)
-    t0 = np.einsum("nw,nwc->nc", m, y)
-    t1 = np.einsum("nw,nwc->nc", mt, y)
-    t2 = np.einsum("nw,nwc->nc", mt2, y)
-    m00 = s2 * s4 - s3 * s3
-    det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
-    ok = (used.sum(axis=1) >= 4) & (det > 1e-9 * np.maximum(s0 * m00, 1e-300))
-    c0 = (t0 * m00[:, None] - s1[:, None] * (t1 * s4[:, None] - s3[:, None] * t2)
-          + s2[:, None] * (t1 * s3[:, None] - s2[:, None] * t2)) / np.where(ok, det, 1.0)[:, None]
-    return np.where(ok, np.linalg.norm(d_m - c0, axis=1), 0.0)
+    out = np.zeros(n)
+    reach = (half + 1) * step_min
+    for k in range(n):
+        start = min(max(k - half, 0), n - w)
+        # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from
+        # the moments S_j = sum tau^j and T_j = sum tau^j d (per axis)
+        s0 = s1 = s2 = s3 = s4 = 0.0
+        t0 = np.zeros(3)
+        t1 = np.zeros(3)
+        t2 = np.zeros(3)
+        used = 0
+        for j in range(start, start + w):
+            tau = (t[j] - t[k]) / 60.0          # min, 0 at the fix
+            if j == k or not keep[j] or not abs(tau) <= reach:
+                continue
+            used += 1
+            tau2 = tau * tau
+            s0 += 1.0
+            s1 += tau
+            s2 += tau2
+            s3 += tau2 * tau
+            s4 += tau2 * tau2
+            for c in range(3):
+                t0[c] += d[j, c]
+                t1[c] += tau * d[j, c]
+                t2[c] += tau2 * d[j, c]
+        m00 = s2 * s4 - s3 * s3
+        det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
+        if used >= 4 and det > 1e-9 * max(s0 * m00, 1e-300):
+            q = 0.0
+            for c in range(3):
+                c0 = (t0[c] * m00 - s1 * (t1[c] * s4 - s3 * t2[c]) + s2 * (t1[c] * s3 - s2 * t2[c])) / det
+                q += (d[k, c] - c0) ** 2
+            out[k] = math.sqrt(q)
+    return out
 
 
 def gate_outliers(innovation_m: np.ndarray, keep: np.ndarray, k: float = GATE_K) -> np.ndarray:
     """Fixes whose innovation is within ``k`` robust sigmas, ``sigma = max(median of the kept
     fixes' innovations / 1.538, 1 cm)`` (bool, N)."""
-    sigma = max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
-    return innovation_m <= k * sigma
+    return innovation_m <= k * _robust_sigma_k(np.asarray(innovation_m, dtype=float),
+                                               np.asarray(keep, dtype=np.bool_))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _robust_sigma_k(innov, keep):
+    if not keep.any():
+        return _SIGMA_FLOOR_M
+    return max(np.median(innov[keep]) / _CHI3_MEDIAN, _SIGMA_FLOOR_M)
 
 
 def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
-    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF)."""
+    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF):
+    the mean elements propagated to each fix (``_model``), the theory's short-periodic terms
+    (``ground.mean_elements``), Kepler's equation and the two-body position. Compiled
+    (``_position_residuals_k``)."""
     x = np.array(est.mean.as_tuple() + ((est.a_dot_m_s,) if len(est.params) > 6 else ()))
-    m = _model(x, t_s - est.epoch_t_s, field)
-    r_model, _ = me.mean_to_osculating(me.MeanElements(*(m[:, k] for k in range(6))), field)
-    return r_gcrf_m - r_model
+    dt = np.ascontiguousarray(np.asarray(t_s, dtype=float) - est.epoch_t_s)
+    f = np.array(field.args())
+    m = np.empty((dt.shape[0], 6))
+    _model_k(x, dt, f, m)
+    me._check_domain(m[:, 0], np.hypot(m[:, 1], m[:, 2]), m[:, 3], field.r_ref_m)
+    return _position_residuals_k(m, np.ascontiguousarray(r_gcrf_m, dtype=float), f)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _position_residuals_k(mean, r, field):
+    """r minus the osculating position of the mean elements ``mean`` (N, 6): the theory's
+    short-periodic terms, then the two-body position."""
+    n = mean.shape[0]
+    out = np.empty((n, 3))
+    for k in range(n):
+        a, ex, ey, i, raan, alpha = me._short_periodic(mean[k, 0], mean[k, 1], mean[k, 2], mean[k, 3], mean[k, 4],
+                                                       mean[k, 5], field[0], field[1], field[2], field[3], field[4],
+                                                       field[5], field[6])
+        e = math.sqrt(ex * ex + ey * ey)
+        argp = math.atan2(ey, ex) if e > 0.0 else 0.0
+        m_anom = alpha - argp
+        mw = _norm_angle(m_anom)
+        ecc = mw + e * math.sin(mw)
+        for _ in range(30):      # Newton on Kepler's equation M = E - e sin E
+            dd = (ecc - e * math.sin(ecc) - mw) / (1.0 - e * math.cos(ecc))
+            ecc -= dd
+            if abs(dd) < 1e-15:
+                break
+        beta = e / (1.0 + math.sqrt(1.0 - e * e))
+        nu = ecc + 2.0 * math.atan2(beta * math.sin(ecc), 1.0 - beta * math.cos(ecc)) + (m_anom - mw)
+        p = a * (1.0 - e * e)
+        rr = p / (1.0 + e * math.cos(nu))
+        u = argp + nu
+        cu, su = math.cos(u), math.sin(u)
+        co, so = math.cos(raan), math.sin(raan)
+        ci, si = math.cos(i), math.sin(i)
+        out[k, 0] = r[k, 0] - rr * (co * cu - so * su * ci)
+        out[k, 1] = r[k, 1] - rr * (so * cu + co * su * ci)
+        out[k, 2] = r[k, 2] - rr * (su * si)
+    return out
 
 
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
@@ -244,23 +293,46 @@ def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = 
     """
     n = t_s.size
     order = np.argsort(t_s, kind="stable")
-    ts, ds = t_s[order], d_m[order]
-    w = min(2 * GATE_HALF_WINDOW + 1, n)
-    win = np.clip(np.arange(n) - GATE_HALF_WINDOW, 0, n - w)[:, None] + np.arange(w)[None, :]
-    keep = np.ones(n, dtype=bool)
-    for _ in range(rounds):
-        innov = local_innovation_m(ts, ds, keep)
-        bad = ~gate_outliers(innov, keep, k)
-        if not bad.any() and keep.all():
-            break
-        worst = innov >= np.max(np.where(keep[win], innov[win], 0.0), axis=1)
-        new = np.where(keep, ~(bad & worst), ~bad)
-        if np.array_equal(new, keep):
-            break
-        keep = new
+    ts = np.ascontiguousarray(t_s[order], dtype=float)
+    keep = _gate_arc_k(ts, np.ascontiguousarray(d_m[order], dtype=float), float(k), int(rounds),
+                       float(np.median(np.diff(ts))) / 60.0 if n > 1 else 0.0)
     out = np.empty(n, dtype=bool)
     out[order] = keep
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _gate_arc_k(ts, ds, k, rounds, step_min):
+    n = ts.shape[0]
+    half = GATE_HALF_WINDOW
+    w = min(2 * half + 1, n)
+    keep = np.ones(n, dtype=np.bool_)
+    new = np.empty(n, dtype=np.bool_)
+    for _ in range(rounds):
+        innov = _local_innovation_k(ts, ds, keep, half, step_min)
+        limit = k * _robust_sigma_k(innov, keep)
+        any_bad = False
+        for j in range(n):
+            if not innov[j] <= limit:
+                any_bad = True
+        if not any_bad and keep.all():
+            break
+        changed = False
+        for j in range(n):
+            bad = not innov[j] <= limit
+            start = min(max(j - half, 0), n - w)
+            top = 0.0
+            for m in range(start, start + w):
+                v = innov[m] if keep[m] else 0.0
+                if v > top or m == start:
+                    top = v
+            worst = innov[j] >= top
+            new[j] = (not (bad and worst)) if keep[j] else (not bad)
+            changed = changed or new[j] != keep[j]
+        if not changed:
+            break
+        keep[:] = new
+    return keep
 
 
 def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
@@ -299,28 +371,53 @@ _norm_angle = numba.njit(cache=True, error_model="numpy")(_el.wrap_pi_one)
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _model_k(x, dt, mu, rref, c20, c30, c40, c50, c60, out):
-    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6)."""
+def _rates_k(x, field):
+    """The theory's rates for the parameters ``x``: (n0 * apsidal, eps1, eps2, n0 * raan rate,
+    n0 * alpha rate, d alpha_dot / d a) (rad/s, -, -, rad/s, rad/s, rad/s/m); they depend on a, i only."""
     (n0, apsidal, eps1, eps2, raan_rate, alpha_rate, _rdl, _g2, _g3, _g4, _g5, _g6, _si, _ci, _s2, _s4, _s6,
-     _rdpom) = me._coefficients(x[0], x[3], mu, rref, c20, c30, c40, c50, c60)
+     _rdpom) = me._coefficients(x[0], x[3], field[0], field[1], field[2], field[3], field[4], field[5], field[6])
+    return n0 * apsidal, eps1, eps2, raan_rate * n0, alpha_rate * n0, -1.5 * (alpha_rate * n0) / x[0]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _turn_k(rates, dt, cx, sx):
+    """cos and sin of the eccentricity vector's turn at each offset (into ``cx``, ``sx``)."""
+    for k in range(dt.shape[0]):
+        ang = rates[0] * dt[k]
+        cx[k] = math.cos(ang)
+        sx[k] = math.sin(ang)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _eval_k(x, dt, rates, cx, sx, out):
+    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6), from its rates
+    (``_rates_k``) and turn (``_turn_k``): a and i constant (a + a_dot dt), raan and alpha
+    linear (alpha with the a_dot quadratic), the e-vector on its ellipse about (0, eps2)."""
+    _na, eps1, eps2, rn, an, dalpha_da = rates
     a_dot = x[6] if x.shape[0] > 6 else 0.0
-    dalpha_da = -1.5 * (alpha_rate * n0) / x[0]
     for k in range(dt.shape[0]):
         t = dt[k]
-        ang = n0 * apsidal * t
-        cx = math.cos(ang)
-        sx = math.sin(ang)
         out[k, 0] = x[0] + a_dot * t
-        out[k, 1] = cx * x[1] + sx * (eps2 - (1.0 - eps1) * x[2])
-        out[k, 2] = sx * (1.0 + eps1) * x[1] + cx * (x[2] - eps2) + eps2
+        out[k, 1] = cx[k] * x[1] + sx[k] * (eps2 - (1.0 - eps1) * x[2])
+        out[k, 2] = sx[k] * (1.0 + eps1) * x[1] + cx[k] * (x[2] - eps2) + eps2
         out[k, 3] = x[3]
-        out[k, 4] = x[4] + raan_rate * n0 * t
-        out[k, 5] = x[5] + alpha_rate * n0 * t + 0.5 * dalpha_da * a_dot * t * t
+        out[k, 4] = x[4] + rn * t
+        out[k, 5] = x[5] + an * t + 0.5 * dalpha_da * a_dot * t * t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _model_k(x, dt, field, out):
+    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6)."""
+    rates = _rates_k(x, field)
+    cx = np.empty(dt.shape[0])
+    sx = np.empty(dt.shape[0])
+    _turn_k(rates, dt, cx, sx)
+    _eval_k(x, dt, rates, cx, sx, out)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _residuals_k(y, x, dt, field, out):
-    _model_k(x, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], out)
+    _model_k(x, dt, field, out)
     for k in range(y.shape[0]):
         for c in range(6):
             r = y[k, c] - out[k, c]
@@ -329,16 +426,26 @@ def _residuals_k(y, x, dt, field, out):
 
 @numba.njit(cache=True, error_model="numpy")
 def _jacobian_k(x, dt, field, steps, jac, work_p, work_m):
-    """d model / d x by central differences into ``jac`` (N, 6, p)."""
+    """d model / d x by central differences into ``jac`` (N, 6, p). The rates depend on a and
+    i only: the other parameters' perturbed models reuse the unperturbed rates and turn."""
     p = x.shape[0]
+    n = dt.shape[0]
+    rates = _rates_k(x, field)
+    cx = np.empty(n)
+    sx = np.empty(n)
+    _turn_k(rates, dt, cx, sx)
     for j in range(p):
         xp = x.copy()
         xm = x.copy()
         xp[j] += steps[j]
         xm[j] -= steps[j]
-        _model_k(xp, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], work_p)
-        _model_k(xm, dt, field[0], field[1], field[2], field[3], field[4], field[5], field[6], work_m)
-        for k in range(dt.shape[0]):
+        if j == 0 or j == 3:
+            _model_k(xp, dt, field, work_p)
+            _model_k(xm, dt, field, work_m)
+        else:
+            _eval_k(xp, dt, rates, cx, sx, work_p)
+            _eval_k(xm, dt, rates, cx, sx, work_m)
+        for k in range(n):
             for c in range(6):
                 d = work_p[k, c] - work_m[k, c]
                 if c >= 3:
@@ -410,21 +517,30 @@ def _scaled_k(normal):
 
 @numba.njit(cache=True, error_model="numpy")
 def _initial_guess_k(y, dt, field):
-    """Each fix's mean elements mapped to the epoch with the secular drift, then averaged."""
+    """Each fix's mean elements mapped to the epoch with the secular drift (its own rates), then
+    averaged (the angles as the direction of their mean unit vector)."""
     n = y.shape[0]
-    one = np.empty((1, 6))
     acc = np.zeros(6)
     sn = np.zeros(3)
     cs = np.zeros(3)
-    t = np.empty(1)
     for k in range(n):
-        t[0] = -dt[k]
-        _model_k(y[k].copy(), t, field[0], field[1], field[2], field[3], field[4], field[5], field[6], one)
-        for c in range(3):
-            acc[c] += one[0, c]
-        for c in range(3):
-            sn[c] += math.sin(one[0, 3 + c])
-            cs[c] += math.cos(one[0, 3 + c])
+        yk = y[k]
+        na, eps1, eps2, rn, an, _dalpha_da = _rates_k(yk, field)
+        t = -dt[k]
+        ang = na * t
+        cx = math.cos(ang)
+        sx = math.sin(ang)
+        acc[0] += yk[0]
+        acc[1] += cx * yk[1] + sx * (eps2 - (1.0 - eps1) * yk[2])
+        acc[2] += sx * (1.0 + eps1) * yk[1] + cx * (yk[2] - eps2) + eps2
+        sn[0] += math.sin(yk[3])
+        cs[0] += math.cos(yk[3])
+        raan = yk[4] + rn * t
+        alpha = yk[5] + an * t
+        sn[1] += math.sin(raan)
+        cs[1] += math.cos(raan)
+        sn[2] += math.sin(alpha)
+        cs[2] += math.cos(alpha)
     x = acc / n
     for c in range(3):
         x[3 + c] = math.atan2(sn[c] / n, cs[c] / n)
