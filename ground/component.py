@@ -33,6 +33,7 @@ and sent ``d`` later, stamped then: the flight verifier judges its age and seque
 from __future__ import annotations
 
 import dataclasses
+from itertools import chain
 
 import numpy as np
 
@@ -238,9 +239,10 @@ class GroundSegment:
                                 f"{sc}: {len(fixes)} fixes since the last contact (< {MIN_FIXES}); no estimate"))
             return
         e = self.epoch_ns
-        t_s = np.array([(f.t_ns - e) / NS_PER_S for f in fixes])
-        r = np.array([f.r_gcrf_m for f in fixes])
-        v = np.array([f.v_gcrf_m_s for f in fixes])
+        n = len(fixes)
+        t_s = np.fromiter([(f.t_ns - e) / NS_PER_S for f in fixes], float, n)
+        r = np.fromiter(chain.from_iterable([f.r_gcrf_m for f in fixes]), float, 3 * n).reshape(n, 3)
+        v = np.fromiter(chain.from_iterable([f.v_gcrf_m_s for f in fixes]), float, 3 * n).reshape(n, 3)
         try:
             est = estimate_mean_elements(t_s, r, v, epoch_t_s=(t_ns - e) / NS_PER_S)
         except ValueError as exc:

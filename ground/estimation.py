@@ -268,8 +268,7 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
     epoch = float(t.max() if epoch_t_s is None else epoch_t_s)
     dt = t - epoch
 
-    mean_fix = me.osculating_to_mean(r, v, field)
-    y = np.stack([np.atleast_1d(c) for c in mean_fix.as_tuple()], axis=-1)
+    y, _ = me.osculating_to_mean_array(r, v, field)
     est = _fit(y, dt, epoch, field, fit_a_dot, max_iter, n)
     if not gate:
         return est

@@ -44,7 +44,7 @@ TWO_PI = 2.0 * math.pi
 
 __all__ = [
     "THEORY_NAME", "ZonalField", "EGM96_ZONALS", "J2_ONLY_EGM96", "MeanElements",
-    "mean_to_osculating_circular", "mean_to_osculating", "osculating_to_mean",
+    "mean_to_osculating_circular", "mean_to_osculating", "osculating_to_mean", "osculating_to_mean_array",
     "osculating_circular_from_cartesian", "secular_rates", "propagate_mean",
 ]
 
@@ -225,14 +225,9 @@ def _short_periodic(a, ex, ey, i, raan, alpha, mu, rref, c20, c30, c40, c50, c60
 
 def _check_domain(a, e, i, rref):
     s2 = np.sin(i) ** 2
-    if np.any(s2 < 1e-10):
-        raise ValueError("Eckstein-Hechler: equatorial orbit (sin^2 i < 1e-10)")
-    if np.any(np.abs(s2 - 0.8) < 1e-3):
-        raise ValueError("Eckstein-Hechler: critical inclination (|sin^2 i - 4/5| < 1e-3)")
-    if np.any(e > 0.1):
-        raise ValueError("Eckstein-Hechler: eccentricity above 0.1")
-    if np.any(a < rref):
-        raise ValueError("Eckstein-Hechler: semi-major axis below the reference radius")
+    for j, bad in enumerate((s2 < 1e-10, np.abs(s2 - 0.8) < 1e-3, e > 0.1, a < rref)):
+        if np.any(bad):
+            raise ValueError(_DOMAIN_ERRORS[j])
 
 
 # ------------------------------------------------------------------ numba kernels
@@ -360,29 +355,85 @@ def osculating_to_mean(r_m, v_m_s, field: ZonalField = EGM96_ZONALS, tol: float 
         also the iteration counts.
     """
     r = np.asarray(r_m, dtype=float)
-    v = np.asarray(v_m_s, dtype=float)
     single = r.ndim == 1
-    r2 = np.ascontiguousarray(r.reshape(-1, 3))
-    v2 = np.ascontiguousarray(v.reshape(-1, 3))
-    if r2.shape != v2.shape:
-        raise ValueError("r_m and v_m_s must have the same shape (N, 3)")
-    if not (np.all(np.isfinite(r2)) and np.all(np.isfinite(v2))):
-        raise ValueError("non-finite state")
-    hz = r2[:, 0] * v2[:, 1] - r2[:, 1] * v2[:, 0]
-    h = np.linalg.norm(np.cross(r2, v2), axis=-1)
-    if np.any(h <= 0.0) or np.any(1.0 - (hz / h) ** 2 < 1e-10):
-        raise ValueError("Eckstein-Hechler: equatorial or degenerate state (sin^2 i < 1e-10)")
-    out = np.empty((r2.shape[0], 6))
-    iters = np.empty(r2.shape[0], dtype=np.int64)
-    _osc_to_mean_kernel(r2, v2, *field.args(), float(tol), int(max_iter), out, iters)
-    _check_domain(out[:, 0], np.hypot(out[:, 1], out[:, 2]), out[:, 3], field.r_ref_m)
-    if np.any(iters >= max_iter) or not np.all(np.isfinite(out)):
-        raise RuntimeError(f"Eckstein-Hechler inversion did not converge for {int(np.sum(iters >= max_iter))} states")
+    out, iters = osculating_to_mean_array(r_m, v_m_s, field, tol, max_iter)
     cols = [out[:, k] for k in range(6)]
     if single:
         cols = [c[0] for c in cols]
     mean = MeanElements(*cols)
     return (mean, iters) if return_iterations else mean
+
+
+_DOMAIN_ERRORS = ("Eckstein-Hechler: equatorial orbit (sin^2 i < 1e-10)",
+                  "Eckstein-Hechler: critical inclination (|sin^2 i - 4/5| < 1e-3)",
+                  "Eckstein-Hechler: eccentricity above 0.1",
+                  "Eckstein-Hechler: semi-major axis below the reference radius")
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _state_check_k(r, v):
+    """0, or 1 (a non-finite state), or 2 (an equatorial or degenerate one: sin^2 i < 1e-10)."""
+    code = 0
+    for k in range(r.shape[0]):
+        for c in range(3):
+            if not (np.isfinite(r[k, c]) and np.isfinite(v[k, c])):
+                return 1
+    for k in range(r.shape[0]):
+        hx = r[k, 1] * v[k, 2] - r[k, 2] * v[k, 1]
+        hy = r[k, 2] * v[k, 0] - r[k, 0] * v[k, 2]
+        hz = r[k, 0] * v[k, 1] - r[k, 1] * v[k, 0]
+        h = math.sqrt(hx * hx + hy * hy + hz * hz)
+        if not h > 0.0 or 1.0 - (hz / h) ** 2 < 1e-10:
+            code = 2
+    return code
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _domain_check_k(out, iters, rref, max_iter):
+    """-1 if fine; 0-3 the first ``_check_domain`` test failed (in its order); 4 some state did
+    not converge or is not finite (``iters`` at ``max_iter``)."""
+    bad = np.zeros(5, dtype=np.bool_)
+    for k in range(out.shape[0]):
+        s2 = math.sin(out[k, 3]) ** 2
+        bad[0] |= s2 < 1e-10
+        bad[1] |= abs(s2 - 0.8) < 1e-3
+        bad[2] |= math.sqrt(out[k, 1] ** 2 + out[k, 2] ** 2) > 0.1
+        bad[3] |= out[k, 0] < rref
+        bad[4] |= iters[k] >= max_iter
+        for c in range(6):
+            bad[4] |= not np.isfinite(out[k, c])
+    for j in range(5):
+        if bad[j]:
+            return j
+    return -1
+
+
+def osculating_to_mean_array(r_m, v_m_s, field: ZonalField = EGM96_ZONALS, tol: float = 1e-12,
+                             max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """``osculating_to_mean`` as one array ``(N, 6)`` of ``(a, ex, ey, i, raan, alpha)`` (SI, rad;
+    raan and alpha in ``[0, 2 pi)``) and the iteration counts ``(N,)``: the same numbers
+    without the per-call numpy overhead (the ground converts one contact's fixes at a time)."""
+    r = np.asarray(r_m, dtype=float)
+    v = np.asarray(v_m_s, dtype=float)
+    r2 = np.ascontiguousarray(r.reshape(-1, 3))
+    v2 = np.ascontiguousarray(v.reshape(-1, 3))
+    if r2.shape != v2.shape:
+        raise ValueError("r_m and v_m_s must have the same shape (N, 3)")
+    code = _state_check_k(r2, v2)
+    if code == 1:
+        raise ValueError("non-finite state")
+    if code == 2:
+        raise ValueError("Eckstein-Hechler: equatorial or degenerate state (sin^2 i < 1e-10)")
+    out = np.empty((r2.shape[0], 6))
+    iters = np.empty(r2.shape[0], dtype=np.int64)
+    _osc_to_mean_kernel(r2, v2, *field.args(), float(tol), int(max_iter), out, iters)
+    code = _domain_check_k(out, iters, field.r_ref_m, int(max_iter))
+    if 0 <= code < 4:
+        raise ValueError(_DOMAIN_ERRORS[code])
+    if code == 4:
+        n_bad = int(np.sum(iters >= max_iter))
+        raise RuntimeError(f"Eckstein-Hechler inversion did not converge for {n_bad} states")
+    return out, iters
 
 
 def _rates(a, i, field):

@@ -122,6 +122,25 @@ def test_domain_errors():
         me.mean_to_osculating(me.MeanElements(7e6, 1e-3, 0.0, 0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="non-finite"):
         me.osculating_to_mean(np.array([np.nan, 0, 0]), np.array([0, 7e3, 0]))
+    # the array form (what the ground's estimator calls) checks the same things
+    with pytest.raises(ValueError, match="non-finite"):
+        me.osculating_to_mean_array(np.array([[np.nan, 0, 0]]), np.array([[0, 7e3, 0]]))
+    with pytest.raises(ValueError, match="equatorial"):
+        me.osculating_to_mean_array(np.array([[7e6, 0, 0]]), np.array([[0, 7.5e3, 0]]))
+
+
+def test_array_form_is_the_mean_elements():
+    """``osculating_to_mean_array`` holds the six mean elements of ``osculating_to_mean`` as columns."""
+    rng = np.random.default_rng(5)
+    n = 50
+    mean = me.MeanElements(rng.uniform(6.8e6, 7.2e6, n), rng.normal(0, 1e-3, n), rng.normal(0, 1e-3, n),
+                           rng.uniform(0.5, 1.0, n), rng.uniform(0, 2 * np.pi, n), rng.uniform(0, 2 * np.pi, n))
+    r, v = me.mean_to_osculating(mean)
+    arr, iters = me.osculating_to_mean_array(r, v)
+    assert arr.shape == (n, 6) and iters.shape == (n,)
+    back = me.osculating_to_mean(r, v)
+    np.testing.assert_array_equal(arr, np.stack(back.as_tuple(), axis=-1))
+    np.testing.assert_allclose(arr[:, 0], mean.a_m, rtol=1e-12)
 
 
 def test_frozen_eccentricity_with_j3():
