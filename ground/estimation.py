@@ -104,7 +104,6 @@ class MeanEstimate:
         return out
 
 
-_FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
 
 
 def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
@@ -346,7 +345,7 @@ def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, ma
     the covariance uses a fresh Jacobian at the solution. Compiled (``_fit_k``)."""
     n = y.shape[0]
     x, cov, rms, iterations, ok = _fit_k(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(dt, dtype=float),
-                                         np.array(field.args()), bool(fit_a_dot), int(max_iter), _STEP_TOL, _FD_STEPS)
+                                         np.array(field.args()), bool(fit_a_dot), int(max_iter), _STEP_TOL)
     if not ok:
         raise ValueError("singular normal matrix: the fixes do not determine the elements")
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
@@ -424,32 +423,53 @@ def _residuals_k(y, x, dt, field, out):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _jacobian_k(x, dt, field, steps, jac, work_p, work_m):
-    """d model / d x by central differences into ``jac`` (N, 6, p). The rates depend on a and
-    i only: the other parameters' perturbed models reuse the unperturbed rates and turn."""
+def _jacobian_k(x, dt, field, jac):
+    """d model / d x into ``jac`` (N, 6, p), analytic: the model (``_eval_k``) is linear in ex,
+    ey, raan, alpha and a_dot for given rates; a and i enter also through the rates, whose
+    derivatives are central differences of the theory's coefficients (steps 1e-6 relative in
+    a, 1e-6 rad in i: truncation ~1e-12, rounding ~1e-10 relative)."""
     p = x.shape[0]
     n = dt.shape[0]
-    rates = _rates_k(x, field)
-    cx = np.empty(n)
-    sx = np.empty(n)
-    _turn_k(rates, dt, cx, sx)
-    for j in range(p):
+    na, eps1, eps2, rn, an, dal = _rates_k(x, field)
+    a_dot = x[6] if p > 6 else 0.0
+    ex = x[1]
+    ey = x[2]
+    # d rates / d a (row 0) and d i (row 1): (na, eps1, eps2, rn, an, dalpha_da)
+    dr = np.empty((2, 6))
+    for row, j, h in ((0, 0, 1e-6 * x[0]), (1, 3, 1e-6)):
         xp = x.copy()
         xm = x.copy()
-        xp[j] += steps[j]
-        xm[j] -= steps[j]
-        if j == 0 or j == 3:
-            _model_k(xp, dt, field, work_p)
-            _model_k(xm, dt, field, work_m)
-        else:
-            _eval_k(xp, dt, rates, cx, sx, work_p)
-            _eval_k(xm, dt, rates, cx, sx, work_m)
-        for k in range(n):
-            for c in range(6):
-                d = work_p[k, c] - work_m[k, c]
-                if c >= 3:
-                    d = _norm_angle(d)
-                jac[k, c, j] = d / (2.0 * steps[j])
+        xp[j] += h
+        xm[j] -= h
+        rp = _rates_k(xp, field)
+        rm = _rates_k(xm, field)
+        for q in range(6):
+            dr[row, q] = (rp[q] - rm[q]) / (2.0 * h)
+    jac[:] = 0.0
+    for k in range(n):
+        t = dt[k]
+        ang = na * t
+        cx = math.cos(ang)
+        sx = math.sin(ang)
+        for row, j in ((0, 0), (1, 3)):
+            dna, deps1, deps2, drn, dan, ddal = dr[row, 0], dr[row, 1], dr[row, 2], dr[row, 3], dr[row, 4], dr[row, 5]
+            dcx = -sx * t * dna
+            dsx = cx * t * dna
+            jac[k, 1, j] = dcx * ex + dsx * (eps2 - (1.0 - eps1) * ey) + sx * (deps2 + deps1 * ey)
+            jac[k, 2, j] = dsx * (1.0 + eps1) * ex + sx * deps1 * ex + dcx * (ey - eps2) - cx * deps2 + deps2
+            jac[k, 4, j] = drn * t
+            jac[k, 5, j] = dan * t + 0.5 * ddal * a_dot * t * t
+        jac[k, 0, 0] = 1.0
+        jac[k, 3, 3] = 1.0
+        jac[k, 1, 1] = cx
+        jac[k, 2, 1] = sx * (1.0 + eps1)
+        jac[k, 1, 2] = -sx * (1.0 - eps1)
+        jac[k, 2, 2] = cx
+        jac[k, 4, 4] = 1.0
+        jac[k, 5, 5] = 1.0
+        if p > 6:
+            jac[k, 0, 6] = t
+            jac[k, 5, 6] = 0.5 * dal * t * t
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -547,7 +567,7 @@ def _initial_guess_k(y, dt, field):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol, fd_steps):
+def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
     """The weighted least-squares fit (see ``_fit``). Returns (x, cov, rms (6,), iterations, ok)."""
     n = y.shape[0]
     x6 = _initial_guess_k(y, dt, field)
@@ -561,13 +581,11 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol, fd_steps):
         s_cov[c, c] = scale0[c] ** 2
     jac = np.empty((n, 6, nparam))
     res = np.empty((n, 6))
-    wp = np.empty((n, 6))
-    wm = np.empty((n, 6))
     iterations = 0
     for _outer in range(3):
         w = np.linalg.inv(s_cov)
         # chord method: the first iteration's Jacobian and normal matrix serve the pass
-        _jacobian_k(x, dt, field, fd_steps, jac, wp, wm)
+        _jacobian_k(x, dt, field, jac)
         scaled, d, ok = _scaled_k(_normal_k(jac, w))
         if not ok:
             return x, np.eye(nparam), np.zeros(6), iterations, False
@@ -592,7 +610,7 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol, fd_steps):
             # a zero residual (noise-free input) keeps a tiny floor
             s_cov[a, a] += floor[a] ** 2
     w = np.linalg.inv(s_cov)
-    _jacobian_k(x, dt, field, fd_steps, jac, wp, wm)
+    _jacobian_k(x, dt, field, jac)
     scaled, d, ok = _scaled_k(_normal_k(jac, w))
     if not ok:
         return x, np.eye(nparam), np.zeros(6), iterations, False

@@ -169,3 +169,29 @@ def test_gate_scale_and_local_innovation():
     trend = np.stack([1e-3 * t ** 2, -0.5 * t, 300.0 + 0 * t], axis=1)
     innov = es.local_innovation_m(t, trend, np.ones(t.size, bool))
     assert np.max(innov) < 1e-6 * np.max(np.abs(trend))
+
+
+@pytest.mark.parametrize("fit_a_dot", [False, True])
+def test_analytic_jacobian_matches_central_differences(fit_a_dot):
+    """The fit's Jacobian (analytic in the linear parameters, chain rule through the theory's
+    rates for a and i) against fourth-order central differences of the model itself over a
+    3-hour arc, steps chosen per parameter (mm-level in a, 1e-8 rad)."""
+    x = np.array(TRUTH.as_tuple() + ((-3.5e-4,) if fit_a_dot else ()))
+    dt = np.arange(-180, 1) * 60.0
+    field = np.array(me.EGM96_ZONALS.args())
+    jac = np.empty((dt.size, 6, x.size))
+    es._jacobian_k(x, dt, field, jac)
+
+    def model(xx):
+        out = np.empty((dt.size, 6))
+        es._model_k(xx, dt, field, out)
+        return out
+
+    steps = np.array([5.0, 1e-6, 1e-6, 1e-5, 1e-5, 1e-5, 1e-6])[:x.size]
+    for j, h in enumerate(steps):
+        e = np.zeros(x.size)
+        e[j] = h
+        fd = (8 * (model(x + e) - model(x - e)) - (model(x + 2 * e) - model(x - 2 * e))) / (12 * h)
+        scale = np.max(np.abs(fd), axis=0)
+        err = np.max(np.abs(jac[:, :, j] - fd), axis=0)
+        assert np.all(err <= 1e-6 * scale + 1e-14), (j, err, scale)
