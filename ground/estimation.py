@@ -424,7 +424,7 @@ def _residuals_k(y, x, dt, field, out):
 
 @numba.njit(cache=True, error_model="numpy")
 def _jacobian_k(x, dt, field, jac):
-    """d model / d x into ``jac`` (N, 6, p), analytic: the model (``_eval_k``) is linear in ex,
+    """d model / d x into ``jac`` (6, N, p) (element, fix, parameter), analytic: the model (``_eval_k``) is linear in ex,
     ey, raan, alpha and a_dot for given rates; a and i enter also through the rates, whose
     derivatives are central differences of the theory's coefficients (steps 1e-6 relative in
     a, 1e-6 rad in i: truncation ~1e-12, rounding ~1e-10 relative)."""
@@ -455,63 +455,38 @@ def _jacobian_k(x, dt, field, jac):
             dna, deps1, deps2, drn, dan, ddal = dr[row, 0], dr[row, 1], dr[row, 2], dr[row, 3], dr[row, 4], dr[row, 5]
             dcx = -sx * t * dna
             dsx = cx * t * dna
-            jac[k, 1, j] = dcx * ex + dsx * (eps2 - (1.0 - eps1) * ey) + sx * (deps2 + deps1 * ey)
-            jac[k, 2, j] = dsx * (1.0 + eps1) * ex + sx * deps1 * ex + dcx * (ey - eps2) - cx * deps2 + deps2
-            jac[k, 4, j] = drn * t
-            jac[k, 5, j] = dan * t + 0.5 * ddal * a_dot * t * t
-        jac[k, 0, 0] = 1.0
-        jac[k, 3, 3] = 1.0
-        jac[k, 1, 1] = cx
-        jac[k, 2, 1] = sx * (1.0 + eps1)
-        jac[k, 1, 2] = -sx * (1.0 - eps1)
-        jac[k, 2, 2] = cx
-        jac[k, 4, 4] = 1.0
-        jac[k, 5, 5] = 1.0
+            jac[1, k, j] = dcx * ex + dsx * (eps2 - (1.0 - eps1) * ey) + sx * (deps2 + deps1 * ey)
+            jac[2, k, j] = dsx * (1.0 + eps1) * ex + sx * deps1 * ex + dcx * (ey - eps2) - cx * deps2 + deps2
+            jac[4, k, j] = drn * t
+            jac[5, k, j] = dan * t + 0.5 * ddal * a_dot * t * t
+        jac[0, k, 0] = 1.0
+        jac[3, k, 3] = 1.0
+        jac[1, k, 1] = cx
+        jac[2, k, 1] = sx * (1.0 + eps1)
+        jac[1, k, 2] = -sx * (1.0 - eps1)
+        jac[2, k, 2] = cx
+        jac[4, k, 4] = 1.0
+        jac[5, k, 5] = 1.0
         if p > 6:
-            jac[k, 0, 6] = t
-            jac[k, 5, 6] = 0.5 * dal * t * t
+            jac[0, k, 6] = t
+            jac[5, k, 6] = 0.5 * dal * t * t
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _normal_k(jac, w):
-    """sum_k J_k^T W J_k (p, p)."""
-    n, _, p = jac.shape
-    normal = np.zeros((p, p))
-    wj = np.empty((6, p))
-    for k in range(n):
-        for i in range(6):
-            for q in range(p):
-                s = 0.0
-                for m in range(6):
-                    s += w[i, m] * jac[k, m, q]
-                wj[i, q] = s
-        for a in range(p):
-            for q in range(p):
-                s = 0.0
-                for i in range(6):
-                    s += jac[k, i, a] * wj[i, q]
-                normal[a, q] += s
-    return normal
+def _whiten_k(jac, w):
+    """``L^T J`` as (6 N, p) with ``W = L L^T`` (Cholesky): then the normal matrix
+    ``sum_k J_k^T W J_k`` is one matrix product, ``B^T B``."""
+    six, n, p = jac.shape
+    lt = np.ascontiguousarray(np.linalg.cholesky(w).T)
+    return np.dot(lt, jac.reshape(six, n * p)).reshape(six * n, p)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _rhs_k(jac, w, res):
-    """sum_k J_k^T W res_k (p,)."""
-    n, _, p = jac.shape
-    rhs = np.zeros(p)
-    wr = np.empty(6)
-    for k in range(n):
-        for i in range(6):
-            s = 0.0
-            for m in range(6):
-                s += w[i, m] * res[k, m]
-            wr[i] = s
-        for a in range(p):
-            s = 0.0
-            for i in range(6):
-                s += jac[k, i, a] * wr[i]
-            rhs[a] += s
-    return rhs
+    """sum_k J_k^T W res_k (p,), ``jac`` (6, N, p), ``res`` (N, 6)."""
+    six, n, p = jac.shape
+    wr = np.dot(w, np.ascontiguousarray(res.T))                  # (6, N)
+    return np.dot(jac.reshape(six * n, p).T, wr.reshape(six * n))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -579,14 +554,15 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
     floor = np.array([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14])
     for c in range(6):
         s_cov[c, c] = scale0[c] ** 2
-    jac = np.empty((n, 6, nparam))
+    jac = np.empty((6, n, nparam))
     res = np.empty((n, 6))
     iterations = 0
     for _outer in range(3):
         w = np.linalg.inv(s_cov)
         # chord method: the first iteration's Jacobian and normal matrix serve the pass
         _jacobian_k(x, dt, field, jac)
-        scaled, d, ok = _scaled_k(_normal_k(jac, w))
+        bw = _whiten_k(jac, w)
+        scaled, d, ok = _scaled_k(np.dot(bw.T, bw))
         if not ok:
             return x, np.eye(nparam), np.zeros(6), iterations, False
         for _ in range(max_iter):
@@ -611,7 +587,8 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
             s_cov[a, a] += floor[a] ** 2
     w = np.linalg.inv(s_cov)
     _jacobian_k(x, dt, field, jac)
-    scaled, d, ok = _scaled_k(_normal_k(jac, w))
+    bw = _whiten_k(jac, w)
+    scaled, d, ok = _scaled_k(np.dot(bw.T, bw))
     if not ok:
         return x, np.eye(nparam), np.zeros(6), iterations, False
     cov = np.linalg.inv(scaled)

@@ -179,7 +179,7 @@ def test_analytic_jacobian_matches_central_differences(fit_a_dot):
     x = np.array(TRUTH.as_tuple() + ((-3.5e-4,) if fit_a_dot else ()))
     dt = np.arange(-180, 1) * 60.0
     field = np.array(me.EGM96_ZONALS.args())
-    jac = np.empty((dt.size, 6, x.size))
+    jac = np.empty((6, dt.size, x.size))
     es._jacobian_k(x, dt, field, jac)
 
     def model(xx):
@@ -193,5 +193,5 @@ def test_analytic_jacobian_matches_central_differences(fit_a_dot):
         e[j] = h
         fd = (8 * (model(x + e) - model(x - e)) - (model(x + 2 * e) - model(x - 2 * e))) / (12 * h)
         scale = np.max(np.abs(fd), axis=0)
-        err = np.max(np.abs(jac[:, :, j] - fd), axis=0)
+        err = np.max(np.abs(jac[:, :, j].T - fd), axis=0)
         assert np.all(err <= 1e-6 * scale + 1e-14), (j, err, scale)
