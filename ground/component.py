@@ -248,12 +248,12 @@ class GroundSegment:
         except ValueError as exc:
             out.append(EventMsg(t_ns, "ground", "warning", "estimate_failed", f"{sc}: {exc}"))
             return
-        d = est.to_dict()
+        m = est.mean  # floats, raan and alpha already in [0, 2 pi): what est.to_dict() gives
         s = est.sigma
         sig = tuple(float(s[k]) for k in ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad"))
         out.append(MeanElementsEstimateMsg(
-            t_ns=t_ns, spacecraft=sc, theory=THEORY_ID, epoch_ns=t_ns, a_m=d["a_m"], ex=d["ex"], ey=d["ey"],
-            i_rad=d["i_rad"], raan_rad=d["raan_rad"], u_rad=d["u_rad"], sigma=sig, n_fixes=len(fixes),
+            t_ns=t_ns, spacecraft=sc, theory=THEORY_ID, epoch_ns=t_ns, a_m=m.a_m, ex=m.ex, ey=m.ey,
+            i_rad=m.i_rad, raan_rad=m.raan_rad, u_rad=m.alpha_rad, sigma=sig, n_fixes=len(fixes),
             residual_a_rms_m=float(est.residual_rms["a_m"]), n_fixes_rejected=est.n_rejected))
         if est.n_rejected:
             self.n_fixes_rejected[sc] += est.n_rejected

@@ -164,15 +164,11 @@ def _local_innovation_k(t, d, keep, half, step_min):
 def gate_outliers(innovation_m: np.ndarray, keep: np.ndarray, k: float = GATE_K) -> np.ndarray:
     """Fixes whose innovation is within ``k`` robust sigmas, ``sigma = max(median of the kept
     fixes' innovations / 1.538, 1 cm)`` (bool, N)."""
-    return innovation_m <= k * _robust_sigma_k(np.asarray(innovation_m, dtype=float),
-                                               np.asarray(keep, dtype=np.bool_))
+    return innovation_m <= k * _robust_sigma(innovation_m, keep)
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _robust_sigma_k(innov, keep):
-    if not keep.any():
-        return _SIGMA_FLOOR_M
-    return max(np.median(innov[keep]) / _CHI3_MEDIAN, _SIGMA_FLOOR_M)
+def _robust_sigma(innovation_m: np.ndarray, keep: np.ndarray) -> float:
+    return max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
 
 
 def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
@@ -185,7 +181,9 @@ def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarra
     f = np.array(field.args())
     m = np.empty((dt.shape[0], 6))
     _model_k(x, dt, f, m)
-    me._check_domain(m[:, 0], np.hypot(m[:, 1], m[:, 2]), m[:, 3], field.r_ref_m)
+    code = me._domain_check_k(m, np.zeros(dt.shape[0], dtype=np.int64), field.r_ref_m, 1)
+    if 0 <= code < 4:
+        raise ValueError(me._DOMAIN_ERRORS[code])
     return _position_residuals_k(m, np.ascontiguousarray(r_gcrf_m, dtype=float), f)
 
 
@@ -292,45 +290,49 @@ def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = 
     n = t_s.size
     order = np.argsort(t_s, kind="stable")
     ts = np.ascontiguousarray(t_s[order], dtype=float)
-    keep = _gate_arc_k(ts, np.ascontiguousarray(d_m[order], dtype=float), float(k), int(rounds),
-                       float(np.median(np.diff(ts))) / 60.0 if n > 1 else 0.0)
+    ds = np.ascontiguousarray(d_m[order], dtype=float)
+    step_min = float(np.median(np.diff(ts))) / 60.0
+    keep = np.ones(n, dtype=bool)
+    for _ in range(rounds):
+        innov = _local_innovation_k(ts, ds, keep, GATE_HALF_WINDOW, step_min)
+        keep, go_on = _gate_round_k(innov, keep, k * _robust_sigma(innov, keep), GATE_HALF_WINDOW)
+        if not go_on:
+            break
     out = np.empty(n, dtype=bool)
     out[order] = keep
     return out
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _gate_arc_k(ts, ds, k, rounds, step_min):
-    n = ts.shape[0]
-    half = GATE_HALF_WINDOW
+def _gate_round_k(innov, keep, limit, half):
+    """One round of ``gate_arc``: (the new kept set, whether it changed). A fix beyond
+    ``limit`` is rejected if it is the largest of its window's kept innovations; a rejected
+    fix within it is taken back. (The medians stay in numpy: compiling them costs seconds.)"""
+    n = innov.shape[0]
     w = min(2 * half + 1, n)
-    keep = np.ones(n, dtype=np.bool_)
+    any_bad = False
+    for j in range(n):
+        if not innov[j] <= limit:
+            any_bad = True
+    all_kept = True
+    for j in range(n):
+        all_kept = all_kept and keep[j]
+    if not any_bad and all_kept:
+        return keep, False
     new = np.empty(n, dtype=np.bool_)
-    for _ in range(rounds):
-        innov = _local_innovation_k(ts, ds, keep, half, step_min)
-        limit = k * _robust_sigma_k(innov, keep)
-        any_bad = False
-        for j in range(n):
-            if not innov[j] <= limit:
-                any_bad = True
-        if not any_bad and keep.all():
-            break
-        changed = False
-        for j in range(n):
-            bad = not innov[j] <= limit
-            start = min(max(j - half, 0), n - w)
-            top = 0.0
-            for m in range(start, start + w):
-                v = innov[m] if keep[m] else 0.0
-                if v > top or m == start:
-                    top = v
-            worst = innov[j] >= top
-            new[j] = (not (bad and worst)) if keep[j] else (not bad)
-            changed = changed or new[j] != keep[j]
-        if not changed:
-            break
-        keep[:] = new
-    return keep
+    changed = False
+    for j in range(n):
+        bad = not innov[j] <= limit
+        start = min(max(j - half, 0), n - w)
+        top = 0.0
+        for m in range(start, start + w):
+            v = innov[m] if keep[m] else 0.0
+            if v > top or m == start:
+                top = v
+        worst = innov[j] >= top
+        new[j] = (not (bad and worst)) if keep[j] else (not bad)
+        changed = changed or new[j] != keep[j]
+    return new, changed
 
 
 def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
@@ -445,7 +447,7 @@ def _jacobian_k(x, dt, field, jac):
         rm = _rates_k(xm, field)
         for q in range(6):
             dr[row, q] = (rp[q] - rm[q]) / (2.0 * h)
-    jac[:] = 0.0
+    jac.fill(0.0)
     for k in range(n):
         t = dt[k]
         ang = na * t
@@ -472,21 +474,127 @@ def _jacobian_k(x, dt, field, jac):
             jac[5, k, 6] = 0.5 * dal * t * t
 
 
+# Small dense linear algebra by hand: numba's np.linalg compiles for seconds (the ground's
+# first run after a change paid ~9 s more); these are a few 6x6 / 7x7 loops.
+
 @numba.njit(cache=True, error_model="numpy")
-def _whiten_k(jac, w):
-    """``L^T J`` as (6 N, p) with ``W = L L^T`` (Cholesky): then the normal matrix
-    ``sum_k J_k^T W J_k`` is one matrix product, ``B^T B``."""
-    six, n, p = jac.shape
-    lt = np.ascontiguousarray(np.linalg.cholesky(w).T)
-    return np.dot(lt, jac.reshape(six, n * p)).reshape(six * n, p)
+def _cholesky_k(a):
+    """Lower Cholesky factor of the symmetric positive definite ``a`` (p, p); (L, ok)."""
+    p = a.shape[0]
+    low = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = a[i, j]
+            for m in range(j):
+                s -= low[i, m] * low[j, m]
+            if i == j:
+                if not s > 0.0:
+                    return low, False
+                low[i, i] = math.sqrt(s)
+            else:
+                low[i, j] = s / low[j, j]
+    return low, True
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _rhs_k(jac, w, res):
-    """sum_k J_k^T W res_k (p,), ``jac`` (6, N, p), ``res`` (N, 6)."""
-    six, n, p = jac.shape
-    wr = np.dot(w, np.ascontiguousarray(res.T))                  # (6, N)
-    return np.dot(jac.reshape(six * n, p).T, wr.reshape(six * n))
+def _cho_solve_k(low, b):
+    """x with ``L L^T x = b``."""
+    p = low.shape[0]
+    z = np.empty(p)
+    for i in range(p):
+        s = b[i]
+        for m in range(i):
+            s -= low[i, m] * z[m]
+        z[i] = s / low[i, i]
+    x = np.empty(p)
+    for i in range(p - 1, -1, -1):
+        s = z[i]
+        for m in range(i + 1, p):
+            s -= low[m, i] * x[m]
+        x[i] = s / low[i, i]
+    return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _whiten_rows_k(c_low, v, n, width):
+    """``C^-1 v`` per fix, in place: ``v`` (6, n, width) with ``S = C C^T`` the residual
+    covariance (so the weight is ``W = S^-1 = C^-T C^-1``)."""
+    for k in range(n):
+        for q in range(width):
+            for i in range(6):
+                s = v[i, k, q]
+                for m in range(i):
+                    s -= c_low[i, m] * v[m, k, q]
+                v[i, k, q] = s / c_low[i, i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _normal_k(bw):
+    """``B^T B`` (p, p) of the whitened Jacobian ``bw`` (6, N, p): ``sum_k J_k^T W J_k``
+    (one BLAS product: five times faster than the loop, ~0.5 s to compile)."""
+    six, n, p = bw.shape
+    b2 = bw.reshape(six * n, p)
+    return np.dot(b2.T, b2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_k(bw, c_low, res):
+    """``sum_k J_k^T W res_k`` (p,) from the whitened Jacobian and ``res`` (N, 6)."""
+    six, n, p = bw.shape
+    rw = np.empty((6, n, 1))
+    for k in range(n):
+        for c in range(6):
+            rw[c, k, 0] = res[k, c]
+    _whiten_rows_k(c_low, rw, n, 1)
+    rhs = np.zeros(p)
+    for c in range(six):
+        for k in range(n):
+            v = rw[c, k, 0]
+            for a in range(p):
+                rhs[a] += bw[c, k, a] * v
+    return rhs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sym_cond_k(a):
+    """2-norm condition number of the symmetric ``a`` (p, p): ratio of its largest to its
+    smallest eigenvalue magnitude, eigenvalues by cyclic Jacobi rotations."""
+    p = a.shape[0]
+    m = a.copy()
+    for _sweep in range(100):
+        off = 0.0
+        diag = 0.0
+        for i in range(p):
+            diag += m[i, i] * m[i, i]
+            for j in range(i + 1, p):
+                off += m[i, j] * m[i, j]
+        if off <= 1e-30 * diag:
+            break
+        for i in range(p):
+            for j in range(i + 1, p):
+                if m[i, j] == 0.0:
+                    continue
+                theta = (m[j, j] - m[i, i]) / (2.0 * m[i, j])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                cs = 1.0 / math.sqrt(t * t + 1.0)
+                sn = t * cs
+                for k in range(p):       # columns i, j
+                    mki = m[k, i]
+                    mkj = m[k, j]
+                    m[k, i] = cs * mki - sn * mkj
+                    m[k, j] = sn * mki + cs * mkj
+                for k in range(p):       # rows i, j
+                    mik = m[i, k]
+                    mjk = m[j, k]
+                    m[i, k] = cs * mik - sn * mjk
+                    m[j, k] = sn * mik + cs * mjk
+    lo = np.inf
+    hi = 0.0
+    for i in range(p):
+        v = abs(m[i, i])
+        lo = min(lo, v)
+        hi = max(hi, v)
+    return hi / lo if lo > 0.0 else np.inf
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -499,13 +607,13 @@ def _scaled_k(normal):
         d[a] = math.sqrt(normal[a, a]) if normal[a, a] >= 0.0 else np.nan
         if not (d[a] > 0.0) or not np.isfinite(d[a]):
             ok = False
-    scaled = np.eye(p)
+    scaled = np.zeros((p, p))
     if ok:
         for a in range(p):
             for q in range(p):
                 scaled[a, q] = normal[a, q] / (d[a] * d[q])
-        if not np.all(np.isfinite(scaled)) or np.linalg.cond(scaled) > 1e12:
-            ok = False
+                ok = ok and np.isfinite(scaled[a, q])
+        ok = ok and _sym_cond_k(scaled) <= 1e12
     return scaled, d, ok
 
 
@@ -535,8 +643,9 @@ def _initial_guess_k(y, dt, field):
         cs[1] += math.cos(raan)
         sn[2] += math.sin(alpha)
         cs[2] += math.cos(alpha)
-    x = acc / n
+    x = np.empty(6)
     for c in range(3):
+        x[c] = acc[c] / n
         x[3 + c] = math.atan2(sn[c] / n, cs[c] / n)
     return x
 
@@ -548,7 +657,8 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
     x6 = _initial_guess_k(y, dt, field)
     nparam = 7 if fit_a_dot else 6
     x = np.zeros(nparam)
-    x[:6] = x6
+    for c in range(6):
+        x[c] = x6[c]
     s_cov = np.zeros((6, 6))
     scale0 = np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5])
     floor = np.array([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14])
@@ -557,21 +667,33 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
     jac = np.empty((6, n, nparam))
     res = np.empty((n, 6))
     iterations = 0
-    for _outer in range(3):
-        w = np.linalg.inv(s_cov)
+    for _outer in range(4):
+        c_low, ok = _cholesky_k(s_cov)
+        if not ok:
+            return x, np.zeros((nparam, nparam)), np.zeros(6), iterations, False
         # chord method: the first iteration's Jacobian and normal matrix serve the pass
         _jacobian_k(x, dt, field, jac)
-        bw = _whiten_k(jac, w)
-        scaled, d, ok = _scaled_k(np.dot(bw.T, bw))
-        if not ok:
-            return x, np.eye(nparam), np.zeros(6), iterations, False
+        _whiten_rows_k(c_low, jac, n, nparam)
+        scaled, d, ok = _scaled_k(_normal_k(jac))
+        s_low, ok_low = _cholesky_k(scaled)
+        if not (ok and ok_low):
+            return x, np.zeros((nparam, nparam)), np.zeros(6), iterations, False
+        if _outer == 3:
+            break         # the fourth: the covariance, at the solution
         for _ in range(max_iter):
             iterations += 1
             _residuals_k(y, x, dt, field, res)
-            dx = np.linalg.solve(scaled, _rhs_k(jac, w, res) / d) / d
-            x = x + dx
-            # converged when the step is far below any physical resolution (mm, 1e-10 rad)
-            if np.all(np.abs(dx) <= step_tol[:nparam]):
+            rhs = _rhs_k(jac, c_low, res)
+            for q in range(nparam):
+                rhs[q] /= d[q]
+            dx = _cho_solve_k(s_low, rhs)
+            small = True
+            for a in range(nparam):
+                dx[a] /= d[a]
+                x[a] += dx[a]
+                # converged when the step is far below any physical resolution (mm, 1e-10 rad)
+                small = small and abs(dx[a]) <= step_tol[a]
+            if small:
                 break
         _residuals_k(y, x, dt, field, res)
         dof = max(n - nparam / 6.0, 1.0)
@@ -585,16 +707,14 @@ def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
                     s_cov[a, b] = s / dof
             # a zero residual (noise-free input) keeps a tiny floor
             s_cov[a, a] += floor[a] ** 2
-    w = np.linalg.inv(s_cov)
-    _jacobian_k(x, dt, field, jac)
-    bw = _whiten_k(jac, w)
-    scaled, d, ok = _scaled_k(np.dot(bw.T, bw))
-    if not ok:
-        return x, np.eye(nparam), np.zeros(6), iterations, False
-    cov = np.linalg.inv(scaled)
-    for a in range(nparam):
-        for b in range(nparam):
-            cov[a, b] /= d[a] * d[b]
+    cov = np.empty((nparam, nparam))
+    e = np.zeros(nparam)
+    for b in range(nparam):
+        for a in range(nparam):
+            e[a] = 1.0 if a == b else 0.0
+        col = _cho_solve_k(s_low, e)
+        for a in range(nparam):
+            cov[a, b] = col[a] / (d[a] * d[b])
     _residuals_k(y, x, dt, field, res)
     rms = np.zeros(6)
     for c in range(6):
