@@ -16,6 +16,14 @@ Method
    matrix when there are at least 20 fixes, diagonal otherwise), iterated to convergence.
    The estimate's covariance is ``(sum_k J_k^T W J_k)^-1``; it scales as 1/N.
 
+Implementation: the fit is one compiled call per contact (``_fit_k``, numba): the model
+(the theory's rates depend on a and i only, so one cos/sin per fix), its analytic Jacobian
+(``_jacobian_k``: linear in ex, ey, raan, alpha, a_dot; a and i also through the rates,
+whose derivatives are central differences of the coefficients), the weight applied as
+whitening by the Cholesky factor of ``S`` and the normal matrix as ``B^T B``. A contact of
+~175 fixes costs ~0.5 ms in all (conversion to mean elements, fit, gate), against ~4.7 ms
+for the numpy version before (issue 12).
+
 Choice on drag (``fit_a_dot``): off by default. At 547 km the decay is ~30 m/day, i.e.
 ~4 m over a 3-hour contact arc, below the ~5-10 m 1-sigma of the fitted a from ~180 fixes,
 and an extra parameter correlated with a and alpha inflates their uncertainty. The
@@ -24,7 +32,7 @@ the arc end) is within the noise. Turn it on for arcs of many hours or high drag
 
 Outliers (GNSS fixes off by hundreds of metres or more, the ``gnss_outliers`` fault) are
 gated after the fit (``gate_outliers``) in position: the fitted mean elements give the
-osculating position at each fix time (``mean_to_osculating``) and the residual vectors
+osculating position at each fix time (``position_residuals``) and the residual vectors
 ``D_k = r_k - r_model(t_k)``. Those hold the theory's own error (tens to hundreds of
 metres, smooth, largest at the arc ends: a plain k-sigma test on ``|D_k|`` rejects good
 fixes there), so each ``D_k`` is compared with a quadratic in time fitted to its
@@ -34,8 +42,8 @@ for 5 m per axis, largest ratio to it of a good fix 10.1, at a firing's onset; o
 0.5-2 km at 78 or more). A fix whose innovation exceeds ``GATE_K`` = 20 robust sigmas
 (``median / 1.538``, the median length of an isotropic 3-D Gaussian vector) and the largest
 in its window is rejected; the others are judged again without it (``gate_arc``, at most
-``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing is refitted: the estimate is bit for
-bit the plain fit, for ~0.5 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
+``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing
+is refitted: the estimate is bit for bit the plain fit, for ~0.1 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
 fixes is ever rejected: more is not a few outliers, and the plain fit is kept.
 
 The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in

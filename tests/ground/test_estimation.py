@@ -195,3 +195,22 @@ def test_analytic_jacobian_matches_central_differences(fit_a_dot):
         scale = np.max(np.abs(fd), axis=0)
         err = np.max(np.abs(jac[:, :, j].T - fd), axis=0)
         assert np.all(err <= 1e-6 * scale + 1e-14), (j, err, scale)
+
+
+def test_small_linear_algebra_matches_numpy():
+    """The fit's hand-written 6x6/7x7 kernels against numpy's LAPACK: Cholesky factor and
+    solve, and the 2-norm condition number (Jacobi eigenvalues) of ill-conditioned symmetric
+    positive definite matrices up to 1e11."""
+    rng = np.random.default_rng(11)
+    for p in (6, 7):
+        for log_cond in (0.0, 4.0, 8.0, 11.0):
+            q, _ = np.linalg.qr(rng.normal(size=(p, p)))
+            a = (q * np.logspace(0.0, -log_cond, p)) @ q.T
+            a = 0.5 * (a + a.T)
+            low, ok = es._cholesky_k(a)
+            assert ok
+            np.testing.assert_allclose(low, np.linalg.cholesky(a), rtol=1e-6, atol=1e-12 * np.abs(low).max())
+            b = rng.normal(size=p)
+            np.testing.assert_allclose(a @ es._cho_solve_k(low, b), b, rtol=0, atol=1e-14 * 10 ** log_cond * np.abs(b).max())
+            assert es._sym_cond_k(a) == pytest.approx(np.linalg.cond(a), rel=1e-4)
+    assert not es._cholesky_k(np.diag([1.0, -1.0, 1.0, 1.0, 1.0, 1.0]))[1]
