@@ -16,6 +16,14 @@ Method
    matrix when there are at least 20 fixes, diagonal otherwise), iterated to convergence.
    The estimate's covariance is ``(sum_k J_k^T W J_k)^-1``; it scales as 1/N.
 
+Implementation: the fit is one compiled call per contact (``_fit_k``, numba): the model
+(the theory's rates depend on a and i only, so one cos/sin per fix), its analytic Jacobian
+(``_jacobian_k``: linear in ex, ey, raan, alpha, a_dot; a and i also through the rates,
+whose derivatives are central differences of the coefficients), the weight applied as
+whitening by the Cholesky factor of ``S`` and the normal matrix as ``B^T B``. A contact of
+~175 fixes costs ~0.5 ms in all (conversion to mean elements, fit, gate), against ~4.7 ms
+for the numpy version before (issue 12).
+
 Choice on drag (``fit_a_dot``): off by default. At 547 km the decay is ~30 m/day, i.e.
 ~4 m over a 3-hour contact arc, below the ~5-10 m 1-sigma of the fitted a from ~180 fixes,
 and an extra parameter correlated with a and alpha inflates their uncertainty. The
@@ -24,7 +32,7 @@ the arc end) is within the noise. Turn it on for arcs of many hours or high drag
 
 Outliers (GNSS fixes off by hundreds of metres or more, the ``gnss_outliers`` fault) are
 gated after the fit (``gate_outliers``) in position: the fitted mean elements give the
-osculating position at each fix time (``mean_to_osculating``) and the residual vectors
+osculating position at each fix time (``position_residuals``) and the residual vectors
 ``D_k = r_k - r_model(t_k)``. Those hold the theory's own error (tens to hundreds of
 metres, smooth, largest at the arc ends: a plain k-sigma test on ``|D_k|`` rejects good
 fixes there), so each ``D_k`` is compared with a quadratic in time fitted to its
@@ -34,8 +42,8 @@ for 5 m per axis, largest ratio to it of a good fix 10.1, at a firing's onset; o
 0.5-2 km at 78 or more). A fix whose innovation exceeds ``GATE_K`` = 20 robust sigmas
 (``median / 1.538``, the median length of an isotropic 3-D Gaussian vector) and the largest
 in its window is rejected; the others are judged again without it (``gate_arc``, at most
-``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing is refitted: the estimate is bit for
-bit the plain fit, for ~0.5 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
+``GATE_ROUNDS`` rounds), then the kept fixes are fitted again, once. With no outlier nothing
+is refitted: the estimate is bit for bit the plain fit, for ~0.1 ms more per estimate. Not more than ``GATE_MAX_FRACTION`` of the
 fixes is ever rejected: more is not a few outliers, and the plain fit is kept.
 
 The residuals' own short-periodic content (the theory's ~1e-5 error in e) is absorbed in
@@ -44,8 +52,10 @@ model.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from ground import mean_elements as me
@@ -53,7 +63,6 @@ from interfaces.astro import elements as _el
 
 PARAMS = ("a_m", "ex", "ey", "i_rad", "raan_rad", "alpha_rad")
 PARAMS_WITH_A_DOT = PARAMS + ("a_dot_m_s",)
-_ANGLE_COLS = (3, 4, 5)
 _STEP_TOL = np.array([1e-3, 1e-10, 1e-10, 1e-10, 1e-10, 1e-9, 1e-8])  # 1 mm; 1e-9 rad of u = 7 mm
 
 #: Fixes whose local position innovation exceeds this many robust sigmas are rejected.
@@ -103,95 +112,6 @@ class MeanEstimate:
         return out
 
 
-def _model(x: np.ndarray, dt: np.ndarray, field: me.ZonalField) -> np.ndarray:
-    """Predicted mean elements at offsets dt (s) from parameters x: (N, 6) for x of shape (p,),
-    (B, N, 6) for a batch of B parameter vectors, x of shape (B, p) (the same arithmetic
-    element by element, so a batch gives the single evaluations' bits)."""
-    xs = x[:, :, None] if x.ndim == 2 else x      # a batch: each parameter (B, 1) broadcasts over dt
-    mean0 = me.MeanElements(xs[:, 0], xs[:, 1], xs[:, 2], xs[:, 3], xs[:, 4], xs[:, 5]) \
-        if x.ndim == 2 else me.MeanElements(x[0], x[1], x[2], x[3], x[4], x[5])
-    p = me.propagate_mean(mean0, dt, field)
-    shape = np.broadcast_shapes(np.shape(mean0.a_m), dt.shape)
-    a = np.broadcast_to(p.a_m, shape).copy()
-    alpha = np.asarray(p.alpha_rad, dtype=float)
-    if x.shape[-1] > 6:
-        a_dot = xs[:, 6] if x.ndim == 2 else x[6]
-        rates = me.secular_rates(mean0, field)
-        dalpha_da = -1.5 * rates["alpha_dot_rad_s"] / mean0.a_m
-        a = a + a_dot * dt
-        alpha = alpha + 0.5 * dalpha_da * a_dot * dt * dt
-    return np.stack([a, p.ex, p.ey, np.broadcast_to(p.i_rad, shape), p.raan_rad, alpha], axis=-1)
-
-
-def _residuals(y: np.ndarray, x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    res = y - _model(x, dt, field)
-    res[:, _ANGLE_COLS] = _el.wrap_pi(res[:, _ANGLE_COLS])
-    return res
-
-
-_FD_STEPS = np.array([1e-3, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-7])
-
-
-def _jacobian(x: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """d model / d x by central differences, shape (N, 6, p): the 2p perturbed models in one
-    batched evaluation."""
-    nparam = x.shape[0]
-    steps = _FD_STEPS[:nparam]
-    xs = np.repeat(x[None, :], 2 * nparam, axis=0)
-    for j, h in enumerate(steps):
-        xs[2 * j, j] += h
-        xs[2 * j + 1, j] -= h
-    m = _model(xs, dt, field)                      # (2p, N, 6)
-    d = m[0::2] - m[1::2]                          # (p, N, 6)
-    d[:, :, _ANGLE_COLS] = _el.wrap_pi(d[:, :, _ANGLE_COLS])
-    d /= (2.0 * steps)[:, None, None]
-    return np.ascontiguousarray(np.moveaxis(d, 0, -1))  # the layout einsum saw before: same sums
-
-
-_PATHS: dict = {}
-
-
-def _einsum(spec: str, *ops: np.ndarray) -> np.ndarray:
-    """``np.einsum(spec, *ops, optimize=True)`` with the contraction path found once per shapes
-    (the search cost more than the sums; the same path gives the same bits)."""
-    key = (spec, *(o.shape for o in ops))
-    path = _PATHS.get(key)
-    if path is None:
-        path = _PATHS[key] = np.einsum_path(spec, *ops, optimize="greedy")[0]
-    return np.einsum(spec, *ops, optimize=path)
-
-
-def _initial_guess(y: np.ndarray, dt: np.ndarray, field) -> np.ndarray:
-    """Each fix's mean elements mapped to the epoch with the secular drift, then averaged."""
-    mapped = me.propagate_mean(me.MeanElements(*(y[:, k] for k in range(6))), -dt, field)
-    m = np.stack([np.broadcast_to(c, dt.shape) for c in mapped.as_tuple()], axis=-1)
-    x = np.mean(m, axis=0)
-    for k in _ANGLE_COLS:
-        x[k] = np.arctan2(np.mean(np.sin(m[:, k])), np.mean(np.cos(m[:, k])))
-    return x
-
-
-class _ScaledSolver:
-    """Solves normal @ x = rhs after equilibration (parameters have very different units);
-    the scaling and the conditioning check are done once per normal matrix."""
-
-    def __init__(self, normal: np.ndarray) -> None:
-        d = np.sqrt(np.diag(normal))
-        if not np.all(d > 0) or not np.all(np.isfinite(d)):
-            raise ValueError("singular normal matrix: the fixes do not determine the elements")
-        self.scaled = normal / np.outer(d, d)
-        if np.linalg.cond(self.scaled) > 1e12:
-            raise ValueError("singular normal matrix: the fixes do not determine the elements")
-        self.d = d
-
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        d = self.d
-        sol = np.linalg.solve(self.scaled, rhs / (d if rhs.ndim == 1 else d[:, None]))
-        return sol / (d if sol.ndim == 1 else d[:, None])
-
-
-def _solve_scaled(normal: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    return _ScaledSolver(normal).solve(rhs)
 
 
 def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
@@ -200,46 +120,113 @@ def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
     the kept (``keep``, bool N) of its ``2 half`` nearest neighbours, itself excluded (the
     window of ``2 half + 1`` fixes is shifted inside the arc at its ends). ``t_s`` ascending.
     Neighbours farther than ``half + 1`` median fix intervals (across a gap) are not used; a
-    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged)."""
-    n = t_s.size
+    fix with fewer than 4 usable neighbours gets 0 (it cannot be judged). Compiled
+    (``_local_innovation_k``)."""
+    t = np.ascontiguousarray(t_s, dtype=float)
+    return _local_innovation_k(t, np.ascontiguousarray(d_m, dtype=float), np.ascontiguousarray(keep, dtype=np.bool_),
+                               int(half), float(np.median(np.diff(t))) / 60.0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _local_innovation_k(t, d, keep, half, step_min):
+    """``local_innovation_m`` with the median fix interval ``step_min`` (min) given."""
+    n = t.shape[0]
     w = min(2 * half + 1, n)
-    k = np.arange(n)
-    idx = np.clip(k - half, 0, n - w)[:, None] + np.arange(w)[None, :]          # (N, w)
-    step_min = float(np.median(np.diff(t_s))) / 60.0
-    tau = (t_s[idx] - t_s[:, None]) / 60.0                                      # min, 0 at the fix
-    used = (idx != k[:, None]) & keep[idx] & (np.abs(tau) <= (half + 1) * step_min)
-    m = used.astype(float)
-    # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from the
-    # moments S_j = sum m tau^j and T_j = sum m tau^j d (per axis)
-    mt = m * tau
-    mt2 = mt * tau
-    s0, s1, s2 = m.sum(1), mt.sum(1), mt2.sum(1)
-    s3, s4 = (mt2 * tau).sum(1), (mt2 * tau * tau).sum(1)
-    y = d_m[idx]                                                                # (N, w, 3)
-    t0 = np.einsum("nw,nwc->nc", m, y)
-    t1 = np.einsum("nw,nwc->nc", mt, y)
-    t2 = np.einsum("nw,nwc->nc", mt2, y)
-    m00 = s2 * s4 - s3 * s3
-    det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
-    ok = (used.sum(axis=1) >= 4) & (det > 1e-9 * np.maximum(s0 * m00, 1e-300))
-    c0 = (t0 * m00[:, None] - s1[:, None] * (t1 * s4[:, None] - s3[:, None] * t2)
-          + s2[:, None] * (t1 * s3[:, None] - s2[:, None] * t2)) / np.where(ok, det, 1.0)[:, None]
-    return np.where(ok, np.linalg.norm(d_m - c0, axis=1), 0.0)
+    out = np.zeros(n)
+    reach = (half + 1) * step_min
+    for k in range(n):
+        start = min(max(k - half, 0), n - w)
+        # least squares c0 + c1 tau + c2 tau^2 on the used neighbours: c0 by Cramer's rule from
+        # the moments S_j = sum tau^j and T_j = sum tau^j d (per axis)
+        s0 = s1 = s2 = s3 = s4 = 0.0
+        t0 = np.zeros(3)
+        t1 = np.zeros(3)
+        t2 = np.zeros(3)
+        used = 0
+        for j in range(start, start + w):
+            tau = (t[j] - t[k]) / 60.0          # min, 0 at the fix
+            if j == k or not keep[j] or not abs(tau) <= reach:
+                continue
+            used += 1
+            tau2 = tau * tau
+            s0 += 1.0
+            s1 += tau
+            s2 += tau2
+            s3 += tau2 * tau
+            s4 += tau2 * tau2
+            for c in range(3):
+                t0[c] += d[j, c]
+                t1[c] += tau * d[j, c]
+                t2[c] += tau2 * d[j, c]
+        m00 = s2 * s4 - s3 * s3
+        det = s0 * m00 - s1 * (s1 * s4 - s2 * s3) + s2 * (s1 * s3 - s2 * s2)
+        if used >= 4 and det > 1e-9 * max(s0 * m00, 1e-300):
+            q = 0.0
+            for c in range(3):
+                c0 = (t0[c] * m00 - s1 * (t1[c] * s4 - s3 * t2[c]) + s2 * (t1[c] * s3 - s2 * t2[c])) / det
+                q += (d[k, c] - c0) ** 2
+            out[k] = math.sqrt(q)
+    return out
 
 
 def gate_outliers(innovation_m: np.ndarray, keep: np.ndarray, k: float = GATE_K) -> np.ndarray:
     """Fixes whose innovation is within ``k`` robust sigmas, ``sigma = max(median of the kept
     fixes' innovations / 1.538, 1 cm)`` (bool, N)."""
-    sigma = max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
-    return innovation_m <= k * sigma
+    return innovation_m <= k * _robust_sigma(innovation_m, keep)
+
+
+def _robust_sigma(innovation_m: np.ndarray, keep: np.ndarray) -> float:
+    return max(float(np.median(innovation_m[keep])) / _CHI3_MEDIAN, _SIGMA_FLOOR_M) if keep.any() else _SIGMA_FLOOR_M
 
 
 def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarray, field) -> np.ndarray:
-    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF)."""
+    """Fix minus the osculating position of the fitted mean elements, (N, 3) (m, GCRF):
+    the mean elements propagated to each fix (``_model``), the theory's short-periodic terms
+    (``ground.mean_elements``), Kepler's equation and the two-body position. Compiled
+    (``_position_residuals_k``)."""
     x = np.array(est.mean.as_tuple() + ((est.a_dot_m_s,) if len(est.params) > 6 else ()))
-    m = _model(x, t_s - est.epoch_t_s, field)
-    r_model, _ = me.mean_to_osculating(me.MeanElements(*(m[:, k] for k in range(6))), field)
-    return r_gcrf_m - r_model
+    dt = np.ascontiguousarray(np.asarray(t_s, dtype=float) - est.epoch_t_s)
+    f = np.array(field.args())
+    m = np.empty((dt.shape[0], 6))
+    _model_k(x, dt, f, m)
+    code = me._domain_check_k(m, np.zeros(dt.shape[0], dtype=np.int64), field.r_ref_m, 1)
+    if 0 <= code < 4:
+        raise ValueError(me._DOMAIN_ERRORS[code])
+    return _position_residuals_k(m, np.ascontiguousarray(r_gcrf_m, dtype=float), f)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _position_residuals_k(mean, r, field):
+    """r minus the osculating position of the mean elements ``mean`` (N, 6): the theory's
+    short-periodic terms, then the two-body position."""
+    n = mean.shape[0]
+    out = np.empty((n, 3))
+    for k in range(n):
+        a, ex, ey, i, raan, alpha = me._short_periodic(mean[k, 0], mean[k, 1], mean[k, 2], mean[k, 3], mean[k, 4],
+                                                       mean[k, 5], field[0], field[1], field[2], field[3], field[4],
+                                                       field[5], field[6])
+        e = math.sqrt(ex * ex + ey * ey)
+        argp = math.atan2(ey, ex) if e > 0.0 else 0.0
+        m_anom = alpha - argp
+        mw = _norm_angle(m_anom)
+        ecc = mw + e * math.sin(mw)
+        for _ in range(30):      # Newton on Kepler's equation M = E - e sin E
+            dd = (ecc - e * math.sin(ecc) - mw) / (1.0 - e * math.cos(ecc))
+            ecc -= dd
+            if abs(dd) < 1e-15:
+                break
+        beta = e / (1.0 + math.sqrt(1.0 - e * e))
+        nu = ecc + 2.0 * math.atan2(beta * math.sin(ecc), 1.0 - beta * math.cos(ecc)) + (m_anom - mw)
+        p = a * (1.0 - e * e)
+        rr = p / (1.0 + e * math.cos(nu))
+        u = argp + nu
+        cu, su = math.cos(u), math.sin(u)
+        co, so = math.cos(raan), math.sin(raan)
+        ci, si = math.cos(i), math.sin(i)
+        out[k, 0] = r[k, 0] - rr * (co * cu - so * su * ci)
+        out[k, 1] = r[k, 1] - rr * (so * cu + co * su * ci)
+        out[k, 2] = r[k, 2] - rr * (su * si)
+    return out
 
 
 def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = None,
@@ -286,8 +273,7 @@ def estimate_mean_elements(t_s, r_gcrf_m, v_gcrf_m_s, epoch_t_s: float | None = 
     epoch = float(t.max() if epoch_t_s is None else epoch_t_s)
     dt = t - epoch
 
-    mean_fix = me.osculating_to_mean(r, v, field)
-    y = np.stack([np.atleast_1d(c) for c in mean_fix.as_tuple()], axis=-1)
+    y, _ = me.osculating_to_mean_array(r, v, field)
     est = _fit(y, dt, epoch, field, fit_a_dot, max_iter, n)
     if not gate:
         return est
@@ -311,74 +297,67 @@ def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = 
     """
     n = t_s.size
     order = np.argsort(t_s, kind="stable")
-    ts, ds = t_s[order], d_m[order]
-    w = min(2 * GATE_HALF_WINDOW + 1, n)
-    win = np.clip(np.arange(n) - GATE_HALF_WINDOW, 0, n - w)[:, None] + np.arange(w)[None, :]
+    ts = np.ascontiguousarray(t_s[order], dtype=float)
+    ds = np.ascontiguousarray(d_m[order], dtype=float)
+    step_min = float(np.median(np.diff(ts))) / 60.0
     keep = np.ones(n, dtype=bool)
     for _ in range(rounds):
-        innov = local_innovation_m(ts, ds, keep)
-        bad = ~gate_outliers(innov, keep, k)
-        if not bad.any() and keep.all():
+        innov = _local_innovation_k(ts, ds, keep, GATE_HALF_WINDOW, step_min)
+        keep, go_on = _gate_round_k(innov, keep, k * _robust_sigma(innov, keep), GATE_HALF_WINDOW)
+        if not go_on:
             break
-        worst = innov >= np.max(np.where(keep[win], innov[win], 0.0), axis=1)
-        new = np.where(keep, ~(bad & worst), ~bad)
-        if np.array_equal(new, keep):
-            break
-        keep = new
     out = np.empty(n, dtype=bool)
     out[order] = keep
     return out
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _gate_round_k(innov, keep, limit, half):
+    """One round of ``gate_arc``: (the new kept set, whether it changed). A fix beyond
+    ``limit`` is rejected if it is the largest of its window's kept innovations; a rejected
+    fix within it is taken back. (The medians stay in numpy: compiling them costs seconds.)"""
+    n = innov.shape[0]
+    w = min(2 * half + 1, n)
+    any_bad = False
+    for j in range(n):
+        if not innov[j] <= limit:
+            any_bad = True
+    all_kept = True
+    for j in range(n):
+        all_kept = all_kept and keep[j]
+    if not any_bad and all_kept:
+        return keep, False
+    new = np.empty(n, dtype=np.bool_)
+    changed = False
+    for j in range(n):
+        bad = not innov[j] <= limit
+        start = min(max(j - half, 0), n - w)
+        top = 0.0
+        for m in range(start, start + w):
+            v = innov[m] if keep[m] else 0.0
+            if v > top or m == start:
+                top = v
+        worst = innov[j] >= top
+        new[j] = (not (bad and worst)) if keep[j] else (not bad)
+        changed = changed or new[j] != keep[j]
+    return new, changed
+
+
 def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, max_iter: int,
          n_arc: int) -> MeanEstimate:
     """The weighted least-squares fit of mean elements ``y`` (N, 6) at offsets ``dt`` (s);
-    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected."""
-    n = y.shape[0]
-    x = _initial_guess(y, dt, field)
-    if fit_a_dot:
-        x = np.append(x, 0.0)
-    nparam = x.shape[0]
+    ``n_arc``: the fixes of the whole arc (``n_fixes``), the rest were rejected.
 
-    # initial weights: a rough per-element scale, replaced by the residual covariance
-    s_cov = np.diag(np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5]) ** 2)
-    iterations = 0
-    normal = np.eye(nparam)
-    for outer in range(3):
-        w = np.linalg.inv(s_cov)
-        # The model is close to linear in x (secular drift over a few hours), so the
-        # Jacobian of the first iteration serves the following ones (a chord method: the
-        # same solution, a quarter of the model evaluations); the covariance below uses a
-        # fresh one at the solution.
-        jac = _jacobian(x, dt, field)
-        solver = None  # the normal matrix depends on jac and w only: once per pass
-        for _ in range(max_iter):
-            iterations += 1
-            res = _residuals(y, x, dt, field)
-            if solver is None:
-                normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
-                solver = _ScaledSolver(normal)
-            rhs = _einsum("kip,ij,kj->p", jac, w, res)
-            dx = solver.solve(rhs)
-            x = x + dx
-            # converged when the step is far below any physical resolution (mm, 1e-10 rad), the
-            # level where finite-difference Jacobian noise makes the steps wander
-            if np.all(np.abs(dx) <= _STEP_TOL[:nparam]):
-                break
-        res = _residuals(y, x, dt, field)
-        dof = max(n - nparam / 6.0, 1.0)
-        if n >= 20:
-            s_new = res.T @ res / dof
-        else:
-            s_new = np.diag(np.sum(res * res, axis=0) / dof)
-        # guard against a zero residual (noise-free input): keep a tiny floor
-        floor = np.diag([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14]) ** 2
-        s_cov = s_new + floor
-    w = np.linalg.inv(s_cov)
-    jac = _jacobian(x, dt, field)
-    normal = _einsum("kip,ij,kjq->pq", jac, w, jac)
-    cov = _solve_scaled(normal, np.eye(nparam))
-    res = _residuals(y, x, dt, field)
+    Initial guess: each fix mapped to the epoch by the secular drift, averaged. Three passes
+    of Gauss-Newton, each with the weight ``W = S^-1`` of the previous pass's residual
+    covariance (first pass: a rough per-element scale) and a chord method (the model is
+    close to linear in x over a few hours: the first iteration's Jacobian serves the pass);
+    the covariance uses a fresh Jacobian at the solution. Compiled (``_fit_k``)."""
+    n = y.shape[0]
+    x, cov, rms, iterations, ok = _fit_k(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(dt, dtype=float),
+                                         np.array(field.args()), bool(fit_a_dot), int(max_iter), _STEP_TOL)
+    if not ok:
+        raise ValueError("singular normal matrix: the fixes do not determine the elements")
     names = PARAMS_WITH_A_DOT if fit_a_dot else PARAMS
     sig = np.sqrt(np.diag(cov))
     x[4] = _el.wrap_2pi(x[4])
@@ -387,5 +366,368 @@ def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, ma
     return MeanEstimate(
         epoch_t_s=epoch, mean=mean, a_dot_m_s=float(x[6]) if fit_a_dot else 0.0, params=names,
         covariance=cov, sigma=dict(zip(names, sig.tolist())),
-        residual_rms=dict(zip(PARAMS, np.sqrt(np.mean(res * res, axis=0)).tolist())),
+        residual_rms=dict(zip(PARAMS, rms.tolist())),
         n_fixes=n_arc, iterations=iterations, n_rejected=n_arc - n)
+
+
+# ------------------------------------------------------------------ compiled fit
+# The Gauss-Newton fit below in one compiled call: per contact the numpy version spent
+# ~4 ms in some 500 small-array calls (the model of ~180 fixes is a few microseconds of
+# arithmetic). Same algorithm, same steps, same stopping rule; sums in a plain loop order.
+
+_norm_angle = numba.njit(cache=True, error_model="numpy")(_el.wrap_pi_one)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rates_k(x, field):
+    """The theory's rates for the parameters ``x``: (n0 * apsidal, eps1, eps2, n0 * raan rate,
+    n0 * alpha rate, d alpha_dot / d a) (rad/s, -, -, rad/s, rad/s, rad/s/m); they depend on a, i only."""
+    (n0, apsidal, eps1, eps2, raan_rate, alpha_rate, _rdl, _g2, _g3, _g4, _g5, _g6, _si, _ci, _s2, _s4, _s6,
+     _rdpom) = me._coefficients(x[0], x[3], field[0], field[1], field[2], field[3], field[4], field[5], field[6])
+    return n0 * apsidal, eps1, eps2, raan_rate * n0, alpha_rate * n0, -1.5 * (alpha_rate * n0) / x[0]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _turn_k(rates, dt, cx, sx):
+    """cos and sin of the eccentricity vector's turn at each offset (into ``cx``, ``sx``)."""
+    for k in range(dt.shape[0]):
+        ang = rates[0] * dt[k]
+        cx[k] = math.cos(ang)
+        sx[k] = math.sin(ang)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _eval_k(x, dt, rates, cx, sx, out):
+    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6), from its rates
+    (``_rates_k``) and turn (``_turn_k``): a and i constant (a + a_dot dt), raan and alpha
+    linear (alpha with the a_dot quadratic), the e-vector on its ellipse about (0, eps2)."""
+    _na, eps1, eps2, rn, an, dalpha_da = rates
+    a_dot = x[6] if x.shape[0] > 6 else 0.0
+    for k in range(dt.shape[0]):
+        t = dt[k]
+        out[k, 0] = x[0] + a_dot * t
+        out[k, 1] = cx[k] * x[1] + sx[k] * (eps2 - (1.0 - eps1) * x[2])
+        out[k, 2] = sx[k] * (1.0 + eps1) * x[1] + cx[k] * (x[2] - eps2) + eps2
+        out[k, 3] = x[3]
+        out[k, 4] = x[4] + rn * t
+        out[k, 5] = x[5] + an * t + 0.5 * dalpha_da * a_dot * t * t
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _model_k(x, dt, field, out):
+    """``_model`` for one parameter vector ``x`` (6 or 7) into ``out`` (N, 6)."""
+    rates = _rates_k(x, field)
+    cx = np.empty(dt.shape[0])
+    sx = np.empty(dt.shape[0])
+    _turn_k(rates, dt, cx, sx)
+    _eval_k(x, dt, rates, cx, sx, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _residuals_k(y, x, dt, field, out):
+    _model_k(x, dt, field, out)
+    for k in range(y.shape[0]):
+        for c in range(6):
+            r = y[k, c] - out[k, c]
+            out[k, c] = _norm_angle(r) if c >= 3 else r
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _jacobian_k(x, dt, field, jac):
+    """d model / d x into ``jac`` (6, N, p) (element, fix, parameter), analytic: the model (``_eval_k``) is linear in ex,
+    ey, raan, alpha and a_dot for given rates; a and i enter also through the rates, whose
+    derivatives are central differences of the theory's coefficients (steps 1e-6 relative in
+    a, 1e-6 rad in i: truncation ~1e-12, rounding ~1e-10 relative)."""
+    p = x.shape[0]
+    n = dt.shape[0]
+    na, eps1, eps2, rn, an, dal = _rates_k(x, field)
+    a_dot = x[6] if p > 6 else 0.0
+    ex = x[1]
+    ey = x[2]
+    # d rates / d a (row 0) and d i (row 1): (na, eps1, eps2, rn, an, dalpha_da)
+    dr = np.empty((2, 6))
+    for row, j, h in ((0, 0, 1e-6 * x[0]), (1, 3, 1e-6)):
+        xp = x.copy()
+        xm = x.copy()
+        xp[j] += h
+        xm[j] -= h
+        rp = _rates_k(xp, field)
+        rm = _rates_k(xm, field)
+        for q in range(6):
+            dr[row, q] = (rp[q] - rm[q]) / (2.0 * h)
+    jac.fill(0.0)
+    for k in range(n):
+        t = dt[k]
+        ang = na * t
+        cx = math.cos(ang)
+        sx = math.sin(ang)
+        for row, j in ((0, 0), (1, 3)):
+            dna, deps1, deps2, drn, dan, ddal = dr[row, 0], dr[row, 1], dr[row, 2], dr[row, 3], dr[row, 4], dr[row, 5]
+            dcx = -sx * t * dna
+            dsx = cx * t * dna
+            jac[1, k, j] = dcx * ex + dsx * (eps2 - (1.0 - eps1) * ey) + sx * (deps2 + deps1 * ey)
+            jac[2, k, j] = dsx * (1.0 + eps1) * ex + sx * deps1 * ex + dcx * (ey - eps2) - cx * deps2 + deps2
+            jac[4, k, j] = drn * t
+            jac[5, k, j] = dan * t + 0.5 * ddal * a_dot * t * t
+        jac[0, k, 0] = 1.0
+        jac[3, k, 3] = 1.0
+        jac[1, k, 1] = cx
+        jac[2, k, 1] = sx * (1.0 + eps1)
+        jac[1, k, 2] = -sx * (1.0 - eps1)
+        jac[2, k, 2] = cx
+        jac[4, k, 4] = 1.0
+        jac[5, k, 5] = 1.0
+        if p > 6:
+            jac[0, k, 6] = t
+            jac[5, k, 6] = 0.5 * dal * t * t
+
+
+# Small dense linear algebra by hand: numba's np.linalg compiles for seconds (the ground's
+# first run after a change paid ~9 s more); these are a few 6x6 / 7x7 loops.
+
+@numba.njit(cache=True, error_model="numpy")
+def _cholesky_k(a):
+    """Lower Cholesky factor of the symmetric positive definite ``a`` (p, p); (L, ok)."""
+    p = a.shape[0]
+    low = np.zeros((p, p))
+    for i in range(p):
+        for j in range(i + 1):
+            s = a[i, j]
+            for m in range(j):
+                s -= low[i, m] * low[j, m]
+            if i == j:
+                if not s > 0.0:
+                    return low, False
+                low[i, i] = math.sqrt(s)
+            else:
+                low[i, j] = s / low[j, j]
+    return low, True
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _cho_solve_k(low, b):
+    """x with ``L L^T x = b``."""
+    p = low.shape[0]
+    z = np.empty(p)
+    for i in range(p):
+        s = b[i]
+        for m in range(i):
+            s -= low[i, m] * z[m]
+        z[i] = s / low[i, i]
+    x = np.empty(p)
+    for i in range(p - 1, -1, -1):
+        s = z[i]
+        for m in range(i + 1, p):
+            s -= low[m, i] * x[m]
+        x[i] = s / low[i, i]
+    return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _whiten_rows_k(c_low, v, n, width):
+    """``C^-1 v`` per fix, in place: ``v`` (6, n, width) with ``S = C C^T`` the residual
+    covariance (so the weight is ``W = S^-1 = C^-T C^-1``)."""
+    for k in range(n):
+        for q in range(width):
+            for i in range(6):
+                s = v[i, k, q]
+                for m in range(i):
+                    s -= c_low[i, m] * v[m, k, q]
+                v[i, k, q] = s / c_low[i, i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _normal_k(bw):
+    """``B^T B`` (p, p) of the whitened Jacobian ``bw`` (6, N, p): ``sum_k J_k^T W J_k``
+    (one BLAS product: five times faster than the loop, ~0.5 s to compile)."""
+    six, n, p = bw.shape
+    b2 = bw.reshape(six * n, p)
+    return np.dot(b2.T, b2)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rhs_k(bw, c_low, res):
+    """``sum_k J_k^T W res_k`` (p,) from the whitened Jacobian and ``res`` (N, 6)."""
+    six, n, p = bw.shape
+    rw = np.empty((6, n, 1))
+    for k in range(n):
+        for c in range(6):
+            rw[c, k, 0] = res[k, c]
+    _whiten_rows_k(c_low, rw, n, 1)
+    rhs = np.zeros(p)
+    for c in range(six):
+        for k in range(n):
+            v = rw[c, k, 0]
+            for a in range(p):
+                rhs[a] += bw[c, k, a] * v
+    return rhs
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _sym_cond_k(a):
+    """2-norm condition number of the symmetric ``a`` (p, p): ratio of its largest to its
+    smallest eigenvalue magnitude, eigenvalues by cyclic Jacobi rotations."""
+    p = a.shape[0]
+    m = a.copy()
+    for _sweep in range(100):
+        off = 0.0
+        diag = 0.0
+        for i in range(p):
+            diag += m[i, i] * m[i, i]
+            for j in range(i + 1, p):
+                off += m[i, j] * m[i, j]
+        if off <= 1e-30 * diag:
+            break
+        for i in range(p):
+            for j in range(i + 1, p):
+                if m[i, j] == 0.0:
+                    continue
+                theta = (m[j, j] - m[i, i]) / (2.0 * m[i, j])
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                cs = 1.0 / math.sqrt(t * t + 1.0)
+                sn = t * cs
+                for k in range(p):       # columns i, j
+                    mki = m[k, i]
+                    mkj = m[k, j]
+                    m[k, i] = cs * mki - sn * mkj
+                    m[k, j] = sn * mki + cs * mkj
+                for k in range(p):       # rows i, j
+                    mik = m[i, k]
+                    mjk = m[j, k]
+                    m[i, k] = cs * mik - sn * mjk
+                    m[j, k] = sn * mik + cs * mjk
+    lo = np.inf
+    hi = 0.0
+    for i in range(p):
+        v = abs(m[i, i])
+        lo = min(lo, v)
+        hi = max(hi, v)
+    return hi / lo if lo > 0.0 else np.inf
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _scaled_k(normal):
+    """(scaled normal, scale d, ok): the equilibration and conditioning check of ``_ScaledSolver``."""
+    p = normal.shape[0]
+    d = np.empty(p)
+    ok = True
+    for a in range(p):
+        d[a] = math.sqrt(normal[a, a]) if normal[a, a] >= 0.0 else np.nan
+        if not (d[a] > 0.0) or not np.isfinite(d[a]):
+            ok = False
+    scaled = np.zeros((p, p))
+    if ok:
+        for a in range(p):
+            for q in range(p):
+                scaled[a, q] = normal[a, q] / (d[a] * d[q])
+                ok = ok and np.isfinite(scaled[a, q])
+        ok = ok and _sym_cond_k(scaled) <= 1e12
+    return scaled, d, ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _initial_guess_k(y, dt, field):
+    """Each fix's mean elements mapped to the epoch with the secular drift (its own rates), then
+    averaged (the angles as the direction of their mean unit vector)."""
+    n = y.shape[0]
+    acc = np.zeros(6)
+    sn = np.zeros(3)
+    cs = np.zeros(3)
+    for k in range(n):
+        yk = y[k]
+        na, eps1, eps2, rn, an, _dalpha_da = _rates_k(yk, field)
+        t = -dt[k]
+        ang = na * t
+        cx = math.cos(ang)
+        sx = math.sin(ang)
+        acc[0] += yk[0]
+        acc[1] += cx * yk[1] + sx * (eps2 - (1.0 - eps1) * yk[2])
+        acc[2] += sx * (1.0 + eps1) * yk[1] + cx * (yk[2] - eps2) + eps2
+        sn[0] += math.sin(yk[3])
+        cs[0] += math.cos(yk[3])
+        raan = yk[4] + rn * t
+        alpha = yk[5] + an * t
+        sn[1] += math.sin(raan)
+        cs[1] += math.cos(raan)
+        sn[2] += math.sin(alpha)
+        cs[2] += math.cos(alpha)
+    x = np.empty(6)
+    for c in range(3):
+        x[c] = acc[c] / n
+        x[3 + c] = math.atan2(sn[c] / n, cs[c] / n)
+    return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
+    """The weighted least-squares fit (see ``_fit``). Returns (x, cov, rms (6,), iterations, ok)."""
+    n = y.shape[0]
+    x6 = _initial_guess_k(y, dt, field)
+    nparam = 7 if fit_a_dot else 6
+    x = np.zeros(nparam)
+    for c in range(6):
+        x[c] = x6[c]
+    s_cov = np.zeros((6, 6))
+    scale0 = np.array([100.0, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5])
+    floor = np.array([1e-6, 1e-14, 1e-14, 1e-14, 1e-14, 1e-14])
+    for c in range(6):
+        s_cov[c, c] = scale0[c] ** 2
+    jac = np.empty((6, n, nparam))
+    res = np.empty((n, 6))
+    iterations = 0
+    for _outer in range(4):
+        c_low, ok = _cholesky_k(s_cov)
+        if not ok:
+            return x, np.zeros((nparam, nparam)), np.zeros(6), iterations, False
+        # chord method: the first iteration's Jacobian and normal matrix serve the pass
+        _jacobian_k(x, dt, field, jac)
+        _whiten_rows_k(c_low, jac, n, nparam)
+        scaled, d, ok = _scaled_k(_normal_k(jac))
+        s_low, ok_low = _cholesky_k(scaled)
+        if not (ok and ok_low):
+            return x, np.zeros((nparam, nparam)), np.zeros(6), iterations, False
+        if _outer == 3:
+            break         # the fourth: the covariance, at the solution
+        for _ in range(max_iter):
+            iterations += 1
+            _residuals_k(y, x, dt, field, res)
+            rhs = _rhs_k(jac, c_low, res)
+            for q in range(nparam):
+                rhs[q] /= d[q]
+            dx = _cho_solve_k(s_low, rhs)
+            small = True
+            for a in range(nparam):
+                dx[a] /= d[a]
+                x[a] += dx[a]
+                # converged when the step is far below any physical resolution (mm, 1e-10 rad)
+                small = small and abs(dx[a]) <= step_tol[a]
+            if small:
+                break
+        _residuals_k(y, x, dt, field, res)
+        dof = max(n - nparam / 6.0, 1.0)
+        s_cov = np.zeros((6, 6))
+        for a in range(6):
+            for b in range(6):
+                if n >= 20 or a == b:
+                    s = 0.0
+                    for k in range(n):
+                        s += res[k, a] * res[k, b]
+                    s_cov[a, b] = s / dof
+            # a zero residual (noise-free input) keeps a tiny floor
+            s_cov[a, a] += floor[a] ** 2
+    cov = np.empty((nparam, nparam))
+    e = np.zeros(nparam)
+    for b in range(nparam):
+        for a in range(nparam):
+            e[a] = 1.0 if a == b else 0.0
+        col = _cho_solve_k(s_low, e)
+        for a in range(nparam):
+            cov[a, b] = col[a] / (d[a] * d[b])
+    _residuals_k(y, x, dt, field, res)
+    rms = np.zeros(6)
+    for c in range(6):
+        s = 0.0
+        for k in range(n):
+            s += res[k, c] * res[k, c]
+        rms[c] = math.sqrt(s / n)
+    return x, cov, rms, iterations, True
