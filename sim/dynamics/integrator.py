@@ -13,6 +13,13 @@ switching function is located on the dense output (bisection to 1e-6 s), the ste
 exactly that time and the integration restarts there. Samples are filled from the dense
 output of the step that contains them (``t_old < t_s <= t_new``); a sample equal to ``t_new``
 gets the step's end state itself.
+
+Threads: the entry points called from Python (``integrate``, ``sun_and_lit``) release the GIL
+(``nogil``), so another thread's Python code runs while they integrate (the in-process run
+integrates ahead on a worker thread, ``tools/runtime/inprocess.py``). They touch only the
+arrays they are given; the one process-global state, NRLMSISE-00's Fortran switches and work
+areas, is called under pymsis' lock, which ``Propagator.propagate`` holds around the whole
+integration. The compiled code is the same with or without the GIL: the same bits.
 """
 from __future__ import annotations
 
@@ -154,7 +161,7 @@ def _initial_step(t, y, f, rtol, atol, t_span, env):
     return min(100.0 * h0, h1, t_span)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h_first, env):
     """Integrate y' = derivative(t, y) from t0 to t1 (> t0).
 
@@ -282,7 +289,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
     return y, nfev, nsteps, nevents
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def sun_and_lit(t_s, r, eph, step_s, r_earth_m, r_sun_m, nu_out, sun_out):
     """Sun position (m, GCRF; Hermite node table) and sunlit fraction (conical shadow) at each
     time ``t_s[k]`` for the spacecraft at ``r[k]``: the illumination samples of a batch in one call."""

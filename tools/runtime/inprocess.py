@@ -2,14 +2,25 @@
 
 Used for fast tests and Monte Carlo. It produces the same messages, byte for byte, as the
 three-process zenoh run of the same scenario and seed (tests/integration checks this).
+
+Overlap: over zenoh the simulator integrates ahead (``precompute``, the protocol's work-ahead
+hook) in its own process while flight and ground work on the grant. Here the same overlap
+comes from one worker thread (:class:`AheadOnThread`): the node's ``precompute`` call only
+starts the integration there, and the simulator's next call (the thrust commands of
+``collect``, ``update`` of the next grant) first waits for it to finish, so the simulator
+sees the same calls in the same order as in the synchronous run and gives the same messages
+bit for bit. The compiled integrator releases the GIL (``sim.dynamics.integrator``), so the
+participants' Python code runs meanwhile.
 """
 from __future__ import annotations
 
 import pathlib
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Callable, Iterable
 
 from interfaces import manifest as manifest_mod
+from interfaces.component import WorksAhead
 from interfaces import topics
 from interfaces.bus import InMemoryBus
 from interfaces.scenario import Scenario
@@ -19,14 +30,81 @@ from tools.runtime.node import ParticipantNode, SimNode
 from tools.runtime.recorder import Recorder
 
 
+class AheadOnThread:
+    """A simulator whose work-ahead (``precompute``) runs on one worker thread.
+
+    ``precompute(limit_ns)`` submits the simulator's own ``precompute`` to the worker and
+    returns at once; every other call (``reset``, ``on_message``, ``update``,
+    ``next_wakeup_ns``, any attribute) first waits for it (:meth:`join`), so at most one
+    thread touches the simulator at a time and the calls reach it in the synchronous order.
+    An exception of the worker is raised by the next call (or :meth:`close`) in the caller's
+    thread. :meth:`close` waits for the worker and stops its thread (no thread outlives the run).
+    """
+
+    def __init__(self, sim: WorksAhead) -> None:
+        self._sim = sim
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="epg-truth-ahead")
+        self._future: Future | None = None
+        for attr in ("name", "inputs", "outputs"):
+            if hasattr(sim, attr):
+                setattr(self, attr, getattr(sim, attr))
+
+    def join(self) -> None:
+        """Wait for the work-ahead in flight (if any); raise its exception here."""
+        f, self._future = self._future, None
+        if f is not None:
+            f.result()
+
+    def precompute(self, limit_ns: int) -> None:
+        self.join()
+        self._future = self._pool.submit(self._sim.precompute, limit_ns)
+
+    def reset(self, t_ns: int) -> None:
+        self.join()
+        self._sim.reset(t_ns)
+
+    def on_message(self, msg) -> None:
+        self.join()
+        self._sim.on_message(msg)
+
+    def update(self, t_ns: int) -> list:
+        self.join()
+        return self._sim.update(t_ns)
+
+    def next_wakeup_ns(self) -> int | None:
+        self.join()
+        return self._sim.next_wakeup_ns()
+
+    def __getattr__(self, attr: str):
+        if attr.startswith("_"):
+            raise AttributeError(attr)
+        self.join()
+        return getattr(self._sim, attr)
+
+    def close(self, pending: BaseException | None = None) -> None:
+        """Wait for the worker and end its thread. With ``pending`` (the exception the run is
+        already stopping with) a failure of the worker is added to it as a note instead of
+        replacing it; without, it is raised."""
+        try:
+            self.join()
+        except BaseException as exc:
+            if pending is None:
+                raise
+            pending.add_note(f"the truth's work-ahead (worker thread) failed too: {type(exc).__name__}: {exc}")
+        finally:
+            self._pool.shutdown(wait=True)
+
+
 def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,
                    progress: Callable[[int, int, int], None] | None = None, record: bool = True,
-                   memory_topics: Iterable[str] | None = None) -> dict:
+                   memory_topics: Iterable[str] | None = None, overlap: bool = True) -> dict:
     """Run a scenario in this process; write OUT/log.mcap. Returns run facts (counts, steps, wall time).
 
     ``memory_topics``: write no file; the recorder (the same count check) keeps only these
     topics' payloads and the metadata in memory, returned as ``facts["log_parts"]`` in the form
     of ``mcap_io.read_log`` (for a campaign run whose log would be deleted unread).
+    ``overlap``: integrate ahead on a worker thread while flight and ground work
+    (:class:`AheadOnThread`; the same messages either way); False: in this thread.
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -40,10 +118,12 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
                             validate=False, writer=mem)  # only this process's encoder publishes here
         bus.subscribe(topics.ROOT, recorder.on_payload)
     parts = [ParticipantNode(composition.build_participant(n, scenario), bus) for n in composition.PARTICIPANTS]
-    simnode = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
-                      scenario.end_ns, composition.HEARTBEAT_NS,
-                       consumed_topics=composition.consumed_topics())
+    sim = composition.build_sim(scenario)
+    ahead = AheadOnThread(sim) if overlap and isinstance(sim, WorksAhead) else None
     try:
+        simnode = SimNode(ahead or sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
+                          scenario.end_ns, composition.HEARTBEAT_NS,
+                          consumed_topics=composition.consumed_topics())
         while True:
             grant = simnode.grant()
             if grant is None:
@@ -53,10 +133,14 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
                 p.handle_grant(grant)
             if progress:
                 progress(grant.t_ns - scenario.epoch_ns, scenario.end_ns - scenario.epoch_ns, grant.step)
-    except KeyboardInterrupt:  # Ctrl-C: finish the log with what was recorded, then stop
-        if recorder:
+    except BaseException as exc:
+        if ahead:
+            ahead.close(pending=exc)
+        if isinstance(exc, KeyboardInterrupt) and recorder:  # Ctrl-C: finish the log with what was recorded
             recorder.close(interrupted="interrupted (SIGINT) in the in-process run")
         raise
+    if ahead:
+        ahead.close()
     wall = time.perf_counter() - wall0
     facts = {"steps": simnode.step_no, "wall_s": wall, "published": simnode.run_end.published,
              "sim_days": (scenario.end_ns - scenario.epoch_ns) / 86400e9}
