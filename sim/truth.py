@@ -160,8 +160,13 @@ class TruthSimulator:
 
     def precompute(self, limit_ns: int) -> None:
         """Integrate ahead (at most to ``limit_ns``) so that a full segment lies beyond now."""
-        while self.t_end < min(limit_ns, self.now_ns + SEGMENT_NS):
+        while self.precompute_due(limit_ns):
             self._integrate_segment()
+
+    def precompute_due(self, limit_ns: int) -> bool:
+        """Whether :meth:`precompute` would integrate anything now (most grants fall inside
+        the segment already integrated ahead): lets a runner skip handing it to a thread."""
+        return self.t_end < min(limit_ns, self.now_ns + SEGMENT_NS)
 
     # ------------------------------------------------------------------ thrust
     def _propellant_kg(self) -> float:

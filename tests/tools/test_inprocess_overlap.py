@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import sys
 import threading
 
 import pytest
@@ -70,9 +71,11 @@ def test_the_work_ahead_runs_on_another_thread(monkeypatch, tmp_path):
         return orig(self, limit_ns)
 
     monkeypatch.setattr(TruthSimulator, "precompute", precompute)
+    switch_s = sys.getswitchinterval()
     run_in_process(load(SHORT).with_overrides(days=0.1), tmp_path, record=False)
     assert seen and threading.get_ident() not in seen
     assert not _ahead_threads()
+    assert sys.getswitchinterval() == switch_s   # the GIL switch interval is the caller's again
 
 
 def test_the_compiled_integrator_releases_the_gil():

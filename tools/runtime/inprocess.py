@@ -15,6 +15,8 @@ participants' Python code runs meanwhile.
 from __future__ import annotations
 
 import pathlib
+import sys
+import threading
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Callable, Iterable
@@ -39,10 +41,22 @@ class AheadOnThread:
     thread touches the simulator at a time and the calls reach it in the synchronous order.
     An exception of the worker is raised by the next call (or :meth:`close`) in the caller's
     thread. :meth:`close` waits for the worker and stops its thread (no thread outlives the run).
+
+    GIL hand-offs: the worker needs the GIL for the Python around each compiled integration
+    (segment set-up, the next spacecraft, the messages). A thread waiting for the GIL gets it
+    after the holder's switch interval, 5 ms by default, about two grants' work of flight and
+    ground, so most of the integration would start only when the caller waits for it; while
+    this object lives the interval is at most :data:`SWITCH_INTERVAL_S` (restored by
+    :meth:`close`). It only matters while two threads want the GIL.
     """
+
+    #: The interpreter's GIL switch interval (s) while a worker may be integrating.
+    SWITCH_INTERVAL_S = 0.001
 
     def __init__(self, sim: WorksAhead) -> None:
         self._sim = sim
+        self._switch_s = sys.getswitchinterval()
+        sys.setswitchinterval(min(self._switch_s, self.SWITCH_INTERVAL_S))
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="epg-truth-ahead")
         self._future: Future | None = None
         for attr in ("name", "inputs", "outputs"):
@@ -57,7 +71,20 @@ class AheadOnThread:
 
     def precompute(self, limit_ns: int) -> None:
         self.join()
-        self._future = self._pool.submit(self._sim.precompute, limit_ns)
+        due = getattr(self._sim, "precompute_due", None)
+        if due is not None and not due(limit_ns):
+            return  # nothing to integrate at this grant: no thread hand-off
+        started = threading.Event()
+
+        def work() -> None:
+            started.set()
+            self._sim.precompute(limit_ns)
+
+        self._future = self._pool.submit(work)
+        # Hand the GIL over until the worker runs: it then reaches the compiled (GIL-free)
+        # integration within its short Python set-up, instead of waiting for the caller's
+        # next switch interval (5 ms, about one grant's work of flight and ground).
+        started.wait()
 
     def reset(self, t_ns: int) -> None:
         self.join()
@@ -93,6 +120,7 @@ class AheadOnThread:
             pending.add_note(f"the truth's work-ahead (worker thread) failed too: {type(exc).__name__}: {exc}")
         finally:
             self._pool.shutdown(wait=True)
+            sys.setswitchinterval(self._switch_s)
 
 
 def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,
