@@ -20,6 +20,7 @@ propagator.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 
@@ -132,8 +133,10 @@ class TruthSimulator:
                               for event_id, text in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
         self._snapshots: list[_Snapshot] = []
+        self._staged: collections.deque = collections.deque()  # (snapshot, messages) of precompute_step
 
     def on_message(self, msg) -> None:
+        self._take_staged()
         if isinstance(msg, ThrustCommandMsg):
             self._accept_or_refuse(msg)
         elif isinstance(msg, ThrustCancelMsg):
@@ -143,6 +146,7 @@ class TruthSimulator:
         return None  # thrust switches are internal events; nobody else needs a grant for them
 
     def update(self, t_ns: int) -> list:
+        self._take_staged()
         out = self._events
         self._events = []
         if not self._started:
@@ -160,13 +164,50 @@ class TruthSimulator:
 
     def precompute(self, limit_ns: int) -> None:
         """Integrate ahead (at most to ``limit_ns``) so that a full segment lies beyond now."""
+        self._take_staged()
         while self.precompute_due(limit_ns):
             self._integrate_segment()
 
     def precompute_due(self, limit_ns: int) -> bool:
         """Whether :meth:`precompute` would integrate anything now (most grants fall inside
         the segment already integrated ahead): lets a runner skip handing it to a thread."""
-        return self.t_end < min(limit_ns, self.now_ns + SEGMENT_NS)
+        return self.t_end < self.ahead_target_ns(limit_ns)
+
+    # ------------------------------------------------------------------ work-ahead in steps
+    # For a runner that integrates ahead on another thread across grants (the in-process
+    # run, tools/runtime/inprocess.py). ``precompute(limit)`` called now equals
+    # ``precompute_step(ahead_target_ns(limit))`` repeated until it returns None; the steps'
+    # segments are held apart until the next ``update``/``on_message``/``precompute`` takes them
+    # in, so what they release is the same. While a step runs on another thread, the caller
+    # may only call ``next_wakeup_ns()`` and ``update(t)`` with ``t < integrated_ns()`` as it
+    # was after the last finished step (every segment holding a message up to ``t``, one
+    # starting at ``t`` included, is integrated: update integrates nothing and touches no
+    # state a step writes); everything else waits for the steps.
+
+    def ahead_target_ns(self, limit_ns: int) -> int:
+        """Where ``precompute(limit_ns)`` called now integrates to: a full segment beyond now."""
+        return min(limit_ns, self.now_ns + SEGMENT_NS)
+
+    def integrated_ns(self) -> int:
+        """The truth is integrated up to here (UTC ns; the end of the last segment)."""
+        return self.t_end
+
+    def precompute_step(self, target_ns: int) -> int | None:
+        """Integrate the next segment if the truth ends before ``target_ns``, held apart
+        until taken in; the new :meth:`integrated_ns`, or None when nothing was due."""
+        if self.t_end >= target_ns:
+            return None
+        self._integrate_segment(staged=True)
+        return self.t_end
+
+    def _take_staged(self) -> None:
+        """Take in the segments of finished steps, in order: their rollback points and their
+        messages stamped after now. Under the contract above now is the one the synchronous
+        ``precompute`` had (a segment taken in after an ``update(t)`` starts after ``t``)."""
+        while self._staged:
+            sn, msgs = self._staged.popleft()
+            self._snapshots.append(sn)
+            self._pending += [m for m in msgs if m.t_ns > self.now_ns]
 
     # ------------------------------------------------------------------ thrust
     def _propellant_kg(self) -> float:
@@ -256,14 +297,17 @@ class TruthSimulator:
                     nxt = sw
         return nxt
 
-    def _integrate_segment(self) -> None:
+    def _integrate_segment(self, staged: bool = False) -> None:
         t0 = self.t_end
-        self._snapshots.append(_Snapshot(t0, {n: self.y[n].copy() for n in SPACECRAFT},
-                                         tuple(dataclasses.replace(b) for b in self.burns),
-                                         self.gnss.rng_states()))
+        sn = _Snapshot(t0, {n: self.y[n].copy() for n in SPACECRAFT}, tuple(dataclasses.replace(b) for b in self.burns),
+                       self.gnss.rng_states())
         t1 = self._next_break(t0)
         msgs = self._segment(t0, t1)
         self.t_end = t1
+        if staged:   # precompute_step: taken in by the caller's next call (_take_staged)
+            self._staged.append((sn, msgs))
+            return
+        self._snapshots.append(sn)
         self._pending += [m for m in msgs if m.t_ns > self.now_ns]  # a re-integration never repeats one
 
     def _roll_back(self, t_ns: int) -> None:

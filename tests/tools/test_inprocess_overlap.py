@@ -64,13 +64,13 @@ def test_the_work_ahead_runs_on_another_thread(monkeypatch, tmp_path):
     from sim.truth import TruthSimulator
 
     seen = set()
-    orig = TruthSimulator.precompute
+    orig = TruthSimulator.precompute_step
 
-    def precompute(self, limit_ns):
+    def precompute_step(self, target_ns):
         seen.add(threading.get_ident())
-        return orig(self, limit_ns)
+        return orig(self, target_ns)
 
-    monkeypatch.setattr(TruthSimulator, "precompute", precompute)
+    monkeypatch.setattr(TruthSimulator, "precompute_step", precompute_step)
     switch_s = sys.getswitchinterval()
     run_in_process(load(SHORT).with_overrides(days=0.1), tmp_path, record=False)
     assert seen and threading.get_ident() not in seen
@@ -150,15 +150,15 @@ def test_a_failing_work_ahead_fails_the_run_in_the_callers_thread(monkeypatch, t
     from sim.truth import TruthSimulator
 
     calls = {"n": 0}
-    orig = TruthSimulator.precompute
+    orig = TruthSimulator.precompute_step
 
-    def precompute(self, limit_ns):
+    def precompute_step(self, target_ns):
         calls["n"] += 1
         if calls["n"] == 5:
             raise _Boom("integration failed on the worker")
-        return orig(self, limit_ns)
+        return orig(self, target_ns)
 
-    monkeypatch.setattr(TruthSimulator, "precompute", precompute)
+    monkeypatch.setattr(TruthSimulator, "precompute_step", precompute_step)
     with pytest.raises(_Boom):
         run_in_process(load(SHORT).with_overrides(days=0.2), tmp_path, record=False)
     assert calls["n"] == 5 and not _ahead_threads()

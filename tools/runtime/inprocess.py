@@ -14,6 +14,7 @@ participants' Python code runs meanwhile.
 """
 from __future__ import annotations
 
+import collections
 import pathlib
 import sys
 import threading
@@ -35,19 +36,23 @@ from tools.runtime.recorder import Recorder
 class AheadOnThread:
     """A simulator whose work-ahead (``precompute``) runs on one worker thread.
 
-    ``precompute(limit_ns)`` submits the simulator's own ``precompute`` to the worker and
-    returns at once; every other call (``reset``, ``on_message``, ``update``,
-    ``next_wakeup_ns``, any attribute) first waits for it (:meth:`join`), so at most one
-    thread touches the simulator at a time and the calls reach it in the synchronous order.
-    An exception of the worker is raised by the next call (or :meth:`close`) in the caller's
-    thread. :meth:`close` waits for the worker and stops its thread (no thread outlives the run).
+    ``precompute(limit_ns)`` hands the integration to the worker and returns at once. With a
+    simulator that offers the work-ahead in steps (``ahead_target_ns``, ``precompute_step``,
+    ``integrated_ns``: ``sim.truth.TruthSimulator``) the worker may run on across grants:
+    ``update(t)`` waits only until the worker has integrated past ``t`` (the truth's
+    contract), ``next_wakeup_ns`` not at all; each ``precompute`` queues the target the
+    synchronous call would integrate to, so the segments are the same. Every other call
+    (``on_message``, ``reset``, any attribute) and a simulator without steps wait for all
+    the work queued, so the simulator sees the synchronous run's state and gives the same
+    messages bit for bit. An exception of the worker is raised by the caller's next call
+    (or :meth:`close`), in its thread; the worker does nothing after it. :meth:`close` waits
+    for the worker and stops its thread (no thread outlives the run).
 
     GIL hand-offs: the worker needs the GIL for the Python around each compiled integration
     (segment set-up, the next spacecraft, the messages). A thread waiting for the GIL gets it
-    after the holder's switch interval, 5 ms by default, about two grants' work of flight and
-    ground, so most of the integration would start only when the caller waits for it; while
-    this object lives the interval is at most :data:`SWITCH_INTERVAL_S` (restored by
-    :meth:`close`). It only matters while two threads want the GIL.
+    after the holder's switch interval, 5 ms by default, about a grant's work of flight and
+    ground; while this object lives the interval is at most :data:`SWITCH_INTERVAL_S`
+    (restored by :meth:`close`). It only matters while two threads want the GIL.
     """
 
     #: The interpreter's GIL switch interval (s) while a worker may be integrating.
@@ -55,36 +60,81 @@ class AheadOnThread:
 
     def __init__(self, sim: WorksAhead) -> None:
         self._sim = sim
+        self._steps = all(hasattr(sim, a) for a in ("ahead_target_ns", "precompute_step", "integrated_ns"))
         self._switch_s = sys.getswitchinterval()
         sys.setswitchinterval(min(self._switch_s, self.SWITCH_INTERVAL_S))
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="epg-truth-ahead")
-        self._future: Future | None = None
+        self._futures: collections.deque[Future] = collections.deque()
+        self._cond = threading.Condition()
+        self._ready_ns = 0          # integrated up to here by the worker's finished steps
+        self._queued_ns: int | None = None  # the last target queued
+        self._failed = False
         for attr in ("name", "inputs", "outputs"):
             if hasattr(sim, attr):
                 setattr(self, attr, getattr(sim, attr))
 
+    # ---------------------------------------------------------------- worker side
+    def _run_steps(self, target_ns: int) -> None:
+        if self._failed:
+            return
+        try:
+            while (t := self._sim.precompute_step(target_ns)) is not None:
+                with self._cond:
+                    self._ready_ns = t
+                    self._cond.notify_all()
+        except BaseException:
+            self._failed = True
+            raise
+
+    def _run_whole(self, limit_ns: int) -> None:
+        if not self._failed:
+            try:
+                self._sim.precompute(limit_ns)
+            except BaseException:
+                self._failed = True
+                raise
+
+    def _notify(self, _future) -> None:
+        with self._cond:
+            self._cond.notify_all()
+
+    # ---------------------------------------------------------------- caller side
+    def _submit(self, fn, arg) -> None:
+        f = self._pool.submit(fn, arg)
+        self._futures.append(f)
+        f.add_done_callback(self._notify)   # runs once the future is done (result or exception set)
+
     def join(self) -> None:
-        """Wait for the work-ahead in flight (if any); raise its exception here."""
-        f, self._future = self._future, None
-        if f is not None:
-            f.result()
+        """Wait for all the work queued; raise the worker's exception here."""
+        self._wait(None)
+        self._queued_ns = None
+
+    def _wait(self, t_ns: int | None) -> None:
+        """Wait until the worker has integrated past ``t_ns`` (a segment starting at ``t_ns``
+        may hold a message stamped ``t_ns``, a firing's start; None: all queued work is done)."""
+        with self._cond:
+            while self._futures and (t_ns is None or self._ready_ns <= t_ns):
+                if self._futures[0].done():
+                    self._futures.popleft().result()
+                else:
+                    self._cond.wait()
 
     def precompute(self, limit_ns: int) -> None:
-        self.join()
-        due = getattr(self._sim, "precompute_due", None)
-        if due is not None and not due(limit_ns):
-            return  # nothing to integrate at this grant: no thread hand-off
-        started = threading.Event()
-
-        def work() -> None:
-            started.set()
-            self._sim.precompute(limit_ns)
-
-        self._future = self._pool.submit(work)
-        # Hand the GIL over until the worker runs: it then reaches the compiled (GIL-free)
-        # integration within its short Python set-up, instead of waiting for the caller's
-        # next switch interval (5 ms, about one grant's work of flight and ground).
-        started.wait()
+        if not self._steps:
+            self.join()
+            self._submit(self._run_whole, limit_ns)
+            return
+        target = self._sim.ahead_target_ns(limit_ns)   # reads what only the caller writes
+        if self._futures:
+            if self._queued_ns is not None and target <= self._queued_ns:
+                return  # the work queued already gets there
+        else:
+            self.join()   # raise a failure of finished work before more is queued
+            if self._sim.integrated_ns() >= target:
+                return    # nothing to integrate at this grant: no thread hand-off
+            self._ready_ns = self._sim.integrated_ns()
+        self._queued_ns = target
+        self._submit(self._run_steps, target)
 
     def reset(self, t_ns: int) -> None:
         self.join()
@@ -95,11 +145,15 @@ class AheadOnThread:
         self._sim.on_message(msg)
 
     def update(self, t_ns: int) -> list:
-        self.join()
+        if self._steps:
+            self._wait(t_ns)
+        else:
+            self.join()
         return self._sim.update(t_ns)
 
     def next_wakeup_ns(self) -> int | None:
-        self.join()
+        if not self._steps:
+            self.join()
         return self._sim.next_wakeup_ns()
 
     def __getattr__(self, attr: str):
@@ -113,12 +167,15 @@ class AheadOnThread:
         already stopping with) a failure of the worker is added to it as a note instead of
         replacing it; without, it is raised."""
         try:
-            self.join()
-        except BaseException as exc:
-            if pending is None:
-                raise
-            pending.add_note(f"the truth's work-ahead (worker thread) failed too: {type(exc).__name__}: {exc}")
+            while self._futures:
+                try:
+                    self.join()
+                except BaseException as exc:
+                    if pending is None:
+                        raise
+                    pending.add_note(f"the truth's work-ahead (worker thread) failed too: {type(exc).__name__}: {exc}")
         finally:
+            self._futures.clear()
             self._pool.shutdown(wait=True)
             sys.setswitchinterval(self._switch_s)
 
