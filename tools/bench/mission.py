@@ -133,6 +133,9 @@ def _figures(mode: str, r: dict) -> dict:
         f["truth wall s integrated ahead (precompute) / on demand (update)"] = f"{pre:.2f} / {adv:.2f}"
         if "wait" in sim:
             f["sim wall s waiting for flight+ground (overlap left)"] = round(sim["wait"]["wall_s"], 2)
+        if "truth.wait" in sim:
+            f["loop wall s waiting for the truth's work-ahead thread (overlap left)"] = round(
+                sim["truth.wait"]["wall_s"], 2)
     return f
 
 

@@ -24,8 +24,9 @@ categories nor ``cpu_s`` include.
 
 Wall timers (``walls``): ``wait`` (a node waiting for its peers), ``truth.advance``
 (integration on the critical path, after the participants answered) and
-``truth.precompute`` (integration ahead while they work); they measure the lockstep's
-overlap. ``loop_wall_s`` (the simulator): first grant to the run end. ``first_grant_s``: wall seconds from the process's creation to its first grant
+``truth.precompute`` (integration ahead while they work: ``precompute``, or its steps on the
+in-process run's worker thread) and, in-process, ``truth.wait`` (the loop waiting for that
+worker); they measure the lockstep's overlap. ``loop_wall_s`` (the simulator): first grant to the run end. ``first_grant_s``: wall seconds from the process's creation to its first grant
 (or, for the recorder, its first message); ``startup_cpu_s`` the CPU it spent until then.
 
 The timers read the thread CPU clock (about 0.3-0.7 us a read): a 101-day run makes
@@ -129,7 +130,7 @@ def _cpu(category: str):
 
 
 def _component(cls, category: str) -> None:
-    for attr in ("reset", "on_message", "update", "next_wakeup_ns", "precompute"):
+    for attr in ("reset", "on_message", "update", "next_wakeup_ns", "precompute", "precompute_step"):
         if attr in cls.__dict__:
             _patch(cls, attr, _cpu(category))
 
@@ -186,6 +187,7 @@ def _truth() -> None:
     _component(TruthSimulator, "truth")
     _patch(TruthSimulator, "update", lambda fn: wall_timed("truth.advance", fn))
     _patch(TruthSimulator, "precompute", lambda fn: wall_timed("truth.precompute", fn))
+    _patch(TruthSimulator, "precompute_step", lambda fn: wall_timed("truth.precompute", fn))
 
 
 def _recorder(first: bool) -> None:
@@ -278,6 +280,7 @@ def install(command: str, in_process: bool = False) -> None:
             _bus()
             _nodes(sim=True, participant=True)
             _truth()
+            _patch(inprocess.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
             _recorder(first=False)
             for p in composition.PARTICIPANTS:
                 _component(composition.participant_class(p), p)
