@@ -431,6 +431,14 @@ def _rows_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
 
+def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``np.cross(a[k], b[k])`` for (n, 3) rows: numpy's own products and differences
+    (x = a1 b2 - a2 b1, ...), so bit for bit, without its axis handling (~20 us a call)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
 def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, list, list]:
     """:func:`relative_state` for (n, >= 6) state rows at once: lists of rel_r, rel_v (RSW) and
     ranges, bit for bit the per-row values."""
@@ -438,8 +446,8 @@ def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, l
     m = rsw_matrix(r1, v1)
     dr = y_chaser[:, :3] - r1
     dv = y_chaser[:, 3:6] - v1
-    w = np.cross(r1, v1) / _rows_dot(r1, r1)[:, None]
-    rel_v = _rows_mv(m, dv - np.cross(w, dr))
+    w = _rows_cross(r1, v1) / _rows_dot(r1, r1)[:, None]
+    rel_v = _rows_mv(m, dv - _rows_cross(w, dr))
     rel_r = _rows_mv(m, dr)
     rng = np.sqrt(_rows_dot(dr, dr))  # = np.linalg.norm(dr[k]) per row, bit for bit
     return rel_r.tolist(), rel_v.tolist(), rng.tolist()

@@ -76,7 +76,8 @@ class GnssReceivers:
         """Fixes of ``name`` at ``times`` (UTC ns, on the fix grid) from truth ``states``
         (shape (len(times), >= 6): r (m), v (m/s), GCRF): ``(index into times, fix)`` for each
         time outside an outage, in time order."""
-        keep = [j for j, t in enumerate(times) if not self.in_outage(t, name)]
+        keep = ([j for j, t in enumerate(times) if not self.in_outage(t, name)] if self.outages
+                else list(range(len(times))))
         if not keep:
             return []
         y = states[keep]

@@ -168,3 +168,15 @@ def test_batched_relative_states_equal_the_single_state_function_bit_for_bit():
         assert (one.r_chaser_target_rsw_m, one.v_chaser_target_rsw_m_s, one.range_m) == \
             (tuple(rel_r[k]), tuple(rel_v[k]), rng_m[k])
 
+
+
+def test_row_cross_products_equal_numpy_cross_bit_for_bit():
+    import numpy as np
+
+    from sim.truth import _rows_cross
+
+    rng = np.random.default_rng(11)
+    a = np.c_[rng.normal(0, 7e6, (500, 3))]
+    b = np.c_[rng.normal(0, 7e3, (500, 3))]
+    assert np.array_equal(_rows_cross(a, b), np.cross(a, b))
+    assert np.array_equal(_rows_cross(b, a), -np.cross(a, b))   # antisymmetric, exactly (same products)
