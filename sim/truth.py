@@ -10,7 +10,8 @@ Integration segments are fixed by the truth alone: hour boundaries from the epoc
 thrust switches, never the grant times, so the trajectory does not depend on when the
 participants wake up. That lets the simulator integrate ahead (``precompute``, the
 protocol's optional work-ahead hook, called by the node right after it publishes a grant, so over zenoh it overlaps the participants'
-work) and hold the messages until they are granted. A thrust command for a time already
+work; the in-process run does the same work in steps on a worker thread, see "work-ahead in
+steps" below) and hold the messages until they are granted. A thrust command for a time already
 integrated rolls the truth back to the start of the segment that holds its start and
 integrates again (messages already released are not sent twice).
 
