@@ -174,3 +174,69 @@ def test_ctrl_c_closes_the_log_and_leaves_no_thread(tmp_path):
     assert not _ahead_threads()
     meta = mcap_io.read_metadata(str(tmp_path / "log.mcap"))
     assert json.loads(meta["count_check"]["run_end_status"]) == "interrupted"
+
+
+class _StepSim:
+    """A simulator with the work-ahead in steps (the truth's contract), each step of 100 ns
+    held at a gate so the test decides when the worker gets on."""
+
+    name = "sim"
+    inputs = ()
+    outputs = ()
+    SEG = 100
+
+    def __init__(self) -> None:
+        self.t_end, self.now = 100, 50
+        self.gate = threading.Event()
+        self.log = []
+
+    def reset(self, t_ns):
+        pass
+
+    def ahead_target_ns(self, limit_ns):
+        return min(limit_ns, self.now + self.SEG)
+
+    def integrated_ns(self):
+        return self.t_end
+
+    def precompute(self, limit_ns):  # pragma: no cover - the steps are used
+        raise AssertionError("the runner uses the steps")
+
+    def precompute_step(self, target_ns):
+        if self.t_end >= target_ns:
+            return None
+        assert self.gate.wait(10)
+        self.t_end += self.SEG
+        self.log.append(("step", self.t_end))
+        return self.t_end
+
+    def update(self, t_ns):
+        self.log.append(("update", t_ns, self.t_end))
+        self.now = t_ns
+        return []
+
+    def on_message(self, msg):
+        self.log.append(("on_message", self.t_end))
+
+    def next_wakeup_ns(self):
+        return None
+
+
+def test_update_before_the_integrated_end_does_not_wait_for_the_worker():
+    sim = _StepSim()
+    ahead = AheadOnThread(sim)
+    ahead.precompute(10**9)            # target 150: one step, held at the gate
+    assert ahead.next_wakeup_ns() is None
+    ahead.update(60)                   # before the integrated end (100): no wait, gate still shut
+    assert sim.log == [("update", 60, 100)]
+    ahead.precompute(10**9)            # target 160, queued behind (the synchronous call's target)
+    assert len(ahead._futures) == 2
+    ahead.precompute(10**9)            # target 160 again: already queued
+    assert len(ahead._futures) == 2
+    threading.Timer(0.05, sim.gate.set).start()
+    ahead.update(100)                  # a segment starting at 100 may hold a message at 100: waits
+    assert sim.log[1:] == [("step", 200), ("update", 100, 200)]
+    ahead.on_message("cmd")            # everything else waits for all the work queued
+    assert sim.log[-1] == ("on_message", 200)
+    ahead.close()
+    assert not _ahead_threads()
