@@ -6,10 +6,11 @@ three-process zenoh run of the same scenario and seed (tests/integration checks 
 Overlap: over zenoh the simulator integrates ahead (``precompute``, the protocol's work-ahead
 hook) in its own process while flight and ground work on the grant. Here the same overlap
 comes from one worker thread (:class:`AheadOnThread`): the node's ``precompute`` call only
-starts the integration there, and the simulator's next call (the thrust commands of
-``collect``, ``update`` of the next grant) first waits for it to finish, so the simulator
-sees the same calls in the same order as in the synchronous run and gives the same messages
-bit for bit. The compiled integrator releases the GIL (``sim.dynamics.integrator``), so the
+queues the integration there, and it runs on across grants; ``update(t)`` of a later grant
+waits only until the worker has integrated past ``t``, the thrust commands of ``collect``
+(and anything else) until all the work queued is done. The simulator so integrates the same
+segments from the same states as in the synchronous run and gives the same messages bit for
+bit. The compiled integrator releases the GIL (``sim.dynamics.integrator``), so the
 participants' Python code runs meanwhile.
 """
 from __future__ import annotations
