@@ -111,8 +111,11 @@ def fly_one(job: dict) -> dict:
             row["derived.differential_ballistic_fraction"] = b["chaser"] / b["target"] - 1.0
         # A log that would be deleted is not written: the recorder keeps the summary's topics in
         # memory (same count check; the summary of what the file would hold, see MemoryLogWriter).
+        # No work-ahead thread (same messages): the campaign already runs one mission per core,
+        # a second thread per run would only add GIL hand-offs (~4 % more CPU, stalls when the
+        # thread holding the GIL waits for a core).
         facts = run_in_process(sc, run_dir, command_line=job["reproduce"].split(),
-                               memory_topics=None if job["keep_log"] else logdata.TOPICS)
+                               memory_topics=None if job["keep_log"] else logdata.TOPICS, overlap=False)
         if not facts["count_check"]["ok"]:
             raise RuntimeError("messages lost between the bus and the recorder")
         if job["keep_log"]:
