@@ -240,3 +240,19 @@ def test_update_before_the_integrated_end_does_not_wait_for_the_worker():
     assert sim.log[-1] == ("on_message", 200)
     ahead.close()
     assert not _ahead_threads()
+
+
+def test_the_environment_can_keep_the_work_ahead_in_the_callers_thread(monkeypatch, tmp_path):
+    from sim.truth import TruthSimulator
+
+    seen = set()
+    orig = TruthSimulator.precompute
+
+    def precompute(self, limit_ns):
+        seen.add(threading.get_ident())
+        return orig(self, limit_ns)
+
+    monkeypatch.setattr(TruthSimulator, "precompute", precompute)
+    monkeypatch.setenv("EPG_WORK_AHEAD_THREAD", "0")
+    run_in_process(load(SHORT).with_overrides(days=0.1), tmp_path, record=False)
+    assert seen == {threading.get_ident()}

@@ -16,6 +16,7 @@ participants' Python code runs meanwhile.
 from __future__ import annotations
 
 import collections
+import os
 import pathlib
 import sys
 import threading
@@ -32,6 +33,10 @@ from tools.runtime import composition
 from tools.runtime.mcap_io import MemoryLogWriter
 from tools.runtime.node import ParticipantNode, SimNode
 from tools.runtime.recorder import Recorder
+
+
+#: ``0`` in the environment: in-process runs integrate ahead in the caller's thread.
+WORK_AHEAD_ENV = "EPG_WORK_AHEAD_THREAD"
 
 
 class AheadOnThread:
@@ -183,14 +188,16 @@ class AheadOnThread:
 
 def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,
                    progress: Callable[[int, int, int], None] | None = None, record: bool = True,
-                   memory_topics: Iterable[str] | None = None, overlap: bool = True) -> dict:
+                   memory_topics: Iterable[str] | None = None, overlap: bool | None = None) -> dict:
     """Run a scenario in this process; write OUT/log.mcap. Returns run facts (counts, steps, wall time).
 
     ``memory_topics``: write no file; the recorder (the same count check) keeps only these
     topics' payloads and the metadata in memory, returned as ``facts["log_parts"]`` in the form
     of ``mcap_io.read_log`` (for a campaign run whose log would be deleted unread).
     ``overlap``: integrate ahead on a worker thread while flight and ground work
-    (:class:`AheadOnThread`; the same messages either way); False: in this thread.
+    (:class:`AheadOnThread`; the same messages either way); False: in this thread; None (the
+    default): on the thread unless the environment sets ``EPG_WORK_AHEAD_THREAD=0`` (to compare
+    both on one machine: it pays only with a core to spare).
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -205,6 +212,8 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
         bus.subscribe(topics.ROOT, recorder.on_payload)
     parts = [ParticipantNode(composition.build_participant(n, scenario), bus) for n in composition.PARTICIPANTS]
     sim = composition.build_sim(scenario)
+    if overlap is None:
+        overlap = os.environ.get(WORK_AHEAD_ENV, "1") != "0"
     ahead = AheadOnThread(sim) if overlap and isinstance(sim, WorksAhead) else None
     try:
         simnode = SimNode(ahead or sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
