@@ -9,6 +9,7 @@ IlluminationMsg (0 in umbra), held constant until the next sample. Charge is cla
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 
@@ -52,7 +53,7 @@ class Battery:
         self.firings: list[tuple[int, int]] = []
         self.min_soc_seen = params.initial_soc
         # running mean of the sunlit fraction over recent samples (for predictions)
-        self._sun_hist: list[float] = []
+        self._sun_hist: deque[float] = deque(maxlen=96)
 
     @property
     def soc(self) -> float:
@@ -73,6 +74,19 @@ class Battery:
         if t_ns <= self.t_ns:
             return
         t0 = self.t_ns
+        if not self.firings:
+            # no firing booked (most samples): one piece, charging attitude; the same
+            # arithmetic as the general case below (net_power_w(sunlit, False) written out)
+            p = self.p
+            net_w = p.solar_sun_pointing_w * self.sunlit - (p.bus_load_w + 0.0)
+            e = self.energy_wh + net_w * ((t_ns - t0) * 1e-9 / 3600.0)
+            cap = p.capacity_wh
+            self.energy_wh = e = cap if e > cap else (e if e > 0.0 else 0.0)
+            soc = e / cap
+            if soc < self.min_soc_seen:
+                self.min_soc_seen = soc
+            self.t_ns = t_ns
+            return
         # split at firing edges so that clamping is applied per piece
         inner = [x for f in self.firings for x in f if t0 < x < t_ns]
         edges = sorted({t0, t_ns, *inner}) if inner else (t0, t_ns)
@@ -90,9 +104,7 @@ class Battery:
         self.advance(t_ns)
         self.sunlit = min(1.0, max(0.0, fraction))
         self.have_sun = True
-        self._sun_hist.append(self.sunlit)
-        if len(self._sun_hist) > 96:
-            self._sun_hist.pop(0)
+        self._sun_hist.append(self.sunlit)     # (a deque of the last 96)
 
     def mean_sunlit(self) -> float:
         """Mean sunlit fraction over the last ~orbit of samples (0 if none: conservative)."""

@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flight.orbit import TWO_PI, MeanState, apply_burn, mean_motion, propagate, secular_rates
+from flight.orbit import TWO_PI, MeanState, apply_burn, mean_motion, propagate, propagate_with, secular_rates
 from flight.targets import Relative, relative
 from interfaces.astro.constants import MU_EARTH_M3_S2
-from interfaces.astro.elements import argument_of_latitude, wrap_pi_one
+from interfaces.astro.elements import argument_of_latitude, argument_of_latitude_one, wrap_pi_one
 
 
 @dataclass(frozen=True, slots=True)
@@ -98,6 +98,13 @@ FIX_GATE_RESEED = 3
 #: Without uplinked elements: a plausible LEO radius (m) and |v - circular speed| (m/s).
 FIX_GATE_R_RANGE_M = (6.5e6, 8.0e6)
 FIX_GATE_DV_CIRC_M_S = 500.0
+#: Fast path of the gate's absolute checks (``OnboardState.set_fix``): a fix inside the
+#: limits by more than this (m), by a radius and vis-viva from plain sums (numpy's ``norm``
+#: and dot may round the last bit differently: ~1e-9 m in r, ~1e-7 m in a), passes the exact
+#: checks too, so only fixes near a limit are checked again the exact way.
+FIX_GATE_FAST_MARGIN_M = 1.0
+#: No element-dependent time limit on a cached post-firing state (:meth:`OnboardState._chaser_post`).
+_ALWAYS_NS = -(1 << 63)
 
 
 def mean_state_from_payload(d: dict, scenario_epoch_ns: int = 0) -> tuple[MeanState, tuple]:
@@ -158,6 +165,14 @@ class OnboardState:
         self.innovation: Innovation | None = None
         self.n_fixes_rejected = 0
         self._along_rejects = 0
+        # Caches of pure functions of the (immutable) states, keyed by identity: secular rates
+        # of the target and the chaser, and the chaser after its booked firings.
+        self._target_key: MeanState | None = None
+        self._target_rates: tuple = ()
+        self._chaser_key: MeanState | None = None
+        self._chaser_u_rate = 0.0
+        self._post_key: tuple = (None, None)
+        self._post: tuple = ()
 
     # ------------------------------------------------------------------ inputs
     def set_uplink(self, payload: dict) -> None:
@@ -217,18 +232,50 @@ class OnboardState:
 
     def set_fix(self, t_ns: int, r_gcrf_m, v_gcrf_m_s) -> str | None:
         """Take a GNSS fix (GCRF, m, m/s) unless ``fix_gate`` rejects it; returns the
-        rejection reason (None: taken, or an old fix ignored)."""
-        if self.fix is not None and t_ns <= self.fix.t_ns:
+        rejection reason (None: taken, or an old fix ignored).
+
+        Fast path (one fix a minute): with uplinked elements, a fix clearly inside the gate's
+        absolute limits (:meth:`_clearly_in_orbit`) goes straight to the along-track check; any
+        other goes through :meth:`fix_gate` with numpy's radius, as before. Same decisions,
+        same texts, same stored fix."""
+        f = self.fix
+        if f is not None and t_ns <= f.t_ns:
             return None
-        r = np.asarray(r_gcrf_m, dtype=float)
-        v = np.asarray(v_gcrf_m_s, dtype=float)
-        u = float(argument_of_latitude(r, v))
-        why = self.fix_gate(t_ns, r, v, u)
+        rx, ry, rz = r = tuple(map(float, r_gcrf_m))
+        vx, vy, vz = v = tuple(map(float, v_gcrf_m_s))
+        u = argument_of_latitude_one(rx, ry, rz, vx, vy, vz)
+        if self.chaser is not None and self._clearly_in_orbit(t_ns, rx, ry, rz, vx, vy, vz):
+            why = self._along_check(t_ns, u)
+            r_m = None                          # (computed by the Fix if ever needed)
+        else:
+            r_arr = np.asarray(r_gcrf_m, dtype=float)
+            why = self.fix_gate(t_ns, r_arr, np.asarray(v_gcrf_m_s, dtype=float), u)
+            r_m = float(np.linalg.norm(r_arr)) if why is None else None
         if why is not None:
             self.n_fixes_rejected += 1
             return why
-        self.fix = Fix(t_ns, r, v, u_rad=u, r_m=float(np.linalg.norm(r)))
+        self.fix = Fix(t_ns, r, v, u_rad=u, r_m=r_m)
         return None
+
+    def _clearly_in_orbit(self, t_ns: int, rx: float, ry: float, rz: float, vx: float, vy: float,
+                          vz: float) -> bool:
+        """True if :meth:`fix_gate`'s absolute checks (with elements) surely pass: the same
+        tests with ``FIX_GATE_FAST_MARGIN_M`` to spare, the radius and ``v^2`` from plain sums
+        (within a few ulps of numpy's), the mean e of the state after the firings (the same
+        as at ``t_ns`` up to the rounding of one rotation). False: not sure (then the exact way)."""
+        s, _, valid_ns, e = self._chaser_post()
+        if t_ns < valid_ns:
+            return False
+        rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+        v2 = vx * vx + vy * vy + vz * vz
+        if not (1e6 < rn < 1e8 and v2 < 1e9):      # (false for NaN too)
+            return False
+        inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
+        if not inv_a > 0.0:
+            return False
+        a = s.a_m
+        lim = FIX_GATE_A_M - FIX_GATE_FAST_MARGIN_M
+        return abs(1.0 / inv_a - a) < lim and a * (1 - e) - lim < rn < a * (1 + e) + lim
 
     def fix_gate(self, t_ns: int, r: np.ndarray, v: np.ndarray, u_rad: float) -> str | None:
         """Why a fix is not consistent with the onboard orbit (None: it is).
@@ -261,6 +308,10 @@ class OnboardState:
                         f"{a / 1e3:.1f} km")
             if not a * (1 - e) - FIX_GATE_A_M <= rn <= a * (1 + e) + FIX_GATE_A_M:
                 return f"radius {rn / 1e3:.1f} km outside the mean orbit's {a * (1 - e) / 1e3:.1f}-{a * (1 + e) / 1e3:.1f} km"
+        return self._along_check(t_ns, u_rad)
+
+    def _along_check(self, t_ns: int, u_rad: float) -> str | None:
+        """:meth:`fix_gate`'s relative check (the absolute ones passed)."""
         f = self.fix
         if f is not None and self.chaser is not None:   # (a rate from one radius is too rough)
             rate = self.u_rate_rad_s()
@@ -291,9 +342,34 @@ class OnboardState:
         return self.data_age_s(t_ns) > self.stale_limit_s
 
     def target_at(self, t_ns: int) -> MeanState:
-        return propagate(self.target, t_ns)
+        t = self.target
+        if t is not self._target_key:
+            self._target_key, self._target_rates = t, secular_rates(t.a_m, t.ex, t.ey, t.i_rad)
+        return propagate_with(t, t_ns, self._target_rates)
+
+    def _chaser_post(self) -> tuple:
+        """The chaser estimate after all its booked firings: ``(state, its secular rates,
+        valid_ns, its e)`` with ``chaser_at(t) == propagate(state, t)`` for ``t >= valid_ns``
+        (every firing started before and ended by ``t``: the loop of :meth:`chaser_at` then
+        flies each whole, whatever ``t``). Kept until the estimate or the firings change."""
+        key = self._post_key
+        if key[0] is not self.chaser or key[1] != self.burns:
+            s = self.chaser
+            valid = _ALWAYS_NS
+            for b in self.burns:
+                valid = max(valid, b.stop_ns, b.start_ns + 1)
+                if b.stop_ns <= s.t_ns:
+                    continue
+                start = max(b.start_ns, s.t_ns)
+                s = apply_burn(propagate(s, start), start, b.stop_ns, b.accel_m_s2, b.axis)
+            self._post = (s, secular_rates(s.a_m, s.ex, s.ey, s.i_rad), valid, math.hypot(s.ex, s.ey))
+            self._post_key = (self.chaser, list(self.burns))
+        return self._post
 
     def chaser_at(self, t_ns: int) -> MeanState:
+        post, rates, valid_ns, _ = self._chaser_post()
+        if t_ns >= valid_ns:
+            return propagate_with(post, t_ns, rates)
         s = self.chaser
         for b in self.burns:
             if b.stop_ns <= s.t_ns or b.start_ns >= t_ns:
@@ -305,6 +381,42 @@ class OnboardState:
 
     def relative_at(self, t_ns: int) -> Relative:
         return relative(self.target_at(t_ns), self.chaser_at(t_ns))
+
+    def relative_geometry_at(self, times_ns) -> list[tuple]:
+        """``(a_m, da_m, dex, dey, along_track_m, ix, iy)`` of ``relative_at(t)`` at each time
+        (``ix, iy``: its i-vector ``(di, sin i dOmega)``, ``flight.guidance.keeping.i_vector``):
+        the same numbers as those, computed in the same order (``propagate`` and
+        ``flight.targets.relative`` written out), without building states or the drift
+        terms (the guard's prediction asks for ~50 times per planning step)."""
+        t = self.target
+        post, (c_raan_dot, c_argp_dot, c_u_dot), valid_ns, _ = self._chaser_post()
+        self.target_at(t.t_ns)                  # (the target's rates, cached)
+        t_raan_dot, t_argp_dot, t_u_dot = self._target_rates
+        a, i = t.a_m, t.i_rad
+        da, di = post.a_m - a, post.i_rad - i
+        cos_i, sin_i = math.cos(i), math.sin(i)
+        cos, sin, pi = math.cos, math.sin, math.pi
+        out = []
+        for tk in times_ns:
+            if tk < valid_ns:                   # a firing not yet whole at tk: the plain way
+                rel = self.relative_at(tk)
+                out.append((rel.a_m, rel.da_m, rel.dex, rel.dey, rel.along_track_m, rel.di_rad,
+                            sin(rel.i_rad) * rel.draan_rad))
+                continue
+            dt = (tk - t.t_ns) * 1e-9
+            c, sn = cos(t_argp_dot * dt), sin(t_argp_dot * dt)
+            tex, tey = c * t.ex - sn * t.ey, sn * t.ex + c * t.ey
+            traan = (t.raan_rad + t_raan_dot * dt) % TWO_PI
+            tu = (t.u_rad + t_u_dot * dt) % TWO_PI
+            dt = (tk - post.t_ns) * 1e-9
+            c, sn = cos(c_argp_dot * dt), sin(c_argp_dot * dt)
+            cex, cey = c * post.ex - sn * post.ey, sn * post.ex + c * post.ey
+            craan = (post.raan_rad + c_raan_dot * dt) % TWO_PI
+            cu = (post.u_rad + c_u_dot * dt) % TWO_PI
+            du = (cu - tu + pi) % TWO_PI - pi
+            draan = (craan - traan + pi) % TWO_PI - pi
+            out.append((a, da, cex - tex, cey - tey, a * (du + cos_i * draan), di, sin_i * draan))
+        return out
 
     def sigma_along_track_m(self, t_ns: int) -> float:
         """1-sigma of the relative mean along-track offset at ``t_ns`` (m)."""
@@ -319,8 +431,11 @@ class OnboardState:
         return math.sqrt(out)
 
     def u_rate_rad_s(self) -> float:
-        if self.chaser is not None:
-            return secular_rates(self.chaser.a_m, self.chaser.ex, self.chaser.ey, self.chaser.i_rad)[2]
+        c = self.chaser
+        if c is not None:
+            if c is not self._chaser_key:
+                self._chaser_key, self._chaser_u_rate = c, secular_rates(c.a_m, c.ex, c.ey, c.i_rad)[2]
+            return self._chaser_u_rate
         if self.fix is not None:
             return math.sqrt(MU_EARTH_M3_S2 / self.fix.r_m ** 3)
         raise ValueError("no orbit knowledge yet")

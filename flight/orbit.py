@@ -61,8 +61,14 @@ def secular_rates(a_m: float, ex: float, ey: float, i_rad: float,
 
 def propagate(s: MeanState, t_ns: int, **kw) -> MeanState:
     """J2-secular propagation of mean elements to ``t_ns`` (a, i constant; e-vector rotates)."""
+    return propagate_with(s, t_ns, secular_rates(s.a_m, s.ex, s.ey, s.i_rad, **kw))
+
+
+def propagate_with(s: MeanState, t_ns: int, rates: tuple) -> MeanState:
+    """:func:`propagate` with the state's secular ``rates`` (``secular_rates`` of ``s``) given:
+    a caller propagating one state to many times computes them once (the same numbers)."""
+    raan_dot, argp_dot, u_dot = rates
     dt = (t_ns - s.t_ns) * 1e-9
-    raan_dot, argp_dot, u_dot = secular_rates(s.a_m, s.ex, s.ey, s.i_rad, **kw)
     c, sn = math.cos(argp_dot * dt), math.sin(argp_dot * dt)
     return MeanState(t_ns, s.a_m, c * s.ex - sn * s.ey, sn * s.ex + c * s.ey, s.i_rad,
                      (s.raan_rad + raan_dot * dt) % TWO_PI, (s.u_rad + u_dot * dt) % TWO_PI)

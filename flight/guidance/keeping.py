@@ -78,10 +78,20 @@ def deadband_rad(a_de_m: float, a_di_m: float, min_sep_m: float) -> float:
     """Largest e/i angle (rad, in [0, pi/2]) whose separation is still ``min_sep_m`` (0 if none)."""
     if rw_min_separation_m(a_de_m, a_di_m, 0.0) <= min_sep_m:
         return 0.0
+    # rw_min_separation_m(a_de_m, a_di_m, mid) written out, its angle-free factors computed
+    # once (the same operations in the same order: the same bisection, bit for bit)
+    s2 = a_de_m * a_de_m + a_di_m * a_di_m
+    k2 = 2.0 * a_de_m * a_di_m
+    q = math.sqrt(2.0) * a_de_m * a_di_m
+    cos, sqrt = math.cos, math.sqrt
     lo, hi = 0.0, 0.5 * math.pi
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        if rw_min_separation_m(a_de_m, a_di_m, mid) >= min_sep_m:
+        c = cos(mid)
+        x = s2 + k2 * c
+        y = s2 - k2 * c
+        den = sqrt(s2 + sqrt(x if x > 0.0 else 0.0) * sqrt(y if y > 0.0 else 0.0))
+        if (0.0 if den == 0.0 else q * abs(c) / den) >= min_sep_m:
             lo = mid
         else:
             hi = mid
@@ -120,14 +130,11 @@ def predict_min_range(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[f
     (the first node of the smallest).
 
     :func:`relative_positions_m` at every node at once: the relative elements of each node
-    (``nav.relative_at``) as columns, the same element-wise operations in the same order, so the
-    same numbers as one node at a time (tests/flight/test_keeping.py)."""
+    (``nav.relative_geometry_at``: the numbers of ``nav.relative_at``) as columns, the same
+    element-wise operations in the same order, so the same numbers as one node at a time
+    (tests/flight/test_keeping.py, tests/flight/test_fast_paths.py)."""
     times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
-    cols = []
-    for tk in times:
-        rel = nav.relative_at(tk)
-        ix, iy = i_vector(rel)
-        cols.append((rel.a_m, rel.da_m, rel.dex, rel.dey, rel.along_track_m, ix, iy))
+    cols = nav.relative_geometry_at(times)   # = relative_at(tk) and i_vector of it, per node
     a, da, dex, dey, along, ix, iy = (x[:, None] for x in np.array(cols).T)
     c, s = _GUARD_COS, _GUARD_SIN
     r = da - a * (dex * c + dey * s)

@@ -32,7 +32,7 @@ __all__ = [
     "mean_to_true", "true_to_mean",
     "keplerian_to_cartesian", "cartesian_to_keplerian",
     "keplerian_to_nonsingular", "nonsingular_to_keplerian",
-    "argument_of_latitude", "circular_elements_one",
+    "argument_of_latitude", "argument_of_latitude_one", "circular_elements_one",
 ]
 
 
@@ -281,10 +281,30 @@ def argument_of_latitude(r_m, v_m_s):
     :func:`cartesian_to_keplerian` (the same construction).
     """
     if np.shape(r_m) == (3,) and np.shape(v_m_s) == (3,):
-        rx, ry, rz = (float(x) for x in r_m)
-        vx, vy, vz = (float(x) for x in v_m_s)
-        return circular_elements_one(rx, ry, rz, vx, vy, vz, MU_EARTH_M3_S2)[5] % TWO_PI
+        rx, ry, rz = map(float, r_m)
+        vx, vy, vz = map(float, v_m_s)
+        return argument_of_latitude_one(rx, ry, rz, vx, vy, vz)
     return wrap_2pi(_node_frame(np.asarray(r_m, dtype=float), np.asarray(v_m_s, dtype=float))[5])
+
+
+def argument_of_latitude_one(rx: float, ry: float, rz: float, vx: float, vy: float, vz: float) -> float:
+    """True argument of latitude (rad, ``[0, 2 pi)``) of one state (GCRF m, m/s): the ``u`` of
+    :func:`circular_elements_one` (the same operations in the same order, so the same number,
+    bit for bit; tests/interfaces) without the other elements, wrapped. Plain ``math``: used
+    per GNSS fix on board."""
+    hx = ry * vz - rz * vy
+    hy = rz * vx - rx * vz
+    hz = rx * vy - ry * vx
+    h = math.sqrt(hx * hx + hy * hy + hz * hz)
+    raan = math.atan2(hx, -hy)
+    co = math.cos(raan)
+    so = math.sin(raan)
+    ux, uy, uz = hx / h, hy / h, hz / h
+    # q = h_hat x p, p = (co, so, 0)
+    qx = -uz * so
+    qy = uz * co
+    qz = ux * so - uy * co
+    return math.atan2(rx * qx + ry * qy + rz * qz, rx * co + ry * so) % TWO_PI
 
 
 # ---------------------------------------------------------------- non-singular
