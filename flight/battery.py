@@ -74,9 +74,11 @@ class Battery:
         if t_ns <= self.t_ns:
             return
         t0 = self.t_ns
-        if not self.firings:
-            # no firing booked (most samples): one piece, charging attitude; the same
-            # arithmetic as the general case below (net_power_w(sunlit, False) written out)
+        fs = self.firings
+        if not fs or (len(fs) == 1 and fs[0][0] >= t_ns):
+            # no firing booked, or only one that starts later (most samples): one piece in the
+            # charging attitude; the same arithmetic as the general case below
+            # (net_power_w(sunlit, False) written out), which would keep that firing booked
             p = self.p
             net_w = p.solar_sun_pointing_w * self.sunlit - (p.bus_load_w + 0.0)
             e = self.energy_wh + net_w * ((t_ns - t0) * 1e-9 / 3600.0)

@@ -103,6 +103,7 @@ FIX_GATE_DV_CIRC_M_S = 500.0
 #: and dot may round the last bit differently: ~1e-9 m in r, ~1e-7 m in a), passes the exact
 #: checks too, so only fixes near a limit are checked again the exact way.
 FIX_GATE_FAST_MARGIN_M = 1.0
+_FAST_LIM_M = FIX_GATE_A_M - FIX_GATE_FAST_MARGIN_M
 #: No element-dependent time limit on a cached post-firing state (:meth:`OnboardState._chaser_post`).
 _ALWAYS_NS = -(1 << 63)
 
@@ -235,47 +236,40 @@ class OnboardState:
         rejection reason (None: taken, or an old fix ignored).
 
         Fast path (one fix a minute): with uplinked elements, a fix clearly inside the gate's
-        absolute limits (:meth:`_clearly_in_orbit`) goes straight to the along-track check; any
-        other goes through :meth:`fix_gate` with numpy's radius, as before. Same decisions,
-        same texts, same stored fix."""
+        absolute limits goes straight to the along-track check: the same tests with
+        ``FIX_GATE_FAST_MARGIN_M`` to spare, on a radius and ``v^2`` from plain sums (within a
+        few ulps of numpy's) and the mean e of the state after the firings (the same as at
+        ``t_ns`` up to the rounding of one rotation). Any other fix goes through
+        :meth:`fix_gate` with numpy's radius, as before. Same decisions, texts, stored fix."""
         f = self.fix
         if f is not None and t_ns <= f.t_ns:
             return None
         rx, ry, rz = r = tuple(map(float, r_gcrf_m))
         vx, vy, vz = v = tuple(map(float, v_gcrf_m_s))
         u = argument_of_latitude_one(rx, ry, rz, vx, vy, vz)
-        if self.chaser is not None and self._clearly_in_orbit(t_ns, rx, ry, rz, vx, vy, vz):
-            why = self._along_check(t_ns, u)
-            r_m = None                          # (computed by the Fix if ever needed)
-        else:
-            r_arr = np.asarray(r_gcrf_m, dtype=float)
-            why = self.fix_gate(t_ns, r_arr, np.asarray(v_gcrf_m_s, dtype=float), u)
-            r_m = float(np.linalg.norm(r_arr)) if why is None else None
+        c = self.chaser
+        if c is not None:
+            key = self._post_key
+            post = self._post if key[0] is c and key[1] == self.burns else self._chaser_post()
+            if t_ns >= post[2]:
+                rn = math.sqrt(rx * rx + ry * ry + rz * rz)
+                v2 = vx * vx + vy * vy + vz * vz
+                if 1e6 < rn < 1e8 and v2 < 1e9:        # (false for NaN too)
+                    inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
+                    if inv_a > 0.0 and abs(1.0 / inv_a - post[3]) < _FAST_LIM_M and post[4] < rn < post[5]:
+                        why = self._along_check(t_ns, u)
+                        if why is not None:
+                            self.n_fixes_rejected += 1
+                            return why
+                        self.fix = Fix(t_ns, r, v, u_rad=u)  # (r_m computed by the Fix if ever needed)
+                        return None
+        r_arr = np.asarray(r_gcrf_m, dtype=float)
+        why = self.fix_gate(t_ns, r_arr, np.asarray(v_gcrf_m_s, dtype=float), u)
         if why is not None:
             self.n_fixes_rejected += 1
             return why
-        self.fix = Fix(t_ns, r, v, u_rad=u, r_m=r_m)
+        self.fix = Fix(t_ns, r, v, u_rad=u, r_m=float(np.linalg.norm(r_arr)))
         return None
-
-    def _clearly_in_orbit(self, t_ns: int, rx: float, ry: float, rz: float, vx: float, vy: float,
-                          vz: float) -> bool:
-        """True if :meth:`fix_gate`'s absolute checks (with elements) surely pass: the same
-        tests with ``FIX_GATE_FAST_MARGIN_M`` to spare, the radius and ``v^2`` from plain sums
-        (within a few ulps of numpy's), the mean e of the state after the firings (the same
-        as at ``t_ns`` up to the rounding of one rotation). False: not sure (then the exact way)."""
-        s, _, valid_ns, e = self._chaser_post()
-        if t_ns < valid_ns:
-            return False
-        rn = math.sqrt(rx * rx + ry * ry + rz * rz)
-        v2 = vx * vx + vy * vy + vz * vz
-        if not (1e6 < rn < 1e8 and v2 < 1e9):      # (false for NaN too)
-            return False
-        inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
-        if not inv_a > 0.0:
-            return False
-        a = s.a_m
-        lim = FIX_GATE_A_M - FIX_GATE_FAST_MARGIN_M
-        return abs(1.0 / inv_a - a) < lim and a * (1 - e) - lim < rn < a * (1 + e) + lim
 
     def fix_gate(self, t_ns: int, r: np.ndarray, v: np.ndarray, u_rad: float) -> str | None:
         """Why a fix is not consistent with the onboard orbit (None: it is).
@@ -349,7 +343,7 @@ class OnboardState:
 
     def _chaser_post(self) -> tuple:
         """The chaser estimate after all its booked firings: ``(state, its secular rates,
-        valid_ns, its e)`` with ``chaser_at(t) == propagate(state, t)`` for ``t >= valid_ns``
+        valid_ns, ...)`` with ``chaser_at(t) == propagate(state, t)`` for ``t >= valid_ns``
         (every firing started before and ended by ``t``: the loop of :meth:`chaser_at` then
         flies each whole, whatever ``t``). Kept until the estimate or the firings change."""
         key = self._post_key
@@ -362,12 +356,15 @@ class OnboardState:
                     continue
                 start = max(b.start_ns, s.t_ns)
                 s = apply_burn(propagate(s, start), start, b.stop_ns, b.accel_m_s2, b.axis)
-            self._post = (s, secular_rates(s.a_m, s.ex, s.ey, s.i_rad), valid, math.hypot(s.ex, s.ey))
+            a, e = s.a_m, math.hypot(s.ex, s.ey)
+            # (+ the fix gate's fast bounds on the radius: a (1 -+ e) -+ the limit, less the margin)
+            self._post = (s, secular_rates(s.a_m, s.ex, s.ey, s.i_rad), valid, a, a * (1 - e) - _FAST_LIM_M,
+                          a * (1 + e) + _FAST_LIM_M)
             self._post_key = (self.chaser, list(self.burns))
         return self._post
 
     def chaser_at(self, t_ns: int) -> MeanState:
-        post, rates, valid_ns, _ = self._chaser_post()
+        post, rates, valid_ns = self._chaser_post()[:3]
         if t_ns >= valid_ns:
             return propagate_with(post, t_ns, rates)
         s = self.chaser
@@ -389,7 +386,7 @@ class OnboardState:
         ``flight.targets.relative`` written out), without building states or the drift
         terms (the guard's prediction asks for ~50 times per planning step)."""
         t = self.target
-        post, (c_raan_dot, c_argp_dot, c_u_dot), valid_ns, _ = self._chaser_post()
+        post, (c_raan_dot, c_argp_dot, c_u_dot), valid_ns = self._chaser_post()[:3]
         self.target_at(t.t_ns)                  # (the target's rates, cached)
         t_raan_dot, t_argp_dot, t_u_dot = self._target_rates
         a, i = t.a_m, t.i_rad

@@ -51,6 +51,10 @@ GUARD_CLEAR_FACTOR = 2.0
 #: Guard prediction: relative elements every this many seconds, positions every 5 deg of u.
 GUARD_NODE_S = 1800.0
 GUARD_U_STEPS = 72
+#: The guard's grid minimum is computed only when its lower bound
+#: (:func:`min_range_lower_bound_m`) is not above the threshold by this much (m; both are
+#: rounded far below a millimetre).
+GUARD_BOUND_MARGIN_M = 1.0
 #: Smallest deadband half-angle (rad): below it the resets would follow each other.
 MIN_DEADBAND_RAD = math.radians(10.0)
 
@@ -125,22 +129,58 @@ _GUARD_U = np.linspace(0.0, 2.0 * math.pi, GUARD_U_STEPS, endpoint=False)
 _GUARD_COS, _GUARD_SIN = np.cos(_GUARD_U), np.sin(_GUARD_U)
 
 
+def guard_nodes(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[list[int], list[tuple]]:
+    """The guard's prediction nodes over ``horizon_s`` (every ``GUARD_NODE_S``) and the relative
+    elements at each (``nav.relative_geometry_at``: the numbers of ``nav.relative_at``)."""
+    times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
+    return times, nav.relative_geometry_at(times)
+
+
+def min_range_lower_bound_m(cols: list[tuple]) -> float:
+    """A lower bound (m) of the predicted range at every node of ``cols`` (:func:`guard_nodes`)
+    and every u: at a node the position is ``(da, along, 0)`` plus the e/i ellipse, whose
+    radial and along-track parts ``-a|de| cos(u - theta_e)``, ``2 a|de| sin(u - theta_e)`` are
+    never both small, so ``|range| >= a|de| - |(da, along)|`` (triangle inequality)."""
+    return min(a * math.hypot(dex, dey) - math.hypot(da, along) for a, da, dex, dey, along, _, _ in cols)
+
+
 def predict_min_range(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[float, int]:
     """Smallest predicted range (m) over ``horizon_s`` from the onboard mean elements, and when
-    (the first node of the smallest).
+    (the first node of the smallest): :func:`min_range_at_nodes` of :func:`guard_nodes`."""
+    return min_range_at_nodes(*guard_nodes(nav, t_ns, horizon_s))
 
-    :func:`relative_positions_m` at every node at once: the relative elements of each node
-    (``nav.relative_geometry_at``: the numbers of ``nav.relative_at``) as columns, the same
-    element-wise operations in the same order, so the same numbers as one node at a time
-    (tests/flight/test_keeping.py, tests/flight/test_fast_paths.py)."""
-    times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
-    cols = nav.relative_geometry_at(times)   # = relative_at(tk) and i_vector of it, per node
-    a, da, dex, dey, along, ix, iy = (x[:, None] for x in np.array(cols).T)
+
+def min_range_at_nodes(times: list[int], cols: list[tuple]) -> tuple[float, int]:
+    """Smallest range (m) on the grid of u at the nodes ``times`` with relative elements ``cols``
+    (:func:`guard_nodes`), and the first node of the smallest.
+
+    :func:`relative_positions_m` at every node at once: the relative elements of the nodes as
+    columns, the same element-wise operations in the same order, so the same numbers as one
+    node at a time (tests/flight/test_keeping.py, tests/flight/test_fast_paths.py)."""
+    cols = np.array(cols)
+    a, da, dex, dey, along, ix, iy = (cols[:, j:j + 1] for j in range(7))
     c, s = _GUARD_COS, _GUARD_SIN
-    r = da - a * (dex * c + dey * s)
-    t = along + 2.0 * a * (dex * s - dey * c)
-    n = a * (ix * s - iy * c)
-    d = np.sqrt(r * r + t * t + n * n).min(axis=1)   # = np.linalg.norm(vstack((r, t, n)), axis=0) per node
+    # r = da - a (dex c + dey s), t = along + 2 a (dex s - dey c), n = a (ix s - iy c), in place
+    # (the same operations on every element: + and * commute exactly)
+    r = dex * c
+    r += dey * s
+    r *= a
+    np.subtract(da, r, out=r)
+    t = dex * s
+    t -= dey * c
+    t *= 2.0 * a
+    t += along
+    n = ix * s
+    n -= iy * c
+    n *= a
+    r *= r
+    t *= t
+    n *= n
+    r += t
+    r += n
+    # per node min over u of |(r, t, n)| (= np.linalg.norm(vstack((r, t, n)), axis=0)): the
+    # square root is monotonic, so taken of the per-node minimum only
+    d = np.sqrt(r.min(axis=1))
     k = int(np.argmin(d))
     return float(d[k]), times[k]
 
@@ -190,8 +230,13 @@ class KeepingGuidance(PhaseGuidance):
     def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
         ctx, k = self.ctx, self.k
         sz = self._sizing(rel)
-        rng, t_at = predict_min_range(ctx.nav, t_ns, k.guard_horizon_s)
-        if self.step is not KeepStep.AVOID and rng < k.guard_min_range_m:
+        times, cols = guard_nodes(ctx.nav, t_ns, k.guard_horizon_s)
+        if self.step is not KeepStep.AVOID and \
+                min_range_lower_bound_m(cols) >= k.guard_min_range_m + GUARD_BOUND_MARGIN_M:
+            rng = t_at = None       # surely clear: the grid's minimum is not needed (nor computed)
+        else:
+            rng, t_at = min_range_at_nodes(times, cols)
+        if rng is not None and self.step is not KeepStep.AVOID and rng < k.guard_min_range_m:
             self.n_guard += 1
             self._event(t_ns, "warning", "collision_risk",
                         f"predicted range {rng:.0f} m in {(t_at - t_ns) / 3.6e12:.1f} h below "

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from flight.battery import Battery, BatteryParams
-from flight.guidance.keeping import (GUARD_NODE_S, GUARD_U_STEPS, deadband_rad, i_vector, predict_min_range,
+from flight.guidance.keeping import (GUARD_NODE_S, GUARD_U_STEPS, deadband_rad, guard_nodes, i_vector,
+                                     min_range_at_nodes, min_range_lower_bound_m, predict_min_range,
                                      relative_positions_m, rw_min_separation_m)
 from flight.onboard_state import Fix, OnboardState
 from flight.orbit import MeanState, apply_burn, propagate, secular_rates
@@ -215,19 +216,59 @@ def test_the_written_out_deadband_bisection_is_the_plain_one():
     assert deadband_rad(0.0, 0.0, 0.0) == _plain_deadband_rad(0.0, 0.0, 0.0) == 0.0
 
 
-def test_the_battery_without_a_booked_firing_integrates_as_the_general_case():
-    """Random sunlit samples: a battery with no firing (fast path) against one with a firing
-    booked far beyond (the general, piecewise path, same pieces): the same energy, bit for bit."""
+class _PlainBattery(Battery):
+    """The battery as it was: every sample split at the firing edges, piece by piece."""
+
+    def advance(self, t_ns: int) -> None:
+        if t_ns <= self.t_ns:
+            return
+        t0 = self.t_ns
+        inner = [x for f in self.firings for x in f if t0 < x < t_ns]
+        edges = sorted({t0, t_ns, *inner}) if inner else (t0, t_ns)
+        for a, b in zip(edges[:-1], edges[1:]):
+            firing = self._firing_overlap_s(a, b) > 0
+            dt_h = (b - a) * 1e-9 / 3600.0
+            self.energy_wh = min(self.p.capacity_wh,
+                                 max(0.0, self.energy_wh + self.p.net_power_w(self.sunlit, firing) * dt_h))
+            self.min_soc_seen = min(self.min_soc_seen, self.soc)
+        self.t_ns = t_ns
+        if self.firings:
+            self.firings = [f for f in self.firings if f[1] > t_ns]
+
+
+def test_the_battery_fast_path_integrates_as_the_piecewise_general_case():
+    """Random sunlit samples and firings booked ahead (one, sometimes two, some starting
+    within the next sample): the same energy, lowest SoC and bookings, bit for bit."""
     p = BatteryParams(45.0, 0.5, 0.3, 5.0, 14.0, 0.0, 20.0)
     rng = np.random.default_rng(13)
-    fast, general = Battery(p, 0), Battery(p, 0)
-    general.add_firing(10**18, 10**18 + 1)
+    fast, plain = Battery(p, 0), _PlainBattery(p, 0)
     t = 0
-    for k in range(3000):
+    for k in range(6000):
+        if k % 20 == 0:
+            start = t + int(rng.integers(1, 3000)) * NS_PER_S
+            stop = start + int(rng.integers(60, 900)) * NS_PER_S
+            for b in (fast, plain):
+                b.add_firing(start, stop)
         t += int(rng.integers(1, 600)) * NS_PER_S
         f = float(rng.choice([0.0, 1.0, rng.uniform(-0.2, 1.2)]))
         fast.set_sunlit(t, f)
-        general.set_sunlit(t, f)
-        assert (fast.energy_wh, fast.min_soc_seen, fast.t_ns) == (general.energy_wh, general.min_soc_seen, general.t_ns)
-        assert fast.mean_sunlit() == general.mean_sunlit()
+        plain.set_sunlit(t, f)
+        assert (fast.energy_wh, fast.min_soc_seen, fast.t_ns, fast.firings) == \
+            (plain.energy_wh, plain.min_soc_seen, plain.t_ns, plain.firings)
+        assert fast.mean_sunlit() == plain.mean_sunlit()
     assert fast.soc == 1.0 or fast.min_soc_seen < 0.5      # (it did charge and discharge)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_guard_lower_bound_is_below_the_grid_minimum(seed):
+    """The bound that lets keeping skip the guard's grid (``a|de| - |(da, along)|``) never
+    exceeds the grid's minimum range, whatever the e/i angle and the ellipse's offset."""
+    rng = np.random.default_rng(400 + seed)
+    nav = _nav(rng)
+    for t_ns in (0, int(rng.uniform(1e4, 3e4)) * NS_PER_S):
+        times, cols = guard_nodes(nav, t_ns, rng.uniform(0, 2 * 86400.0))
+        exact, _ = min_range_at_nodes(times, cols)
+        assert (exact, _) == predict_min_range(nav, t_ns, (len(times) - 1) * GUARD_NODE_S)
+        for row in cols:
+            assert min_range_lower_bound_m([row]) <= min_range_at_nodes([0], [row])[0]
+        assert min_range_lower_bound_m(cols) <= exact
