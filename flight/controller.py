@@ -48,7 +48,7 @@ from flight.onboard_state import OnboardState
 from flight.orbit import TWO_PI, apply_burn, mean_motion, propagate
 from flight.phases import Phase, PhaseMachine
 from flight.scheduler import BurnRequest, FiringScheduler
-from flight.targets import Desired, Relative
+from flight.targets import Desired, Relative, relative
 from flight.thruster_health import NO_EFFECT_FRACTION, SHORT_FRACTION, BookedFiring, ThrusterHealth
 from interfaces.astro.constants import G0_M_S2
 from interfaces.messages import (BurnPlanMsg, EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg,
@@ -505,7 +505,7 @@ class FlightController:
         have = self.nav.have_elements
         if have:
             tgt, cha = self.nav.target_at(t_ns), self.nav.chaser_at(t_ns)
-            rel = self._rel(t_ns)
+            rel = relative(tgt, cha)        # (= self._rel(t_ns))
             de = math.hypot(cha.ex, cha.ey) - math.hypot(tgt.ex, tgt.ey)
             vals = (rel.da_m, de, rel.dex, rel.dey, rel.di_rad, rel.draan_rad, rel.du_rad)
             age = self.nav.data_age_s(t_ns)

@@ -379,6 +379,17 @@ class OnboardState:
     def relative_at(self, t_ns: int) -> Relative:
         return relative(self.target_at(t_ns), self.chaser_at(t_ns))
 
+    def relative_rates(self, t_ns: int) -> tuple | None:
+        """Chaser minus target secular rates of the propagated states from ``t_ns`` on (rad/s):
+        ``(argp_dot, u_dot, raan_dot)`` differences and the chaser's mean e; None while a
+        booked firing is not whole at ``t_ns`` (the chaser's rates then change)."""
+        post, (c_raan_dot, c_argp_dot, c_u_dot), valid_ns = self._chaser_post()[:3]
+        if t_ns < valid_ns:
+            return None
+        self.target_at(t_ns)                    # (the target's rates, cached)
+        t_raan_dot, t_argp_dot, t_u_dot = self._target_rates
+        return c_argp_dot - t_argp_dot, c_u_dot - t_u_dot, c_raan_dot - t_raan_dot, math.hypot(post.ex, post.ey)
+
     def relative_geometry_at(self, times_ns) -> list[tuple]:
         """``(a_m, da_m, dex, dey, along_track_m, ix, iy)`` of ``relative_at(t)`` at each time
         (``ix, iy``: its i-vector ``(di, sin i dOmega)``, ``flight.guidance.keeping.i_vector``):

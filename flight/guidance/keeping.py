@@ -144,6 +144,28 @@ def min_range_lower_bound_m(cols: list[tuple]) -> float:
     return min(a * math.hypot(dex, dey) - math.hypot(da, along) for a, da, dex, dey, along, _, _ in cols)
 
 
+def horizon_lower_bound_m(nav: OnboardState, t_ns: int, horizon_s: float) -> float:
+    """A lower bound (m) of :func:`min_range_lower_bound_m` over every node within ``horizon_s``
+    from the relative elements at ``t_ns`` alone (-inf when it cannot tell).
+
+    Over ``tau <= horizon_s`` the relative e-vector, the difference of two vectors turning at
+    the chaser's and the target's argp_dot, loses at most ``|d argp_dot| tau e_chaser`` of its
+    size, and the along-track offset grows at most at ``a (|du_dot| + |cos i dOmega_dot|)``
+    (while du and dOmega stay far from the +-pi wrap: else -inf); so
+    ``a (|de| - |d argp_dot| H e_c) - |(da, |along| + a (...) H)|``."""
+    rates = nav.relative_rates(t_ns)
+    if rates is None:
+        return -math.inf
+    d_argp, du_dot, draan_dot, e_c = rates
+    rel = nav.relative_at(t_ns)
+    h = max(0.0, horizon_s)
+    if abs(rel.du_rad) + abs(du_dot) * h >= 3.0 or abs(rel.draan_rad) + abs(draan_dot) * h >= 3.0:
+        return -math.inf
+    a = rel.a_m
+    along = abs(rel.along_track_m) + a * (abs(du_dot) + abs(math.cos(rel.i_rad) * draan_dot)) * h
+    return a * (rel.de - abs(d_argp) * h * e_c) - math.hypot(rel.da_m, along)
+
+
 def predict_min_range(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[float, int]:
     """Smallest predicted range (m) over ``horizon_s`` from the onboard mean elements, and when
     (the first node of the smallest): :func:`min_range_at_nodes` of :func:`guard_nodes`."""
@@ -230,12 +252,14 @@ class KeepingGuidance(PhaseGuidance):
     def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
         ctx, k = self.ctx, self.k
         sz = self._sizing(rel)
-        times, cols = guard_nodes(ctx.nav, t_ns, k.guard_horizon_s)
-        if self.step is not KeepStep.AVOID and \
-                min_range_lower_bound_m(cols) >= k.guard_min_range_m + GUARD_BOUND_MARGIN_M:
-            rng = t_at = None       # surely clear: the grid's minimum is not needed (nor computed)
-        else:
-            rng, t_at = min_range_at_nodes(times, cols)
+        # the guard: the grid's minimum only when a lower bound does not clear the threshold
+        # (first from the elements now, then node by node); in AVOID it is always needed
+        rng = t_at = None
+        clear = k.guard_min_range_m + GUARD_BOUND_MARGIN_M
+        if self.step is KeepStep.AVOID or horizon_lower_bound_m(ctx.nav, t_ns, k.guard_horizon_s) < clear:
+            times, cols = guard_nodes(ctx.nav, t_ns, k.guard_horizon_s)
+            if self.step is KeepStep.AVOID or min_range_lower_bound_m(cols) < clear:
+                rng, t_at = min_range_at_nodes(times, cols)
         if rng is not None and self.step is not KeepStep.AVOID and rng < k.guard_min_range_m:
             self.n_guard += 1
             self._event(t_ns, "warning", "collision_risk",

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from flight.battery import Battery, BatteryParams
-from flight.guidance.keeping import (GUARD_NODE_S, GUARD_U_STEPS, deadband_rad, guard_nodes, i_vector,
-                                     min_range_at_nodes, min_range_lower_bound_m, predict_min_range,
+from flight.guidance.keeping import (GUARD_NODE_S, GUARD_U_STEPS, deadband_rad, guard_nodes,
+                                     horizon_lower_bound_m, i_vector, min_range_at_nodes, min_range_lower_bound_m, predict_min_range,
                                      relative_positions_m, rw_min_separation_m)
 from flight.onboard_state import Fix, OnboardState
 from flight.orbit import MeanState, apply_burn, propagate, secular_rates
@@ -272,3 +272,36 @@ def test_the_guard_lower_bound_is_below_the_grid_minimum(seed):
         for row in cols:
             assert min_range_lower_bound_m([row]) <= min_range_at_nodes([0], [row])[0]
         assert min_range_lower_bound_m(cols) <= exact
+
+
+def _keeping_nav(rng) -> OnboardState:
+    """A circumnavigation-like pair: the e/i ellipse of a few km, a small along-track offset and
+    drift (Delta a up to 100 m), one firing flown."""
+    nav = OnboardState(700 * 60.0)
+    tgt = {"epoch_ns": 0, "a_m": A + rng.normal(0, 1e3), "ex": rng.normal(0, 1e-3), "ey": rng.normal(0, 1e-3),
+           "i_rad": I + rng.normal(0, 0.01), "raan_rad": rng.uniform(0, 6), "u_rad": rng.uniform(0, 6)}
+    ch = {**tgt, "a_m": tgt["a_m"] + rng.uniform(-100, 100), "ex": tgt["ex"] + rng.normal(0, 1e-3),
+          "ey": tgt["ey"] + rng.normal(0, 1e-3), "i_rad": tgt["i_rad"] + rng.normal(0, 3e-4),
+          "raan_rad": tgt["raan_rad"] + rng.normal(0, 3e-4), "u_rad": tgt["u_rad"] + rng.normal(0, 3e-4),
+          "n_fixes": 170}
+    nav.set_uplink({"target": tgt, "chaser": ch})
+    nav.add_burn(600 * NS_PER_S, 900 * NS_PER_S, str(rng.choice(["R", "S", "W"])), float(rng.normal(0, 1e-4)))
+    return nav
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_the_guard_horizon_bound_is_below_every_node_bound(seed):
+    """The bound from the elements now (rates of the e-vectors and of the along-track offset)
+    never exceeds the node-by-node bound of any node within the horizon (rounding aside)."""
+    rng = np.random.default_rng(500 + seed)
+    nav = _keeping_nav(rng)
+    assert horizon_lower_bound_m(nav, 700 * NS_PER_S, 86400.0) == -math.inf     # during the firing
+    finite = 0
+    for t_ns in (900 * NS_PER_S, int(rng.uniform(1e3, 3e4)) * NS_PER_S):
+        horizon_s = rng.uniform(0, 2 * 86400.0)
+        bound = horizon_lower_bound_m(nav, t_ns, horizon_s)
+        times, cols = guard_nodes(nav, t_ns, horizon_s)
+        assert all(bound <= min_range_lower_bound_m([row]) + 1e-6 for row in cols)
+        assert bound <= min_range_at_nodes(times, cols)[0]
+        finite += math.isfinite(bound)
+    assert finite == 2
