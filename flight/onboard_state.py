@@ -104,6 +104,7 @@ FIX_GATE_DV_CIRC_M_S = 500.0
 #: checks too, so only fixes near a limit are checked again the exact way.
 FIX_GATE_FAST_MARGIN_M = 1.0
 _FAST_LIM_M = FIX_GATE_A_M - FIX_GATE_FAST_MARGIN_M
+_REF_ANGLE_RAD = FIX_GATE_REF_ORBITS * TWO_PI
 #: No element-dependent time limit on a cached post-firing state (:meth:`OnboardState._chaser_post`).
 _ALWAYS_NS = -(1 << 63)
 
@@ -257,10 +258,19 @@ class OnboardState:
                 if 1e6 < rn < 1e8 and v2 < 1e9:        # (false for NaN too)
                     inv_a = 2.0 / rn - v2 / MU_EARTH_M3_S2
                     if inv_a > 0.0 and abs(1.0 / inv_a - post[3]) < _FAST_LIM_M and post[4] < rn < post[5]:
-                        why = self._along_check(t_ns, u)
-                        if why is not None:
-                            self.n_fixes_rejected += 1
-                            return why
+                        # the along-track check (_along_check, written out for the common case)
+                        if f is not None:
+                            if c is not self._chaser_key:
+                                self.u_rate_rad_s()
+                            rate = self._chaser_u_rate
+                            dt_s = (t_ns - f.t_ns) * 1e-9
+                            if dt_s * rate <= _REF_ANGLE_RAD and c.a_m * abs(
+                                    (u - f.u_rad - rate * dt_s + math.pi) % TWO_PI - math.pi) > FIX_GATE_ALONG_M:
+                                why = self._along_check(t_ns, u)   # (counts the rejects, says why)
+                                if why is not None:
+                                    self.n_fixes_rejected += 1
+                                    return why
+                        self._along_rejects = 0
                         self.fix = Fix(t_ns, r, v, u_rad=u)  # (r_m computed by the Fix if ever needed)
                         return None
         r_arr = np.asarray(r_gcrf_m, dtype=float)

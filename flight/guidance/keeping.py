@@ -280,9 +280,9 @@ class KeepingGuidance(PhaseGuidance):
         ix, iy = i_vector(rel)
         phi_now = deadband_rad(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), k.min_rw_separation_m)
         phi_trig_now = max(MIN_DEADBAND_RAD, phi_now - k.deadband_margin_rad)
-        phi_max, phi_trig = self.deadband(rel)
         sense = self._sense(rel)
         if self.step is KeepStep.COAST and (sense * phi > phi_trig_now or abs(phi) > phi_now):
+            phi_max, phi_trig = self.deadband(rel)
             self.n_resets += 1
             sep = rw_min_separation_m(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), phi)
             turn_i = k.reset_vector is ResetVector.I
@@ -292,6 +292,8 @@ class KeepingGuidance(PhaseGuidance):
                         f"{-math.degrees(sense * phi_trig):+.1f} deg")
             self.step = KeepStep.I_RESET if turn_i else KeepStep.E_RESET
             self.transfer = None
+        elif self.step in (KeepStep.I_RESET, KeepStep.E_RESET):
+            phi_max, phi_trig = self.deadband(rel)     # (the aim of a reset only: not in coast)
         if self.step is KeepStep.I_RESET:
             th = math.atan2(rel.dey, rel.dex) + sense * phi_trig
             di = abs(ctx.desired.delta_i_rad)
