@@ -195,3 +195,31 @@ def test_keeping_disabled_never_fires_in_circumnavigation():
     assert fc.guidance is None and not fc.machine.may_fire
     assert not [m for m in outs if isinstance(m, ThrustCommandMsg)]
     assert not [m for m in outs if isinstance(m, EventMsg) and m.event_id.startswith("collision")]
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_keeping_decides_the_same_without_the_guard_bounds(seed, monkeypatch):
+    """Random relative ellipses (some within the guard's reach, some far), every keeping step:
+    the planning step with the guard's lower bounds (which skip the grid when it is surely
+    clear) gives the same firing, events and state as with the grid always computed."""
+    import flight.guidance.keeping as keeping
+
+    rng = np.random.default_rng(600 + seed)
+    for k in range(8):
+        nav = OnboardState(700 * 60.0)
+        nav.set_uplink(_payload(0, dex=rng.normal(0, 1e-3), dey=rng.normal(0, 1e-3), di=rng.normal(0, 5e-4),
+                                draan=rng.normal(0, 5e-4), y_m=rng.normal(0, 3e3), da=rng.normal(0, 30)))
+        rel = nav.relative_at(0)
+        step = list(KeepStep)[k % 4]
+        outcomes = []
+        for bounds in (True, False):
+            if not bounds:
+                monkeypatch.setattr(keeping, "horizon_lower_bound_m", lambda *a: -math.inf)
+                monkeypatch.setattr(keeping, "min_range_lower_bound_m", lambda *a: -math.inf)
+            g = _guidance(nav)
+            g.step = step
+            it = g.intent(rel, 0)
+            outcomes.append((it, g.drain_events(), g.step, g.n_guard, g.n_resets,
+                             None if g.transfer is None else g.transfer.state))
+        monkeypatch.undo()
+        assert outcomes[0] == outcomes[1]
