@@ -51,6 +51,10 @@ GUARD_CLEAR_FACTOR = 2.0
 #: Guard prediction: relative elements every this many seconds, positions every 5 deg of u.
 GUARD_NODE_S = 1800.0
 GUARD_U_STEPS = 72
+#: The guard's grid minimum is computed only when its lower bound
+#: (:func:`min_range_lower_bound_m`) is not above the threshold by this much (m; both are
+#: rounded far below a millimetre).
+GUARD_BOUND_MARGIN_M = 1.0
 #: Smallest deadband half-angle (rad): below it the resets would follow each other.
 MIN_DEADBAND_RAD = math.radians(10.0)
 
@@ -78,10 +82,20 @@ def deadband_rad(a_de_m: float, a_di_m: float, min_sep_m: float) -> float:
     """Largest e/i angle (rad, in [0, pi/2]) whose separation is still ``min_sep_m`` (0 if none)."""
     if rw_min_separation_m(a_de_m, a_di_m, 0.0) <= min_sep_m:
         return 0.0
+    # rw_min_separation_m(a_de_m, a_di_m, mid) written out, its angle-free factors computed
+    # once (the same operations in the same order: the same bisection, bit for bit)
+    s2 = a_de_m * a_de_m + a_di_m * a_di_m
+    k2 = 2.0 * a_de_m * a_di_m
+    q = math.sqrt(2.0) * a_de_m * a_di_m
+    cos, sqrt = math.cos, math.sqrt
     lo, hi = 0.0, 0.5 * math.pi
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        if rw_min_separation_m(a_de_m, a_di_m, mid) >= min_sep_m:
+        c = cos(mid)
+        x = s2 + k2 * c
+        y = s2 - k2 * c
+        den = sqrt(s2 + sqrt(x if x > 0.0 else 0.0) * sqrt(y if y > 0.0 else 0.0))
+        if (0.0 if den == 0.0 else q * abs(c) / den) >= min_sep_m:
             lo = mid
         else:
             hi = mid
@@ -115,25 +129,80 @@ _GUARD_U = np.linspace(0.0, 2.0 * math.pi, GUARD_U_STEPS, endpoint=False)
 _GUARD_COS, _GUARD_SIN = np.cos(_GUARD_U), np.sin(_GUARD_U)
 
 
+def guard_nodes(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[list[int], list[tuple]]:
+    """The guard's prediction nodes over ``horizon_s`` (every ``GUARD_NODE_S``) and the relative
+    elements at each (``nav.relative_geometry_at``: the numbers of ``nav.relative_at``)."""
+    times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
+    return times, nav.relative_geometry_at(times)
+
+
+def min_range_lower_bound_m(cols: list[tuple]) -> float:
+    """A lower bound (m) of the predicted range at every node of ``cols`` (:func:`guard_nodes`)
+    and every u: at a node the position is ``(da, along, 0)`` plus the e/i ellipse, whose
+    radial and along-track parts ``-a|de| cos(u - theta_e)``, ``2 a|de| sin(u - theta_e)`` are
+    never both small, so ``|range| >= a|de| - |(da, along)|`` (triangle inequality)."""
+    return min(a * math.hypot(dex, dey) - math.hypot(da, along) for a, da, dex, dey, along, _, _ in cols)
+
+
+def horizon_lower_bound_m(nav: OnboardState, t_ns: int, horizon_s: float) -> float:
+    """A lower bound (m) of :func:`min_range_lower_bound_m` over every node within ``horizon_s``
+    from the relative elements at ``t_ns`` alone (-inf when it cannot tell).
+
+    Over ``tau <= horizon_s`` the relative e-vector, the difference of two vectors turning at
+    the chaser's and the target's argp_dot, loses at most ``|d argp_dot| tau e_chaser`` of its
+    size, and the along-track offset grows at most at ``a (|du_dot| + |cos i dOmega_dot|)``
+    (while du and dOmega stay far from the +-pi wrap: else -inf); so
+    ``a (|de| - |d argp_dot| H e_c) - |(da, |along| + a (...) H)|``."""
+    rates = nav.relative_rates(t_ns)
+    if rates is None:
+        return -math.inf
+    d_argp, du_dot, draan_dot, e_c = rates
+    rel = nav.relative_at(t_ns)
+    h = max(0.0, horizon_s)
+    if abs(rel.du_rad) + abs(du_dot) * h >= 3.0 or abs(rel.draan_rad) + abs(draan_dot) * h >= 3.0:
+        return -math.inf
+    a = rel.a_m
+    along = abs(rel.along_track_m) + a * (abs(du_dot) + abs(math.cos(rel.i_rad) * draan_dot)) * h
+    return a * (rel.de - abs(d_argp) * h * e_c) - math.hypot(rel.da_m, along)
+
+
 def predict_min_range(nav: OnboardState, t_ns: int, horizon_s: float) -> tuple[float, int]:
     """Smallest predicted range (m) over ``horizon_s`` from the onboard mean elements, and when
-    (the first node of the smallest).
+    (the first node of the smallest): :func:`min_range_at_nodes` of :func:`guard_nodes`."""
+    return min_range_at_nodes(*guard_nodes(nav, t_ns, horizon_s))
 
-    :func:`relative_positions_m` at every node at once: the relative elements of each node
-    (``nav.relative_at``) as columns, the same element-wise operations in the same order, so the
-    same numbers as one node at a time (tests/flight/test_keeping.py)."""
-    times = [t_ns + int(k * GUARD_NODE_S * NS_PER_S) for k in range(int(horizon_s // GUARD_NODE_S) + 1)]
-    cols = []
-    for tk in times:
-        rel = nav.relative_at(tk)
-        ix, iy = i_vector(rel)
-        cols.append((rel.a_m, rel.da_m, rel.dex, rel.dey, rel.along_track_m, ix, iy))
-    a, da, dex, dey, along, ix, iy = (x[:, None] for x in np.array(cols).T)
+
+def min_range_at_nodes(times: list[int], cols: list[tuple]) -> tuple[float, int]:
+    """Smallest range (m) on the grid of u at the nodes ``times`` with relative elements ``cols``
+    (:func:`guard_nodes`), and the first node of the smallest.
+
+    :func:`relative_positions_m` at every node at once: the relative elements of the nodes as
+    columns, the same element-wise operations in the same order, so the same numbers as one
+    node at a time (tests/flight/test_keeping.py, tests/flight/test_fast_paths.py)."""
+    cols = np.array(cols)
+    a, da, dex, dey, along, ix, iy = (cols[:, j:j + 1] for j in range(7))
     c, s = _GUARD_COS, _GUARD_SIN
-    r = da - a * (dex * c + dey * s)
-    t = along + 2.0 * a * (dex * s - dey * c)
-    n = a * (ix * s - iy * c)
-    d = np.sqrt(r * r + t * t + n * n).min(axis=1)   # = np.linalg.norm(vstack((r, t, n)), axis=0) per node
+    # r = da - a (dex c + dey s), t = along + 2 a (dex s - dey c), n = a (ix s - iy c), in place
+    # (the same operations on every element: + and * commute exactly)
+    r = dex * c
+    r += dey * s
+    r *= a
+    np.subtract(da, r, out=r)
+    t = dex * s
+    t -= dey * c
+    t *= 2.0 * a
+    t += along
+    n = ix * s
+    n -= iy * c
+    n *= a
+    r *= r
+    t *= t
+    n *= n
+    r += t
+    r += n
+    # per node min over u of |(r, t, n)| (= np.linalg.norm(vstack((r, t, n)), axis=0)): the
+    # square root is monotonic, so taken of the per-node minimum only
+    d = np.sqrt(r.min(axis=1))
     k = int(np.argmin(d))
     return float(d[k]), times[k]
 
@@ -183,8 +252,15 @@ class KeepingGuidance(PhaseGuidance):
     def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
         ctx, k = self.ctx, self.k
         sz = self._sizing(rel)
-        rng, t_at = predict_min_range(ctx.nav, t_ns, k.guard_horizon_s)
-        if self.step is not KeepStep.AVOID and rng < k.guard_min_range_m:
+        # the guard: the grid's minimum only when a lower bound does not clear the threshold
+        # (first from the elements now, then node by node); in AVOID it is always needed
+        rng = t_at = None
+        clear = k.guard_min_range_m + GUARD_BOUND_MARGIN_M
+        if self.step is KeepStep.AVOID or horizon_lower_bound_m(ctx.nav, t_ns, k.guard_horizon_s) < clear:
+            times, cols = guard_nodes(ctx.nav, t_ns, k.guard_horizon_s)
+            if self.step is KeepStep.AVOID or min_range_lower_bound_m(cols) < clear:
+                rng, t_at = min_range_at_nodes(times, cols)
+        if rng is not None and self.step is not KeepStep.AVOID and rng < k.guard_min_range_m:
             self.n_guard += 1
             self._event(t_ns, "warning", "collision_risk",
                         f"predicted range {rng:.0f} m in {(t_at - t_ns) / 3.6e12:.1f} h below "
@@ -204,9 +280,9 @@ class KeepingGuidance(PhaseGuidance):
         ix, iy = i_vector(rel)
         phi_now = deadband_rad(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), k.min_rw_separation_m)
         phi_trig_now = max(MIN_DEADBAND_RAD, phi_now - k.deadband_margin_rad)
-        phi_max, phi_trig = self.deadband(rel)
         sense = self._sense(rel)
         if self.step is KeepStep.COAST and (sense * phi > phi_trig_now or abs(phi) > phi_now):
+            phi_max, phi_trig = self.deadband(rel)
             self.n_resets += 1
             sep = rw_min_separation_m(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), phi)
             turn_i = k.reset_vector is ResetVector.I
@@ -216,6 +292,8 @@ class KeepingGuidance(PhaseGuidance):
                         f"{-math.degrees(sense * phi_trig):+.1f} deg")
             self.step = KeepStep.I_RESET if turn_i else KeepStep.E_RESET
             self.transfer = None
+        elif self.step in (KeepStep.I_RESET, KeepStep.E_RESET):
+            phi_max, phi_trig = self.deadband(rel)     # (the aim of a reset only: not in coast)
         if self.step is KeepStep.I_RESET:
             th = math.atan2(rel.dey, rel.dex) + sense * phi_trig
             di = abs(ctx.desired.delta_i_rad)
