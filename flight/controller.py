@@ -50,6 +50,7 @@ from flight.phases import Phase, PhaseMachine
 from flight.scheduler import BurnRequest, FiringScheduler
 from flight.targets import Desired, Relative, relative
 from flight.thruster_health import NO_EFFECT_FRACTION, SHORT_FRACTION, BookedFiring, ThrusterHealth
+from interfaces import topics
 from interfaces.astro.constants import G0_M_S2
 from interfaces.messages import (BurnPlanMsg, EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg,
                                  PhaseChangeMsg, TelecommandResponseMsg, ThrustCancelMsg, ThrustCommandMsg,
@@ -82,6 +83,8 @@ class FlightController:
 
     name = "flight"
     inputs = (GnssFixMsg, IlluminationMsg, UplinkFrameMsg, ThrusterEventMsg)
+    #: GNSS fixes of the chaser only (the target's are the ground's): interfaces.component.input_topics
+    input_topics = (topics.GNSS["chaser"], topics.ILLUMINATION, topics.UPLINK, topics.THRUSTER)
     outputs = (ThrustCommandMsg, ThrustCancelMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
 
     def __init__(self, scenario_data: dict, rng: np.random.Generator, *, verifier) -> None:

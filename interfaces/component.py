@@ -26,6 +26,11 @@ so the work overlaps the other participants' (the truth integrates its next segm
 It must not change what any ``update`` returns: messages stay held until granted, so a run
 with and without the hook gives the same messages (``tests/sim/test_truth.py`` checks it).
 
+Optional narrowing (``input_topics``): a component that takes a message type on only some
+of its topics (flight takes the chaser's GNSS fixes, not the target's) names those topics;
+:func:`input_topics` is the one place every node, the access control and replay read them
+from (its own messages then never reach it: 145,441 target fixes a run, for flight).
+
 What a component needs (configuration, uplink key bytes, random generator, environment
 data) is handed to its constructor by the composition root (``tools/runtime/composition.py``);
 a component never reads the process environment or a key file itself.
@@ -51,6 +56,22 @@ class Component(Protocol):
     def update(self, t_ns: int) -> list: ...
 
     def next_wakeup_ns(self) -> int | None: ...
+
+
+def input_topics(component) -> list[str]:
+    """The topics a component (or its class) takes: its ``input_topics`` if it names them
+    (each must be a topic of one of its ``inputs``), else every topic of every input type."""
+    from interfaces import registry
+
+    every = sorted({t for cls in component.inputs for t in registry.topics_of(cls)})
+    chosen = getattr(component, "input_topics", None)
+    if chosen is None:
+        return every
+    chosen = sorted(set(chosen))
+    stray = [t for t in chosen if t not in every]
+    if stray:
+        raise ValueError(f"{component.name}: input_topics {stray} are not topics of its inputs")
+    return chosen
 
 
 @runtime_checkable

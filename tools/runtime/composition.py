@@ -92,8 +92,8 @@ def participant_class(name: str) -> type:
 
 def consumed_topics() -> set[str]:
     """Every topic a component of the run takes as input (what a delta cycle is for)."""
-    from interfaces.registry import topics_of
+    from interfaces.component import input_topics
     from sim.truth import TruthSimulator
 
     classes = [TruthSimulator, *(participant_class(n) for n in PARTICIPANTS)]
-    return {t for cls in classes for m in cls.inputs for t in topics_of(m)}
+    return {t for cls in classes for t in input_topics(cls)}

@@ -152,17 +152,17 @@ def consumed_topics(role: str) -> list[str]:
     """Key expressions a role may subscribe to (and be sent)."""
     if role in ("flight", "ground"):
         from interfaces import topics
-        from interfaces.registry import topics_of
+        from interfaces.component import input_topics
         from tools.runtime.composition import participant_class
 
-        ins = {t for cls in participant_class(role).inputs for t in topics_of(cls)}
-        return sorted(ins | {topics.CLOCK, topics.RUN_END})
+        return sorted(set(input_topics(participant_class(role))) | {topics.CLOCK, topics.RUN_END})
     if role == "sim":
-        from interfaces.registry import topics_of
+        from interfaces.component import input_topics
         from interfaces.messages import TimeRequestMsg
+        from interfaces.registry import topics_of
         from sim.truth import TruthSimulator
 
-        return sorted({t for cls in TruthSimulator.inputs for t in topics_of(cls)} | set(topics_of(TimeRequestMsg)))
+        return sorted(set(input_topics(TruthSimulator)) | set(topics_of(TimeRequestMsg)))
     return ["epg/**"]
 
 

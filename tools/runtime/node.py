@@ -31,7 +31,7 @@ from collections import deque
 from typing import Callable
 
 from interfaces import codec, registry, topics
-from interfaces.component import WorksAhead
+from interfaces.component import WorksAhead, input_topics
 from interfaces.messages import ClockGrantMsg, EventMsg, RunEndMsg, TimeRequestMsg
 
 
@@ -282,7 +282,7 @@ class ParticipantNode:
         self.inbox = _Inbox()
         self.grants: deque = deque()
         self.run_end: RunEndMsg | None = None
-        self.input_topics = {t for cls in component.inputs for t in registry.topics_of(cls)}
+        self.input_topics = set(input_topics(component))
         self._allowed_outputs = set(component.outputs) | {TimeRequestMsg}
         for t in sorted(self.input_topics):
             bus.subscribe(t, self.inbox.put)
@@ -480,7 +480,7 @@ class SimNode:
         self.requests: dict[str, TimeRequestMsg] = {}
         self.totals: dict[str, dict[str, int]] = {p: {} for p in participants}
         self.step_no = 0
-        self.input_topics = {t for cls in simulator.inputs for t in registry.topics_of(cls)}
+        self.input_topics = set(input_topics(simulator))
         self.request_topics = {registry.topic_of(TimeRequestMsg(0, p, 0, 0, 0, {})): p for p in participants}
         for t in sorted(self.input_topics):
             bus.subscribe(t, self.inbox.put)

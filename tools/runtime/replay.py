@@ -40,6 +40,7 @@ from typing import Callable, Iterable, Iterator
 
 from interfaces import codec, registry, topics
 from interfaces.bus import InMemoryBus, key_matches
+from interfaces.component import input_topics as component_input_topics
 from interfaces.messages import TimeRequestMsg
 from interfaces.timeutil import NS_PER_S, iso_to_ns, ns_to_iso
 
@@ -193,7 +194,7 @@ def output_topics(component) -> list[str]:
 
 
 def input_topics(component) -> list[str]:
-    return sorted({t for cls in component.inputs for t in registry.topics_of(cls)})
+    return component_input_topics(component)
 
 
 def scenario_from_manifest(manifest: dict):

@@ -1,0 +1,32 @@
+"""Which topics a component takes (interfaces.component.input_topics): every node, the access
+control and replay read them from one function."""
+import types
+
+import pytest
+
+from interfaces import topics
+from interfaces.component import input_topics
+from interfaces.messages import GnssFixMsg
+from tools.runtime import composition, credentials
+
+
+def test_flight_takes_the_chasers_gnss_fixes_only_and_may_not_subscribe_to_the_targets():
+    flight = composition.participant_class("flight")
+    ins = input_topics(flight)
+    assert topics.GNSS["chaser"] in ins and topics.GNSS["target"] not in ins
+    assert topics.GNSS["target"] in input_topics(composition.participant_class("ground"))
+    may = credentials.consumed_topics("flight")
+    assert topics.GNSS["chaser"] in may and topics.GNSS["target"] not in may
+    # the target's fixes still count as consumed (the ground's), so the delta-cycle rule is unchanged
+    assert topics.GNSS["target"] in composition.consumed_topics()
+
+
+def test_a_component_without_a_narrowing_takes_every_topic_of_its_inputs():
+    c = types.SimpleNamespace(name="x", inputs=(GnssFixMsg,))
+    assert input_topics(c) == sorted(topics.GNSS.values())
+
+
+def test_a_narrowing_to_a_topic_of_no_input_is_refused_by_name():
+    c = types.SimpleNamespace(name="x", inputs=(GnssFixMsg,), input_topics=(topics.UPLINK,))
+    with pytest.raises(ValueError, match="x: input_topics .*epg/ground/uplink.* not topics of its inputs"):
+        input_topics(c)
