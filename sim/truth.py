@@ -97,6 +97,11 @@ class TruthSimulator:
     """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
 
     name = "sim"
+    #: How far beyond the granted time the work-ahead integrates (ns). One segment by default;
+    #: a runner with a worker thread raises it (``tools/runtime/inprocess.py``). The horizon
+    #: never changes the messages (segments are the truth's own; a thrust command for a time
+    #: already integrated rolls back), only how much a rollback re-integrates.
+    work_ahead_ns = SEGMENT_NS
     inputs = (ThrustCommandMsg, ThrustCancelMsg)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, TruthFiringMsg,
                EventMsg)
@@ -187,7 +192,7 @@ class TruthSimulator:
 
     def ahead_target_ns(self, limit_ns: int) -> int:
         """Where ``precompute(limit_ns)`` called now integrates to: a full segment beyond now."""
-        return min(limit_ns, self.now_ns + SEGMENT_NS)
+        return min(limit_ns, self.now_ns + self.work_ahead_ns)
 
     def integrated_ns(self) -> int:
         """The truth is integrated up to here (UTC ns; the end of the last segment)."""

@@ -55,7 +55,9 @@ def test_worker_thread_run_gives_the_synchronous_runs_messages_bit_for_bit(short
     assert len(a) == len(b) and a == b
     assert f_thread["published"] == f_sync["published"] and f_thread["steps"] == f_sync["steps"]
     assert any(t == "epg/sim/thruster" for t, _, _ in a)  # firings were flown ...
-    assert rb_thread and rb_thread == rb_sync  # ... commanded into integrated-ahead time (rollbacks)
+    # ... commanded into integrated-ahead time (rollbacks): the worker integrates further ahead
+    # (AheadOnThread.WORK_AHEAD_NS), so it rolls back at least where the caller's run did
+    assert rb_sync and set(rb_sync) <= set(rb_thread) and len(rb_thread) > len(rb_sync)
     assert f_thread["count_check"]["ok"]
     assert not _ahead_threads()
 

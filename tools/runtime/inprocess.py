@@ -61,12 +61,19 @@ class AheadOnThread:
     (restored by :meth:`close`). It only matters while two threads want the GIL.
     """
 
+    #: How far beyond the granted time the worker integrates (ns): 4 h lets it run through the
+    #: usual 30-min grants and most 6-h heartbeats without the caller waiting (101-day default
+    #: run, 2 idle cores: loop wall 27.8 s at 1 h, 20-22 s at 2-6 h, 24.9 s at 12 h, where the
+    #: rollbacks of the 52 firings re-integrate too much); the messages are the same at any.
+    WORK_AHEAD_NS = 4 * 3600 * 10**9
     #: The interpreter's GIL switch interval (s) while a worker may be integrating.
     SWITCH_INTERVAL_S = 0.001
 
     def __init__(self, sim: WorksAhead) -> None:
         self._sim = sim
         self._steps = all(hasattr(sim, a) for a in ("ahead_target_ns", "precompute_step", "integrated_ns"))
+        if self._steps and hasattr(sim, "work_ahead_ns"):
+            sim.work_ahead_ns = max(sim.work_ahead_ns, self.WORK_AHEAD_NS)
         self._switch_s = sys.getswitchinterval()
         sys.setswitchinterval(min(self._switch_s, self.SWITCH_INTERVAL_S))
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="epg-truth-ahead")
