@@ -442,14 +442,18 @@ class FlightController:
             if why:
                 self._end_phase(t_ns, why, out)
 
-    def _intent(self, t_ns: int, out: list) -> BurnIntent | None:
-        """The current guidance's next firing; a phase that ends while planning ends here."""
+    def _intent(self, t_ns: int, out: list, urgent_only: bool = False) -> BurnIntent | None:
+        """The current guidance's next firing; a phase that ends while planning ends here.
+        ``urgent_only``: only a firing the guidance must try whatever the thruster's health
+        (collision avoidance, ``PhaseGuidance.urgent_intent``)."""
         g = self.guidance
         if g is None:
             return None
         rel = self._rel(t_ns)
-        it = g.intent(rel, t_ns)
+        it = g.urgent_intent(rel, t_ns) if urgent_only else g.intent(rel, t_ns)
         out.extend(g.drain_events())
+        if urgent_only:
+            return it
         if g.done_check is DoneCheck.AFTER_PLANNING:
             why = g.done(rel, t_ns)
             if why:
@@ -465,10 +469,10 @@ class FlightController:
             return
         if self.retry_ns is not None and t_ns < self.retry_ns:
             return
-        if not self.health.may_plan(t_ns):
-            return      # thruster suspect: no firing before the probe time
+        # thruster suspect: no firing before the probe time but collision avoidance
+        urgent_only = not self.health.may_plan(t_ns)
         g = self.guidance
-        it = self._intent(t_ns, out)
+        it = self._intent(t_ns, out, urgent_only)
         if it is None:
             return
         n = self.nav.u_rate_rad_s()
@@ -496,6 +500,10 @@ class FlightController:
         self.commanded[self.burn_id] = req
         self.health.on_commanded(self.burn_id, t_ns)
         self._health_events(out)
+        if urgent_only:
+            out.append(EventMsg(t_ns, "flight", "warning", "avoidance_while_suspect",
+                                f"burn {self.burn_id}: collision avoidance with the thruster suspect "
+                                f"(before its probe time; the firing is the probe)"))
         dv = self._accel() * req.duration_s
         out.append(ThrustCommandMsg(t_ns, self.burn_id, req.start_ns, req.stop_ns, req.axis, req.sign,
                                     self.thrust_n, req.block))

@@ -112,6 +112,11 @@ class PhaseGuidance:
     def done(self, rel: Relative, t_ns: int) -> str | None:
         raise NotImplementedError
 
+    def urgent_intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
+        """A firing to try even when nothing else may be planned (a suspect thruster before its
+        probe time): collision avoidance. None: nothing urgent (the default)."""
+        return None
+
     @property
     def idle(self) -> bool:
         """Nothing in progress (no transfer under way, nothing queued)."""

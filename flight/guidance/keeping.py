@@ -249,9 +249,12 @@ class KeepingGuidance(PhaseGuidance):
         self.events.append(EventMsg(t_ns, "flight", severity, event_id, text))
 
     # ------------------------------------------------------------------ interface
-    def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
+    def _guard(self, rel: Relative, t_ns: int, sz: Sizing) -> BurnIntent | None:
+        """Collision-risk guard: predicted range below ``guard_min_range_km`` within the horizon
+        stops the sequence (step AVOID) and returns the along-track firing that drifts away;
+        None when there is no risk (clearing AVOID once the range is back above
+        GUARD_CLEAR_FACTOR times the threshold) or when the drift is already set."""
         ctx, k = self.ctx, self.k
-        sz = self._sizing(rel)
         # the guard: the grid's minimum only when a lower bound does not clear the threshold
         # (first from the elements now, then node by node); in AVOID it is always needed
         rng = t_at = None
@@ -276,6 +279,20 @@ class KeepingGuidance(PhaseGuidance):
             self._event(t_ns, "info", "collision_risk_cleared",
                         f"predicted range >= {rng:.0f} m over {k.guard_horizon_days:.1f} d: keeping resumes")
             self.step = KeepStep.COAST
+        return None
+
+    def urgent_intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
+        """The collision-risk guard alone: its avoidance firing, or None (it also clears the
+        guard, as :meth:`intent` would). Tried with a suspect thruster too: an attempt costs
+        nothing if the thruster is dead, and it is the probe if not."""
+        return self._guard(rel, t_ns, self._sizing(rel))
+
+    def intent(self, rel: Relative, t_ns: int) -> BurnIntent | None:
+        ctx, k = self.ctx, self.k
+        sz = self._sizing(rel)
+        avoid = self._guard(rel, t_ns, sz)
+        if avoid is not None or self.step is KeepStep.AVOID:
+            return avoid
         phi = ei_angle_rad(rel)
         ix, iy = i_vector(rel)
         phi_now = deadband_rad(rel.a_m * rel.de, rel.a_m * math.hypot(ix, iy), k.min_rw_separation_m)

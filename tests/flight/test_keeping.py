@@ -223,3 +223,39 @@ def test_keeping_decides_the_same_without_the_guard_bounds(seed, monkeypatch):
                              None if g.transfer is None else g.transfer.state))
         monkeypatch.undo()
         assert outcomes[0] == outcomes[1]
+
+
+def _suspect(fc, t):
+    """The thruster suspect, its next probe a week away: nothing may be planned (may_plan False)."""
+    fc.health.suspect = True
+    fc.health.probe_burn = None
+    fc.health.probe_ns = t + 7 * 86400 * S
+    assert not fc.health.may_plan(t)
+
+
+def test_a_suspect_thruster_still_tries_the_collision_avoidance_firing():
+    from interfaces.messages import EventMsg, ThrustCommandMsg
+
+    fc, ep = _controller({"enabled": True})
+    t = ep + 60 * 86400 * S
+    _enter_circumnavigation(fc, t)
+    _suspect(fc, t)
+    _inputs(fc, ep, t, y_m=200.0)
+    outs = fc.update(t)
+    ids = [m.event_id for m in outs if isinstance(m, EventMsg)]
+    assert "collision_risk" in ids and "avoidance_while_suspect" in ids
+    cmd = [m for m in outs if isinstance(m, ThrustCommandMsg)]
+    assert len(cmd) == 1 and cmd[0].block == "keeping" and cmd[0].axis == "S" and cmd[0].sign == -1
+    assert fc.health.probe_burn == cmd[0].burn_id          # the attempt is the thruster's probe
+
+
+def test_a_suspect_thruster_plans_nothing_on_a_safe_ellipse():
+    from interfaces.messages import ThrustCommandMsg
+
+    fc, ep = _controller({"enabled": True})
+    t = ep + 60 * 86400 * S
+    _enter_circumnavigation(fc, t)
+    _suspect(fc, t)
+    _inputs(fc, ep, t, dex=0.001, di=math.radians(0.02), y_m=3000.0)
+    assert not [m for m in fc.update(t) if isinstance(m, ThrustCommandMsg)]
+    assert fc.guidance.step is not KeepStep.AVOID
