@@ -1,4 +1,4 @@
-"""The in-process run's work-ahead on a worker thread (tools.runtime.inprocess.AheadOnThread).
+"""The in-process run's work-ahead on a worker thread (tools.runtime.work_ahead.AheadOnThread).
 
 The truth integrates ahead on one worker thread while flight and ground handle the grant;
 the simulator's next call waits for it. Properties: the log is the synchronous run's, bit for
@@ -18,7 +18,8 @@ import pytest
 
 from interfaces.scenario import load
 from tools.runtime import mcap_io
-from tools.runtime.inprocess import AheadOnThread, run_in_process
+from tools.runtime.inprocess import run_in_process
+from tools.runtime.work_ahead import AheadOnThread
 
 SHORT = pathlib.Path(__file__).resolve().parents[2] / "scenarios" / "short_setup.yaml"
 

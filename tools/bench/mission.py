@@ -134,7 +134,7 @@ def _figures(mode: str, r: dict) -> dict:
         if "wait" in sim:
             f["sim wall s waiting for flight+ground (overlap left)"] = round(sim["wait"]["wall_s"], 2)
         if "truth.wait" in sim:
-            f["loop wall s waiting for the truth's work-ahead thread (overlap left)"] = round(
+            f["main thread wall s waiting for the truth's work-ahead thread (overlap left)"] = round(
                 sim["truth.wait"]["wall_s"], 2)
     return f
 

@@ -15,6 +15,7 @@ import time
 from interfaces import topics
 from interfaces.scenario import Scenario
 from tools.runtime import composition
+from tools.runtime.work_ahead import work_ahead_on_thread
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
@@ -199,7 +200,11 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
     with ZenohBus("sim", "router", port, credentials) as bus:
         bus.watch_alive()
         # Build the simulator (its imports and models: ~1 s) while the others start, not after.
-        node = SimNode(composition.build_sim(scenario), bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
+        # Its work-ahead runs on a worker thread (as in-process): the main thread answers the
+        # participants' requests at once instead of after a segment's integration (101-day
+        # default run, 2 idle cores, no report: 36.1-36.9 s -> 29.8-32.5 s; the same messages).
+        sim = work_ahead_on_thread(composition.build_sim(scenario))
+        node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
@@ -226,6 +231,8 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
             return 1
         finally:
             stop_watch.set()
+            if hasattr(sim, "close"):
+                sim.close()     # the worker thread ends with the loop (a worker failure is raised here)
         if stop:
             _say("sim", f"stopped by {stop.name} at grant {node.step_no}")
             node.finish("interrupted", f"the simulator was stopped by {stop.name}")

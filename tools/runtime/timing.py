@@ -25,8 +25,8 @@ categories nor ``cpu_s`` include.
 Wall timers (``walls``): ``wait`` (a node waiting for its peers), ``truth.advance``
 (integration on the critical path, after the participants answered) and
 ``truth.precompute`` (integration ahead while they work: ``precompute``, or its steps on the
-in-process run's worker thread) and, in-process, ``truth.wait`` (the loop waiting for that
-worker); they measure the lockstep's overlap. ``loop_wall_s`` (the simulator): first grant to the run end. ``first_grant_s``: wall seconds from the process's creation to its first grant
+simulator's worker thread, ``tools/runtime/work_ahead.py``) and ``truth.wait`` (the
+simulator's main thread waiting for that worker); they measure the lockstep's overlap. ``loop_wall_s`` (the simulator): first grant to the run end. ``first_grant_s``: wall seconds from the process's creation to its first grant
 (or, for the recorder, its first message); ``startup_cpu_s`` the CPU it spent until then.
 
 The timers read the thread CPU clock (about 0.3-0.7 us a read): a 101-day run makes
@@ -264,7 +264,10 @@ def install(command: str, in_process: bool = False) -> None:
         _zenoh()
         _nodes(sim=command == "sim", participant=command in ("flight", "ground"))
         if command == "sim":
+            from tools.runtime import work_ahead
+
             _truth()
+            _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
         elif command == "record":
             _recorder(first=True)
         else:
@@ -274,13 +277,13 @@ def install(command: str, in_process: bool = False) -> None:
     elif command == "run":
         _post_run()
         if in_process:
-            from tools.runtime import composition, inprocess
+            from tools.runtime import composition, inprocess, work_ahead
 
             _codec()
             _bus()
             _nodes(sim=True, participant=True)
             _truth()
-            _patch(inprocess.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
+            _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
             _recorder(first=False)
             for p in composition.PARTICIPANTS:
                 _component(composition.participant_class(p), p)
