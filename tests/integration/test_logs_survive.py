@@ -159,6 +159,8 @@ def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
     log = tmp_path / "r" / "log.mcap"
     bare = subprocess.run([sys.executable, "-m", "tools.cli", "info", str(log)], capture_output=True, text=True)
     assert bare.returncode == 2 and "--recover" in bare.stderr
+    assert "not a readable MCAP file ()" not in bare.stderr    # the reader's error is named (EndOfFile has no text)
+    assert len(bare.stderr.strip().splitlines()) == 1
     out = tmp_path / "saved.mcap"
     r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o", str(out)],
                        capture_output=True, text=True)

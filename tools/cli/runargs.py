@@ -176,5 +176,6 @@ def checked_log(arg: str):
     try:
         read_metadata(str(path))
     except Exception as exc:  # noqa: BLE001 - any mcap failure is bad input here
-        raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
+        why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__   # EndOfFile has no text
+        raise InputError(f"{path}: not a readable MCAP file ({why})") from None
     return path
