@@ -77,7 +77,7 @@ class Battery:
         fs = self.firings
         if not fs or (len(fs) == 1 and fs[0][0] >= t_ns):
             # no firing booked, or only one that starts later (most samples): one piece in the
-            # charging attitude; the same arithmetic as the general case below
+            # charging attitude; the same arithmetic as the general case (_advance_in_pieces)
             # (net_power_w(sunlit, False) written out), which would keep that firing booked
             p = self.p
             net_w = p.solar_sun_pointing_w * self.sunlit - (p.bus_load_w + 0.0)
@@ -89,7 +89,12 @@ class Battery:
                 self.min_soc_seen = soc
             self.t_ns = t_ns
             return
-        # split at firing edges so that clamping is applied per piece
+        self._advance_in_pieces(t_ns)
+
+    def _advance_in_pieces(self, t_ns: int) -> None:
+        """The general case of :meth:`advance`: the sample split at the firing edges, so that
+        clamping is applied per piece (each piece charging or firing)."""
+        t0 = self.t_ns
         inner = [x for f in self.firings for x in f if t0 < x < t_ns]
         edges = sorted({t0, t_ns, *inner}) if inner else (t0, t_ns)
         for a, b in zip(edges[:-1], edges[1:]):

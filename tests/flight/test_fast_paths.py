@@ -217,23 +217,11 @@ def test_the_written_out_deadband_bisection_is_the_plain_one():
 
 
 class _PlainBattery(Battery):
-    """The battery as it was: every sample split at the firing edges, piece by piece."""
+    """The battery without its fast path: every sample through the piecewise general case."""
 
     def advance(self, t_ns: int) -> None:
-        if t_ns <= self.t_ns:
-            return
-        t0 = self.t_ns
-        inner = [x for f in self.firings for x in f if t0 < x < t_ns]
-        edges = sorted({t0, t_ns, *inner}) if inner else (t0, t_ns)
-        for a, b in zip(edges[:-1], edges[1:]):
-            firing = self._firing_overlap_s(a, b) > 0
-            dt_h = (b - a) * 1e-9 / 3600.0
-            self.energy_wh = min(self.p.capacity_wh,
-                                 max(0.0, self.energy_wh + self.p.net_power_w(self.sunlit, firing) * dt_h))
-            self.min_soc_seen = min(self.min_soc_seen, self.soc)
-        self.t_ns = t_ns
-        if self.firings:
-            self.firings = [f for f in self.firings if f[1] > t_ns]
+        if t_ns > self.t_ns:
+            self._advance_in_pieces(t_ns)
 
 
 def test_the_battery_fast_path_integrates_as_the_piecewise_general_case():
