@@ -413,7 +413,7 @@ class FlightController:
         if phase is Phase.APPROACH:
             return ApproachGuidance(self.ctx)
         if phase is Phase.ELLIPSE_SETUP:
-            return EllipseSetupGuidance(self.ctx, t_ns)
+            return EllipseSetupGuidance(self.ctx, t_ns, centre_to_keeping=self.keeping.enabled)
         if phase is Phase.CIRCUMNAVIGATION and self.keeping.enabled:
             return KeepingGuidance(self.ctx, self.keeping, t_ns)
         return None

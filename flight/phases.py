@@ -72,6 +72,18 @@ def approach_done(along_track_m: float, da_err_m: float, distance_m: float, da_t
     return None
 
 
+def setup_handover(i_err_rad: float, e_err: float, along_track_m: float, da_err_m: float, i_tol_rad: float,
+                   e_tol: float, days_in_setup: float) -> str | None:
+    """Reason to end a long ellipse setup with the centre still off: the i- and e-vectors (the
+    passive safety: radial and cross-track separation) within their tolerances; keeping then
+    trims the centre and Delta a."""
+    if abs(i_err_rad) <= i_tol_rad and abs(e_err) <= e_tol:
+        return (f"ellipse established, centre left to keeping: after {days_in_setup:.1f} days of setup "
+                f"|i-vector error| {i_err_rad * 57.29578:.5f} deg, |e-vector error| {e_err:.2e} hold; "
+                f"centre {along_track_m / 1e3:+.2f} km, Delta a error {da_err_m:+.1f} m (keeping trims them)")
+    return None
+
+
 def setup_done(i_err_rad: float, e_err: float, along_track_m: float, da_err_m: float,
                i_tol_rad: float, e_tol: float, y_tol_m: float, da_tol_m: float) -> str | None:
     """Reason to end the ellipse setup: i-vector, e-vector, centring and Delta a all on target."""

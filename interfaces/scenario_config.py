@@ -621,6 +621,7 @@ class GuidanceSection(Section):
     centring_days: float | None = number(gt=0.0, le=MAX_DURATION_DAYS, default=None)
     setup_lead_days: float | None = number(ge=0.0, le=MAX_DURATION_DAYS, default=None)
     setup_days: float | None = number(gt=0.0, le=MAX_DURATION_DAYS, default=None)
+    setup_handover_days: float | None = number(ge=0.0, le=MAX_DURATION_DAYS, default=None)
     e_cor_mode: str | None = choice("pair", "paper", default=None)
     double_duty: bool | None = boolean(default=None)
     fix_raan_in_i_cor: bool | None = boolean(default=None)

@@ -106,6 +106,7 @@ flight:
     centring_days: 1.0
     setup_lead_days: 1.5        # RAAN end -> circumnavigation, for aiming the e-vector early
     setup_days: 1.0             # ellipse setup: the e-vector aim is for this long after its start
+    setup_handover_days: 5.0    # a setup this long hands the centre over to keeping once e and i hold (0: never)
     e_cor_mode: pair            # pair (+S/-S half an orbit apart) | paper (t_e and two t_e/2)
     double_duty: true           # along-track firings placed to also build the e-vector (false: the paper)
     fix_raan_in_i_cor: true

@@ -39,6 +39,10 @@ class GuidanceConfig:
     centring_days: float = 1.0          # horizon for centring the ellipse in the setup phase
     setup_lead_days: float = 1.5        # expected time from RAAN end to circumnavigation (e-vector aim)
     setup_days: float = 1.0             # expected ellipse-setup duration: the e-vector aim is for its end
+    #: after this long in the setup, hand over to keeping once the e- and i-vectors hold, the
+    #: centre and Delta a left to keeping (differential drag can undo every Delta a trim the
+    #: setup makes); only with keeping enabled; 0: never
+    setup_handover_days: float = 5.0
     e_cor_mode: ECorMode = ECorMode.PAIR
     double_duty: bool = True            # place along-track firings to build the e-vector (False: as the paper)
     fix_raan_in_i_cor: bool = True      # i_cor also nulls the residual Delta Omega (i-vector aim)
@@ -92,6 +96,10 @@ class GuidanceConfig:
     @property
     def setup_ns(self) -> int:
         return int(self.setup_days * DAY_NS)
+
+    @property
+    def setup_handover_ns(self) -> int:
+        return int(self.setup_handover_days * DAY_NS)
 
     @property
     def i_tol_rad(self) -> float:

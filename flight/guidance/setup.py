@@ -36,8 +36,12 @@ class SetupStep(enum.Enum):
 class EllipseSetupGuidance(PhaseGuidance):
     phase = Phase.ELLIPSE_SETUP
 
-    def __init__(self, ctx: GuidanceContext, t_ns: int) -> None:
+    def __init__(self, ctx: GuidanceContext, t_ns: int, centre_to_keeping: bool = False) -> None:
+        """``centre_to_keeping``: keeping follows (enabled), so a long setup may hand the centre
+        and Delta a over to it (``GuidanceConfig.setup_handover_days``)."""
         super().__init__(ctx)
+        self.t_start_ns = t_ns
+        self.centre_to_keeping = centre_to_keeping
         self.step = SetupStep.I_COR
         self.e_ref_ns = t_ns + ctx.cfg.setup_ns
         self.transfer: u_cor.AlongTrackTransfer | None = None
@@ -88,8 +92,14 @@ class EllipseSetupGuidance(PhaseGuidance):
         ctx, cfg = self.ctx, self.ctx.cfg
         nx, ny = i_cor.i_vector_error(rel, ctx.desired, cfg.fix_raan_in_i_cor)
         ex, ey = ctx.e_need(rel, t_ns, self.e_ref_ns)
-        return phases.setup_done(math.hypot(nx, ny), math.hypot(ex, ey), rel.along_track_m,
-                                 rel.da_m - ctx.da_star(rel), cfg.i_tol_rad, cfg.e_tol, cfg.centre_tol_m, cfg.da_tol_m)
+        i_err, e_err, da_err = math.hypot(nx, ny), math.hypot(ex, ey), rel.da_m - ctx.da_star(rel)
+        why = phases.setup_done(i_err, e_err, rel.along_track_m, da_err, cfg.i_tol_rad, cfg.e_tol, cfg.centre_tol_m,
+                                cfg.da_tol_m)
+        if why or not self.centre_to_keeping or cfg.setup_handover_days <= 0.0 or \
+                t_ns - self.t_start_ns < cfg.setup_handover_ns:
+            return why
+        return phases.setup_handover(i_err, e_err, rel.along_track_m, da_err, cfg.i_tol_rad, cfg.e_tol,
+                                     (t_ns - self.t_start_ns) / 86400e9)
 
     @property
     def idle(self) -> bool:

@@ -72,3 +72,49 @@ def test_the_paper_operations_left_in_the_queue_are_dropped():
     assert len(g.queue) == 2
     g.on_interrupted(t)
     assert g.queue == [] and [e.event_id for e in g.drain_events()] == ["e_cor_replanned"]
+
+
+def _ellipse_but_centre(g, t_ns, y_m):
+    """Onboard elements at ``t_ns`` with the i-vector, the e-vector (as the setup aims it) and
+    Delta a on target, the centre ``y_m`` along-track: g's context reads them."""
+    from flight.blocks import i_cor
+
+    def nav_for(dex, dey, da):
+        nav = OnboardState(700 * 60.0)
+        tgt = {"epoch_ns": t_ns, "a_m": A, "ex": 8e-4, "ey": 0.0, "i_rad": I, "raan_rad": 0.05, "u_rad": 1.0}
+        ch = dict(tgt, a_m=A + da, ex=8e-4 + dex, ey=dey, i_rad=I + math.radians(0.02), u_rad=1.0 + y_m / A,
+                  n_fixes=170)
+        nav.set_uplink({"target": tgt, "chaser": ch})
+        return nav
+
+    g.ctx = dataclasses.replace(g.ctx, nav=nav_for(0.0, 0.0, 0.0))
+    rel = g.ctx.nav.relative_at(t_ns)
+    ex, ey = g.ctx.e_need(rel, t_ns, g.e_ref_ns)
+    g.ctx = dataclasses.replace(g.ctx, nav=nav_for(ex, ey, g.ctx.da_star(rel)))
+    rel = g.ctx.nav.relative_at(t_ns)
+    assert math.hypot(*g.ctx.e_need(rel, t_ns, g.e_ref_ns)) < 1e-9
+    assert math.hypot(*i_cor.i_vector_error(rel, g.ctx.desired, True)) < 1e-9
+    assert abs(rel.da_m - g.ctx.da_star(rel)) < 0.05 and rel.along_track_m == pytest.approx(y_m, abs=1.0)
+    return rel
+
+
+def test_a_long_setup_hands_the_centre_over_to_keeping_once_e_and_i_hold():
+    """A centre 3 km off (differential drag undoing every Delta a trim: campaign run 22 stayed
+    in the setup for 20 days) ends the setup after setup_handover_days, not before, and only
+    when keeping follows; with the centre in tolerance the setup ends as it always did."""
+    t0 = 0
+    g = EllipseSetupGuidance(_guidance(_nav(t0, 0.0), t0).ctx, t0, centre_to_keeping=True)
+    days = g.ctx.cfg.setup_handover_days
+    assert days == 5.0
+    early = t0 + int((days - 0.1) * 86400) * S
+    late = t0 + int((days + 0.1) * 86400) * S
+    assert g.done(_ellipse_but_centre(g, early, 3000.0), early) is None
+    why = g.done(_ellipse_but_centre(g, late, 3000.0), late)
+    assert why and why.startswith("ellipse established, centre left to keeping") and "+3.00 km" in why
+    assert g.done(_ellipse_but_centre(g, early, 500.0), early).startswith("ellipse established:")
+    # no keeping to follow, or the handover switched off: the setup goes on
+    alone = EllipseSetupGuidance(g.ctx, t0, centre_to_keeping=False)
+    assert alone.done(_ellipse_but_centre(alone, late, 3000.0), late) is None
+    off = EllipseSetupGuidance(dataclasses.replace(g.ctx, cfg=dataclasses.replace(g.ctx.cfg, setup_handover_days=0.0)),
+                               t0, centre_to_keeping=True)
+    assert off.done(_ellipse_but_centre(off, late, 3000.0), late) is None
