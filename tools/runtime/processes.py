@@ -57,6 +57,10 @@ def _wait_alive(bus: ZenohBus, names: set[str], timeout_s: float, stop: StopSign
     return missing
 
 
+#: A stall before this grant is most likely a cold numba cache (the first run of a checkout).
+EARLY_GRANTS = 50
+
+
 def _watch_stalls(node, stop_watch: threading.Event) -> None:
     """Report on stderr when no grant is published for :data:`STALL_REPORT_S` (or half the
     blocked-put bound, if less) of wall time: a slow subscriber holding zenoh's blocked puts, or
@@ -72,8 +76,11 @@ def _watch_stalls(node, stop_watch: threading.Event) -> None:
                 _say("sim", f"stalled: grant {last_step} resumed after {now - since:.1f} s of wall time")
             last_step, since, reported = node.step_no, now, False
         elif not reported and now - since > report_s:
-            _say("sim", f"stalled: no grant for {report_s:.1f} s of wall time after grant {last_step} (a subscriber "
-                        f"not keeping up? zenoh closes a link blocked for {block_wait_before_close_us() / 1e6:.0f} s)")
+            bound = f"zenoh closes a link blocked for {block_wait_before_close_us() / 1e6:.0f} s"
+            why = (f"the first run of a checkout compiles the numba kernels once (the ground's at its first "
+                   f"contact), or a subscriber not keeping up; {bound}" if last_step < EARLY_GRANTS
+                   else f"a subscriber not keeping up? {bound}")
+            _say("sim", f"stalled: no grant for {report_s:.1f} s of wall time after grant {last_step} ({why})")
             reported = True
 
 
