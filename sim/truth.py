@@ -10,7 +10,7 @@ Integration segments are fixed by the truth alone: hour boundaries from the epoc
 thrust switches, never the grant times, so the trajectory does not depend on when the
 participants wake up. That lets the simulator integrate ahead (``precompute``, the
 protocol's optional work-ahead hook, called by the node right after it publishes a grant, so over zenoh it overlaps the participants'
-work; the in-process run does the same work in steps on a worker thread, see "work-ahead in
+work; a runner with a worker thread does the same work in steps, see "work-ahead in
 steps" below) and hold the messages until they are granted. A thrust command for a time already
 integrated rolls the truth back to the start of the segment that holds its start and
 integrates again (messages already released are not sent twice).
@@ -98,7 +98,7 @@ class TruthSimulator:
 
     name = "sim"
     #: How far beyond the granted time the work-ahead integrates (ns). One segment by default;
-    #: a runner with a worker thread raises it (``tools/runtime/inprocess.py``). The horizon
+    #: a runner with a worker thread raises it (``tools/runtime/work_ahead.py``). The horizon
     #: never changes the messages (segments are the truth's own; a thrust command for a time
     #: already integrated rolls back), only how much a rollback re-integrates.
     work_ahead_ns = SEGMENT_NS
@@ -171,17 +171,12 @@ class TruthSimulator:
     def precompute(self, limit_ns: int) -> None:
         """Integrate ahead (at most to ``limit_ns``) so that a full segment lies beyond now."""
         self._take_staged()
-        while self.precompute_due(limit_ns):
+        while self.t_end < self.ahead_target_ns(limit_ns):
             self._integrate_segment()
 
-    def precompute_due(self, limit_ns: int) -> bool:
-        """Whether :meth:`precompute` would integrate anything now (most grants fall inside
-        the segment already integrated ahead): lets a runner skip handing it to a thread."""
-        return self.t_end < self.ahead_target_ns(limit_ns)
-
     # ------------------------------------------------------------------ work-ahead in steps
-    # For a runner that integrates ahead on another thread across grants (the in-process
-    # run, tools/runtime/inprocess.py). ``precompute(limit)`` called now equals
+    # For a runner that integrates ahead on another thread across grants (the in-process run
+    # and the zenoh simulator process, tools/runtime/work_ahead.py). ``precompute(limit)`` called now equals
     # ``precompute_step(ahead_target_ns(limit))`` repeated until it returns None; the steps'
     # segments are held apart until the next ``update``/``on_message``/``precompute`` takes them
     # in, so what they release is the same. While a step runs on another thread, the caller
@@ -191,7 +186,7 @@ class TruthSimulator:
     # state a step writes); everything else waits for the steps.
 
     def ahead_target_ns(self, limit_ns: int) -> int:
-        """Where ``precompute(limit_ns)`` called now integrates to: a full segment beyond now."""
+        """Where ``precompute(limit_ns)`` called now integrates to: :attr:`work_ahead_ns` beyond now."""
         return min(limit_ns, self.now_ns + self.work_ahead_ns)
 
     def integrated_ns(self) -> int:

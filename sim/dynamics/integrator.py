@@ -15,8 +15,8 @@ output of the step that contains them (``t_old < t_s <= t_new``); a sample equal
 gets the step's end state itself.
 
 Threads: the entry points called from Python (``integrate``, ``sun_and_lit``) release the GIL
-(``nogil``), so another thread's Python code runs while they integrate (the in-process run
-integrates ahead on a worker thread, ``tools/runtime/inprocess.py``). They touch only the
+(``nogil``), so another thread's Python code runs while they integrate (the simulator
+integrates ahead on a worker thread, ``tools/runtime/work_ahead.py``). They touch only the
 arrays they are given; the one process-global state, NRLMSISE-00's Fortran switches and work
 areas, is called under pymsis' lock, which ``Propagator.propagate`` holds around the whole
 integration. The compiled code is the same with or without the GIL: the same bits.

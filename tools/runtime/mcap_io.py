@@ -341,30 +341,18 @@ class McapLogWriter:
         entries), ``seq`` and ``pub_ns`` read from the payload's envelope, topics of the message
         registry only; each message's log time is ``max(log_ns, pub_ns)``.
         """
-        w = self._w
-        chunk, index, size, pack = w.chunk, w.index, w.chunk_size, _MSG_HEAD.pack
+        add = self._w.add_message
         channels, counts = self._channels, self.counts
         for pub_ns, _, _, topic, seq, payload in entries:
             cid = channels.get(topic)
             if cid is None:
                 cid = self._channel(topic)
-            t = log_ns if log_ns > pub_ns else pub_ns
-            # ChunkedWriter.add_message, inlined (the head first: a field out of range changes nothing)
-            head = pack(_OP_MESSAGE, _MSG_FIELDS + len(payload), cid, seq, t, pub_ns)
+            # first: a field out of range (struct.error) leaves the chunk and the counts as they were
+            add(cid, log_ns if log_ns > pub_ns else pub_ns, payload, pub_ns, seq)
             n = counts.get(topic, 0)
             if seq != n:
                 self._gap(topic, n, seq)
             counts[topic] = n + 1
-            ent = index.get(cid)
-            if ent is None:
-                if not index:
-                    w.chunk_first_ns = t
-                ent = index[cid] = []
-            ent += (t, len(chunk))
-            chunk += head
-            chunk += payload
-            if len(chunk) > size:
-                w.flush()
         self.end_batch(log_ns)
 
     def _add(self, cid: int, log_ns: int, payload: bytes, pub_ns: int, seq: int) -> None:

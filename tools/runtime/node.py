@@ -132,6 +132,11 @@ class Anomalies:
         return out
 
 
+def _envelope_ok(msg, seq, pub_ns) -> bool:
+    """A decoded message's envelope and time are plausible integers (seq >= 0)."""
+    return type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int
+
+
 def _decode(topic: str, payload: bytes, anomalies: Anomalies, expected: type | None = None):
     """(msg, seq, pub_ns), or None after recording why the payload was refused. Never raises."""
     try:
@@ -145,8 +150,7 @@ def _decode(topic: str, payload: bytes, anomalies: Anomalies, expected: type | N
         anomalies.add("input_undecodable", f"undecodable payload on {topic} ({type(exc).__name__}, "
                                            f"{len(payload)} bytes)")
         return None
-    if (expected is not None and type(msg) is not expected) or not (
-            type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):
+    if (expected is not None and type(msg) is not expected) or not _envelope_ok(msg, seq, pub_ns):
         anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
         return None
     return msg, seq, pub_ns
@@ -181,7 +185,7 @@ def _decode_frame(topic: str, frame: bytes, anomalies: Anomalies) -> list | None
                                                f"line {k + 1} of {len(items)})")
             continue
         msg, seq, pub_ns = item
-        if not (type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):
+        if not _envelope_ok(msg, seq, pub_ns):
             anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
             continue
         if seq <= last:
