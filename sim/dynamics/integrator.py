@@ -10,9 +10,22 @@ Error norm: RMS over components of err / (atol + rtol max(|y_old|, |y_new|)).
 Discontinuities: after each accepted step the discrete ``regime`` (e.g. sunlit / penumbra /
 umbra) is compared with the tracked one; on a change the crossing of the boundary's
 switching function is located on the dense output (bisection to 1e-6 s), the step is redone to
-exactly that time and the integration restarts there. Samples are filled from the dense
-output of the step that contains them (``t_old < t_s <= t_new``); a sample equal to ``t_new``
-gets the step's end state itself.
+exactly that time and the integration restarts there.
+
+Samples (``t_old < t_s < t_new``; a sample equal to ``t_new`` gets the step's end state
+itself) come without new force evaluations from the degree-8 Hermite polynomial of the
+position through the previous step's start, this step's start and its end (position,
+velocity and acceleration at each: the states and the FSAL derivatives the steps already
+have), the velocity from its derivative and the mass linear in time (exact: the mass rate
+is constant over a call). The 7th-order dense output (3 more force evaluations) serves where
+that polynomial is not available or not well conditioned: the first step of a call, a step
+ending at a regime switch and the one after it (the derivative jumps there), and a step more
+than 1 / :data:`HERMITE_MIN_PREV` times longer than the one before. Both interpolants agree
+to ~0.3 mm and ~6 um/s on the validation orbit (EGM96 20x20: the high-degree terms, of
+period ~280 s, limit any polynomial over a ~150 s step; on a two-body orbit the Hermite
+error is ~1e-7 m), far below the truth's budget (numerical error < 0.1 m after a day; it
+agrees with satkit to ~2 cm after a day with the same Earth orientation); the sampling never
+changes the steps (``dense_only`` selects the dense output everywhere: the same trajectory).
 
 Threads: the entry points called from Python (``integrate``, ``sun_and_lit``) release the GIL
 (``nogil``), so another thread's Python code runs while they integrate (the simulator
@@ -43,6 +56,10 @@ D = np.ascontiguousarray(_dc.D)        # (4, 16)
 
 NY = 7
 EVENT_TOL_S = 1e-6
+#: Hermite sampling needs the previous step at least this long relative to the current one:
+#: nodes closer than that make the polynomial ill-conditioned (the rounding of the ~1e-9 m
+#: state values grows as (h / h_prev)^5: 1e-7 m at 0.25, 2e-5 m at 0.1 on a two-body orbit).
+HERMITE_MIN_PREV = 0.3
 
 
 @nb.njit(cache=True)
@@ -129,6 +146,73 @@ def _dense_eval(t_old, h, y_old, F, t, out):
 
 
 @nb.njit(cache=True)
+def _hermite3(t, h, t_p, y_p, f_p, y, f, y_new, f_new, Q):
+    """Newton coefficients ``Q[j, i]`` (j = 0..8, i = 0..2) of the degree-8 Hermite polynomial of
+    the position over three step ends, in the scaled time ``x = (s - t) / h`` of the step
+    [t, t + h]: nodes x = 0, 1 and x_p = (t_p - t) / h < 0 (the previous step's start), each
+    with position, velocity and acceleration (the state and the derivative the integrator
+    already has: no force evaluation). Positions are taken relative to ``y(t)``, so the table
+    works with displacements (~1e6 m), not the ~7e6 m of the state.
+
+    Confluent divided differences (nodes in the order 0, 0, 0, 1, 1, 1, x_p, x_p, x_p):
+    ``p[z_i, z_i] = p'(z_i)``, ``p[z_i, z_i, z_i] = p''(z_i) / 2``; scaled derivatives
+    ``dp/dx = h v``, ``d2p/dx2 = h^2 a``. Error: ``p^(9)(xi) / 9! x^3 (x - 1)^3 (x - x_p)^3``
+    (in scaled units), i.e. ``~ r (n h)^9 / 9! * O(1)`` for an orbit of mean motion n."""
+    x_p = (t_p - t) / h
+    z = np.empty(9)
+    for k in range(3):
+        z[k] = 0.0
+        z[3 + k] = 1.0
+        z[6 + k] = x_p
+    col = np.empty(9)
+    for i in range(3):
+        # column j = 0 (values), overwritten in place column by column; Q[j] = the diagonal
+        col[0] = 0.0
+        col[1] = 0.0
+        col[2] = 0.0
+        col[3] = y_new[i] - y[i]
+        col[4] = col[3]
+        col[5] = col[3]
+        col[6] = y_p[i] - y[i]
+        col[7] = col[6]
+        col[8] = col[6]
+        Q[0, i] = col[0]
+        for j in range(1, 9):
+            # col[k] (k >= j) becomes p[z_{k-j} .. z_k], from the previous column, top down
+            for k in range(8, j - 1, -1):
+                if z[k] == z[k - j]:
+                    # a confluent difference: the derivative of order j at that node (j <= 2)
+                    node = k // 3
+                    if j == 1:
+                        d = h * (f[i] if node == 0 else (f_new[i] if node == 1 else f_p[i]))
+                    else:
+                        d = 0.5 * h * h * (f[3 + i] if node == 0 else (f_new[3 + i] if node == 1 else f_p[3 + i]))
+                    col[k] = d
+                else:
+                    col[k] = (col[k] - col[k - 1]) / (z[k] - z[k - j])
+            Q[j, i] = col[j]
+
+
+@nb.njit(cache=True)
+def _hermite3_eval(t, h, t_p, y, y_new, Q, s, out):
+    """The state at time ``s`` in [t, t + h] from :func:`_hermite3`'s coefficients: position
+    from the polynomial, velocity from its derivative, mass linear in time (constant thrust:
+    the mass rate is constant over a step, so linear is exact)."""
+    x = (s - t) / h
+    x_p = (t_p - t) / h
+    for i in range(3):
+        p = Q[8, i]
+        dp = 0.0
+        for j in range(7, -1, -1):
+            zj = 0.0 if j < 3 else (1.0 if j < 6 else x_p)
+            dp = dp * (x - zj) + p
+            p = p * (x - zj) + Q[j, i]
+        out[i] = y[i] + p
+        out[3 + i] = dp / h
+    out[6] = y[6] + x * (y_new[6] - y[6])
+
+
+@nb.njit(cache=True)
 def _initial_step(t, y, f, rtol, atol, t_span, env):
     codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
     d0 = 0.0
@@ -162,15 +246,24 @@ def _initial_step(t, y, f, rtol, atol, t_span, env):
 
 
 @nb.njit(cache=True, nogil=True)
-def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h_first, env):
+def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h_first, env,
+              dense_only=False):
     """Integrate y' = derivative(t, y) from t0 to t1 (> t0).
 
     ``samp_t`` sorted sample times in [t0, t1] (``samp_order`` their original indices);
-    states are written to ``samp_out[samp_order[k]]``. Returns (y1, n_fev, n_steps, n_events).
+    states are written to ``samp_out[samp_order[k]]``. ``dense_only``: every sample from the
+    7th-order dense output (3 force evaluations per step with samples), not the Hermite
+    polynomial of the step ends (see the module docstring); the steps are the same either way.
+    Returns (y1, n_fev, n_steps, n_events).
     """
     codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
     K = np.zeros((16, NY))
     F = np.zeros((7, NY))
+    Q = np.zeros((9, 3))
+    t_p = t0
+    y_p = np.empty(NY)          # the previous step's start: state and derivative there
+    f_p = np.empty(NY)
+    have_prev = False           # a previous step, with no regime switch since its start
     ystage = np.empty(NY)
     y = np.empty(NY)
     _copy(y, y0)
@@ -224,11 +317,14 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
         if h == t1 - t:
             t_new = t1
         have_dense = False
+        switched = False
         if switches:
             reg_new = regime(t_new, y_new, codes, fp, eph)
             if reg_new != reg:
+                switched = True
                 _dense(t, y, h, y_new, K, F, ystage, env)
                 nfev += 3
+                have_dense = True
                 if reg == 0:
                     which = 0
                 elif reg == 2:
@@ -257,6 +353,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
                         tb = tm
                 if n_bisect > 0 and tb < t_new:
                     # redo the step up to the boundary (new-regime side of the bracket)
+                    have_dense = False
                     h = tb - t
                     _copy(K[0], f)
                     _rk_step(t, y, h, K, y_new, ystage, env)
@@ -270,17 +367,33 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
                         reg = 2 if reg == 1 else 1
         # samples inside (t, t_new]
         if isamp < n_samp and samp_t[isamp] <= t_new:
+            # Hermite over this step and the previous one when the force was smooth over both
+            # (no switch in either: a switch ends a step, so none since t_p) and the previous
+            # step is not much shorter than this one; else the dense output
+            hermite = have_prev and not switched and not dense_only and t - t_p >= HERMITE_MIN_PREV * h
             if samp_t[isamp] < t_new:
-                _dense(t, y, h, y_new, K, F, ystage, env)
-                nfev += 3
-                have_dense = True
+                if hermite:
+                    _hermite3(t, h, t_p, y_p, f_p, y, f, y_new, K[N_STAGES], Q)
+                elif not have_dense:
+                    _dense(t, y, h, y_new, K, F, ystage, env)
+                    nfev += 3
+                    have_dense = True
             while isamp < n_samp and samp_t[isamp] <= t_new:
-                if samp_t[isamp] == t_new or not have_dense:
+                if samp_t[isamp] == t_new:
                     _copy(samp_out[samp_order[isamp]], y_new)
                 else:
-                    _dense_eval(t, h, y, F, samp_t[isamp], yd)
+                    if hermite:
+                        _hermite3_eval(t, h, t_p, y, y_new, Q, samp_t[isamp], yd)
+                    else:
+                        _dense_eval(t, h, y, F, samp_t[isamp], yd)
                     _copy(samp_out[samp_order[isamp]], yd)
                 isamp += 1
+        # the start of this step is the next one's previous node, unless the regime switched
+        # at its end (the derivative jumps there: a polynomial over both would straddle it)
+        have_prev = not switched
+        t_p = t
+        _copy(y_p, y)
+        _copy(f_p, f)
         t = t_new
         _copy(y, y_new)
         _copy(f, K[N_STAGES])

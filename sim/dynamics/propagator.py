@@ -155,6 +155,10 @@ class Propagator:
         self._snm = np.ascontiguousarray(snm)
         self._vv = np.zeros((n_scratch, n_scratch))
         self._ww = np.zeros((n_scratch, n_scratch))
+        #: Samples from DOP853's 7th-order dense output in every step (3 more force evaluations
+        #: per step with samples) instead of the Hermite polynomial of the step ends
+        #: (``sim.dynamics.integrator``); the steps and the end state are the same either way.
+        self.dense_samples = False
         self.n_fev = 0          # force evaluations over the life of this object
         self.n_steps = 0
         self.n_events = 0
@@ -172,7 +176,9 @@ class Propagator:
             [r (m), v (m/s), mass (kg)] in GCRF at ``t0_s``.
         sample_times_s : ndarray, optional
             Times in [t0_s, t1_s] (any order) at which states are wanted: filled from the
-            7th-order dense output of the step containing them (as accurate as the steps).
+            step containing them, by the degree-8 Hermite polynomial of its ends and the
+            previous step's start, or by the 7th-order dense output where that is not
+            available (``sim.dynamics.integrator``; both far more accurate than the steps).
         thrust : ThrustSpec, optional
             Constant thrust over the whole call (switch on/off by splitting calls).
 
@@ -247,7 +253,7 @@ class Propagator:
                 seg_t = np.ascontiguousarray(st_sorted[sel])
                 seg_o = np.ascontiguousarray(order[sel])
                 y1, n1, n2, n3 = integrate(ta, y1, tb, seg_t, seg_o, samples, self.rtol, self.atol,
-                                           MAX_STEPS, self._first_step(y1), env)
+                                           MAX_STEPS, self._first_step(y1), env, self.dense_samples)
                 nfev += n1
                 nsteps += n2
                 nev += n3

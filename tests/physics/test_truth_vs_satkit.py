@@ -70,3 +70,23 @@ def test_convergence_halving_tolerance_7_days():
     # Issue 3: numerical error must be < 0.1 m after 7 days
     assert d < 0.1
     assert within_margin(d, MEASURED["halving_tolerance_day_7_m"]), d
+
+
+@needs_satkit
+def test_samples_between_steps_vs_satkit():
+    # Samples inside steps (the Hermite polynomial of the step ends, or the dense output next
+    # to a shadow switch) against satkit integrating to exactly those times: within the budget
+    # of trusted tools on this orbit (~0.15 m after a day, notes), and within 1 mm of our own
+    # integration stopped at the time (interpolation far below the numerical error)
+    ts = np.array([3 * 3600.0 + 17.3, 12 * 3600.0 + 41.9, 20 * 3600.0 + 5.5])
+    p = Propagator(build(ForceModel, CASE["force_model"]), build(Integrator, CASE["integrator"]), EPOCH_NS, PHYS,
+                   eop=eop_table())
+    _, s = p.propagate(0.0, Y0, 86400.0, sample_times_s=ts)
+    for t, row in zip(ts, s):
+        sk = propagate_full(Y0[:6], t / 86400.0)
+        stop, _ = p.propagate(0.0, Y0, t)
+        d_sk = np.linalg.norm(row[:3] - sk[:3])
+        d_stop = np.linalg.norm(row[:3] - stop[:3])
+        print(f"t = {t:.1f} s: sample vs satkit {d_sk:.3f} m, vs our stop {d_stop * 1e3:.3f} mm")
+        assert d_sk < 0.15
+        assert d_stop < 1e-3

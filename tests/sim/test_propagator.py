@@ -58,9 +58,13 @@ def test_sample_outside_interval_rejected():
 def test_thrust_mass_flow_and_direction():
     p = make()
     spec = ThrustSpec(axis=2, sign=-1, thrust_n=6e-3, isp_s=100.0)
-    y_burn, _ = p.propagate(0.0, Y0, 600.0, thrust=spec)
+    ts = np.arange(7.0, 600.0, 60.0)
+    y_burn, s_burn = p.propagate(0.0, Y0, 600.0, thrust=spec, sample_times_s=ts)
     y_free, _ = p.propagate(0.0, Y0, 600.0)
-    assert y_burn[6] == pytest.approx(Y0[6] - 6e-3 / (100.0 * 9.80665) * 600.0, rel=1e-12)
+    mdot = 6e-3 / (100.0 * 9.80665)
+    assert y_burn[6] == pytest.approx(Y0[6] - mdot * 600.0, rel=1e-12)
+    # constant thrust: the mass is linear in time at every sample too
+    np.testing.assert_allclose(s_burn[:, 6], Y0[6] - mdot * ts, rtol=1e-12, atol=0)
     h = np.cross(Y0[:3], Y0[3:6])
     dv = y_burn[3:6] - y_free[3:6]
     # -W burn: velocity change anti-parallel to the orbit normal; Hill's cross-track equation
