@@ -34,7 +34,7 @@ from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, Relative
                                  ThrustCommandMsg, ThrusterEventMsg, TruthFiringMsg, TruthStateMsg)
 from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_S
-from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec
+from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec, propagate_together
 from sim.sensors.gnss import GnssReceivers
 
 AXES = {"R": 0, "S": 1, "W": 2}
@@ -338,6 +338,7 @@ class TruthSimulator:
         if burn is not None and burn.cmd.start_ns == t0:
             burn.mass_start_kg = float(self.y["chaser"][6])
         samples = {}
+        jobs = []
         for name in SPACECRAFT:
             thrust = None
             if name == "chaser" and burn is not None:
@@ -346,7 +347,9 @@ class TruthSimulator:
                                     direction_rsw=burn.direction_rsw)
             # attitude_drag: the thrust-pointing areas over an executing firing (constant per segment)
             prop = self.prop.get("chaser_firing", self.prop[name]) if thrust is not None else self.prop[name]
-            y1, ys = prop.propagate(s0, self.y[name], s1, ts if len(ts) else None, thrust)
+            jobs.append((prop, s0, self.y[name], s1, ts if len(ts) else None, thrust))
+        # both spacecraft in one compiled call: the results of propagating each in turn
+        for name, (y1, ys) in zip(SPACECRAFT, propagate_together(jobs)):
             if name == "chaser" and burn is not None:
                 burn.dv_m_s += (burn.isp_s or self.isp_s) * G0_M_S2 * math.log(self.y[name][6] / y1[6])
             self.y[name] = np.asarray(y1, float)

@@ -27,9 +27,12 @@ error is ~1e-7 m), far below the truth's budget (numerical error < 0.1 m after a
 agrees with satkit to ~2 cm after a day with the same Earth orientation); the sampling never
 changes the steps (``dense_only`` selects the dense output everywhere: the same trajectory).
 
-Threads: the entry points called from Python (``integrate``, ``sun_and_lit``) release the GIL
-(``nogil``), so another thread's Python code runs while they integrate (the simulator
-integrates ahead on a worker thread, ``tools/runtime/work_ahead.py``). They touch only the
+Threads: the entry points called from Python (``integrate``, ``integrate_calls``,
+``sun_and_lit``) release the GIL (``nogil``), so another thread's Python code runs while they
+integrate (the simulator integrates ahead on a worker thread, ``tools/runtime/work_ahead.py``).
+``integrate_calls`` runs several propagations (both spacecraft of a segment, every UTC day)
+in one call: the worker gives the GIL up and waits to get it back from a busy main thread
+once per segment, not once per spacecraft and day. They touch only the
 arrays they are given; the one process-global state, NRLMSISE-00's Fortran switches and work
 areas, is called under pymsis' lock, which ``Propagator.propagate`` holds around the whole
 integration. The compiled code is the same with or without the GIL: the same bits.
@@ -44,7 +47,7 @@ import numpy as np
 from sim.dynamics import dop853_tableau as _dc
 from sim.environment.ephemeris import body_position
 from sim.environment.shadow import sunlit_fraction
-from sim.forces.composite import derivative, has_switches, regime, switch_g
+from sim.forces.composite import P_DAY_INDEX, derivative, has_switches, regime, switch_g
 
 N_STAGES = _dc.N_STAGES                # 12
 A = np.ascontiguousarray(_dc.A)        # (16, 16), rows 13..15 dense-output stages
@@ -400,6 +403,47 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
         h_abs = h_next
         nsteps += 1
     return y, nfev, nsteps, nevents
+
+
+@nb.njit(cache=True)
+def first_step(y, rtol, atol_r, mu):
+    """First trial step (s) of a call: DOP853's local error scales as (h n)^9 r, so
+    h ~ K / n (tol / r)^(1/8); K = 2 calibrated on the validation orbit (accepted steps there
+    average ~150 s at rtol 1e-12, atol 1e-4 m), so a first step is rarely rejected. A function
+    of the call's own inputs only, so identical calls stay identical."""
+    rn = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    tol = atol_r + rtol * rn
+    return 2.0 * math.sqrt(rn ** 3 / mu) * (tol / rn) ** 0.125
+
+
+@nb.njit(cache=True, nogil=True)
+def integrate_calls(calls, max_steps):
+    """Several propagations in one compiled call (one release of the GIL for all of them).
+
+    Each call is a tuple ``(bounds, day_index, lo, hi, y0, samp_t, samp_order, samp_out, rtol,
+    atol, mu, env, dense_only, y_out, counts)``: it integrates from ``bounds[0]`` to
+    ``bounds[-1]`` restarting at every inner bound (UTC midnights under drag) with the
+    parameter ``P_DAY_INDEX`` set to ``day_index[k]`` over ``[bounds[k], bounds[k+1]]`` and the
+    samples ``samp_t[lo[k]:hi[k]]`` (sorted, ``samp_order`` their rows in ``samp_out``); the
+    end state goes to ``y_out``, force evaluations, steps and events are added to ``counts``.
+    """
+    for k in range(len(calls)):
+        bounds, day_index, lo, hi, y0, samp_t, samp_order, samp_out, rtol, atol, mu, env, dense_only, y_out, \
+            counts = calls[k]
+        fp = env[1]
+        y = y0
+        for b in range(day_index.shape[0]):
+            ta = bounds[b]
+            tb = bounds[b + 1]
+            if tb <= ta:
+                continue
+            fp[P_DAY_INDEX] = day_index[b]
+            y, n1, n2, n3 = integrate(ta, y, tb, samp_t[lo[b]:hi[b]], samp_order[lo[b]:hi[b]], samp_out, rtol,
+                                      atol, max_steps, first_step(y, rtol, atol[0], mu), env, dense_only)
+            counts[0] += n1
+            counts[1] += n2
+            counts[2] += n3
+        _copy(y_out, y)
 
 
 @nb.njit(cache=True, nogil=True)

@@ -38,7 +38,7 @@ from sim.environment.ephemeris import body_position
 from sim.environment.shadow import sunlit_fraction
 from sim.forces import composite as cp
 from sim.forces.gravity import GravityField
-from sim.dynamics.integrator import integrate, sun_and_lit
+from sim.dynamics.integrator import integrate_calls, sun_and_lit
 
 MAX_STEPS = 5_000_000
 
@@ -191,6 +191,14 @@ class Propagator:
         calls except cached Earth-orientation and ephemeris nodes, which are exact functions of
         time). Splitting [t0, t1] at other points changes results at the integration-error level.
         """
+        call = self._setup(t0_s, y0, t1_s, sample_times_s, thrust)
+        if isinstance(call, tuple):
+            return call
+        return run_calls([call])[0]
+
+    def _setup(self, t0_s, y0, t1_s, sample_times_s, thrust):
+        """Check a propagation and prepare its compiled call (:class:`_Call`); ``(y1, samples)``
+        directly when there is nothing to integrate (``t1_s == t0_s``)."""
         t0 = float(t0_s)
         t1 = float(t1_s)
         y = np.array(y0, dtype=float).reshape(-1)
@@ -206,7 +214,13 @@ class Propagator:
             st = np.asarray(sample_times_s, dtype=float).reshape(-1)
         if st.size and (st.min() < t0 or st.max() > t1):
             raise ValueError("propagate: sample_times_s must lie in [t0_s, t1_s]")
-        order = np.argsort(st, kind="stable").astype(np.int64)
+        if st.size > 1 and not bool(np.all(st[1:] >= st[:-1])):
+            order = np.argsort(st, kind="stable").astype(np.int64)
+        else:
+            # already in order (the truth's samples always are): the stable order is the
+            # identity; numpy's sort releases the GIL, and a worker thread (the truth's
+            # work-ahead) then waits ~1 ms to get it back from a busy main thread
+            order = np.arange(st.size, dtype=np.int64)
         st_sorted = np.ascontiguousarray(st[order])
         samples = np.zeros((st.size, 7))
         fp = self._fp.copy()
@@ -230,8 +244,6 @@ class Propagator:
             samples[:] = y
             return y, samples
         self.env.ensure(t1)
-        atm = self.atmosphere
-        env = self.kernel_env(fp)
         # segments: UTC days when drag is on (integer day of year in NRLMSISE-00), else one
         bounds = [t0]
         if self.drag_enabled:
@@ -241,26 +253,12 @@ class Propagator:
                 bounds.append(k * 86400.0 - sod0)
                 k += 1
         bounds.append(t1)
-        nfev = nsteps = nev = 0
-        y1 = y
-        with atm.lock:
-            atm.activate()
-            for ta, tb in zip(bounds[:-1], bounds[1:]):
-                if tb <= ta:
-                    continue
-                fp[cp.P_DAY_INDEX] = np.floor((self.env.epoch_sod_s + ta) / 86400.0 + 1e-12)
-                sel = (st_sorted >= ta) & (st_sorted <= tb)
-                seg_t = np.ascontiguousarray(st_sorted[sel])
-                seg_o = np.ascontiguousarray(order[sel])
-                y1, n1, n2, n3 = integrate(ta, y1, tb, seg_t, seg_o, samples, self.rtol, self.atol,
-                                           MAX_STEPS, self._first_step(y1), env, self.dense_samples)
-                nfev += n1
-                nsteps += n2
-                nev += n3
-        self.n_fev += int(nfev)
-        self.n_steps += int(nsteps)
-        self.n_events += int(nev)
-        return y1, samples
+        b = np.array(bounds)
+        day_index = np.floor((self.env.epoch_sod_s + b[:-1]) / 86400.0 + 1e-12)
+        # the samples of [bounds[k], bounds[k+1]] (both ends: one on a bound is filled by both)
+        lo = np.searchsorted(st_sorted, b[:-1], side="left").astype(np.int64)
+        hi = np.searchsorted(st_sorted, b[1:], side="right").astype(np.int64)
+        return _Call(self, b, day_index, lo, hi, y, st_sorted, order, samples, fp)
 
     def kernel_env(self, fp: np.ndarray | None = None) -> tuple:
         """The argument tuple of the compiled force function (``sim.forces.composite.derivative``)
@@ -271,15 +269,6 @@ class Propagator:
         return (self.codes, self._fp if fp is None else fp, self._cnm, self._snm, self._vv, self._ww,
                 self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
                 atm.fn, atm.buf, atm.out, atm.n)
-
-    def _first_step(self, y: np.ndarray) -> float:
-        """First trial step (s): DOP853's local error scales as (h n)^9 r, so
-        h ~ K / n (tol / r)^(1/8); K = 2 calibrated on the validation orbit (accepted steps there
-        average ~150 s at rtol 1e-12, atol 1e-4 m), so a first step is rarely rejected. A function
-        of the call's own inputs only, so identical calls stay identical."""
-        rn = float(np.linalg.norm(y[:3]))
-        tol = self.atol[0] + self.rtol * rn
-        return 2.0 * np.sqrt(rn**3 / self.mu_m3_s2) * (tol / rn) ** 0.125
 
     def illumination(self, t_s: float, r_gcrf_m: np.ndarray) -> tuple[float, np.ndarray]:
         """Sunlit fraction (1 full sunlight, 0 umbra; conical shadow) and the unit vector from
@@ -307,3 +296,64 @@ class Propagator:
         s = r_sun - r
         norm = np.sqrt(np.matmul(s[:, None, :], s[:, :, None])[:, 0])  # per-row BLAS dot: = np.linalg.norm(s[k])
         return nu, s / norm
+
+
+@dataclass
+class _Call:
+    """One prepared propagation (:meth:`Propagator._setup`): the compiled call's arrays."""
+
+    prop: Propagator
+    bounds: np.ndarray        # integration restarts: t0, UTC midnights (drag on), t1 (s)
+    day_index: np.ndarray     # P_DAY_INDEX over each [bounds[k], bounds[k+1]]
+    lo: np.ndarray            # samples of that interval: sorted[lo[k]:hi[k]]
+    hi: np.ndarray
+    y0: np.ndarray
+    samp_t: np.ndarray        # sorted sample times
+    order: np.ndarray         # their rows in samples
+    samples: np.ndarray
+    fp: np.ndarray            # parameters of this call (thrust, day index)
+    y1: np.ndarray | None = None       # results, filled by run_calls
+    counts: np.ndarray | None = None   # force evaluations, steps, events
+
+
+def run_calls(calls: list) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Run prepared propagations (:meth:`Propagator._setup`), ``(y1, samples)`` for each, in
+    one compiled call per NRLMSISE-00 switch setting (one for the truth's two spacecraft):
+    the calls' results are those of running them one by one, and the worker thread of the
+    truth's work-ahead gives up and retakes the GIL once, not once per spacecraft and UTC day
+    (each retake waits ~1 ms for a busy main thread)."""
+    out = {}
+    groups: dict = {}
+    for k, c in enumerate(calls):
+        groups.setdefault(tuple(c.prop.atmosphere.options), []).append(k)
+    for idx in groups.values():
+        atm = calls[idx[0]].prop.atmosphere
+        args = []
+        for k in idx:
+            c = calls[k]
+            p = c.prop
+            c.y1 = np.empty(7)
+            c.counts = np.zeros(3, dtype=np.int64)
+            args.append((c.bounds, c.day_index, c.lo, c.hi, c.y0, c.samp_t, c.order, c.samples, p.rtol, p.atol,
+                         p.mu_m3_s2, p.kernel_env(c.fp), p.dense_samples, c.y1, c.counts))
+        with atm.lock:
+            atm.activate()
+            integrate_calls(tuple(args), MAX_STEPS)
+        for k in idx:
+            c = calls[k]
+            c.prop.n_fev += int(c.counts[0])
+            c.prop.n_steps += int(c.counts[1])
+            c.prop.n_events += int(c.counts[2])
+            out[k] = (c.y1, c.samples)
+    return [out[k] for k in range(len(calls))]
+
+
+def propagate_together(jobs: list) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:meth:`Propagator.propagate` for several ``(propagator, t0_s, y0, t1_s, sample_times_s,
+    thrust)`` at once: the same results as calling it for each in turn (the same compiled
+    integration of each), in one compiled call (:func:`run_calls`). Propagators that share an
+    environment context (the truth's two spacecraft) have it extended for all before any runs."""
+    prepared = [prop._setup(t0, y0, t1, st, thrust) for prop, t0, y0, t1, st, thrust in jobs]
+    todo = [c for c in prepared if not isinstance(c, tuple)]
+    done = iter(run_calls(todo))
+    return [c if isinstance(c, tuple) else next(done) for c in prepared]

@@ -30,12 +30,12 @@ def test_the_firing_area_flies_exactly_over_the_executed_firing():
     calls = []
     for key in ("chaser", "chaser_firing"):
         p = sim.prop[key]
-        orig = p.propagate
+        orig = p._setup   # every propagation (alone or with the other spacecraft's) starts there
 
         def rec(t0, y0, t1, ts=None, thrust=None, _k=key, _o=orig):
             calls.append((_k, t0, t1, thrust is not None))
             return _o(t0, y0, t1, ts, thrust)
-        p.propagate = rec
+        p._setup = rec
     e = sc.epoch_ns
     sim.update(e)
     start, stop = e + HOUR + 90 * 10**9, e + HOUR + 690 * 10**9
