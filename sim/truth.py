@@ -399,11 +399,12 @@ class TruthSimulator:
         gidx = np.flatnonzero(gnss)
         if gidx.size:
             gtimes = [times[k] for k in gidx]
+            gl = gidx.tolist()
             for name in SPACECRAFT:
                 for j, fix in self.gnss.measure(name, gtimes, ys[name][gidx]):
-                    rows[gidx[j]].append(fix)
+                    rows[gl[j]].append(fix)
             yc = ys["chaser"][gidx]
-            m = rsw_matrix(yc[:, :3], yc[:, 3:6])
+            m, _ = _rsw_rows(yc[:, :3], yc[:, 3:6])
             lit, sun = self.prop["chaser"].illumination_batch(np.array([(times[k] - e) / NS_PER_S for k in gidx]),
                                                               yc[:, :3])
             sun_rsw = _rows_mv(m, sun).tolist()
@@ -443,14 +444,28 @@ def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
 
 
+def _rsw_rows(r: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`interfaces.astro.frames.rsw_matrix` for (n, 3) rows, bit for bit (the same
+    quotients, :func:`_rows_cross` products and sums of squares in numpy's order), without
+    np.cross's axis handling and np.stack (~2x faster on a segment's 60 rows); also ``r x v``."""
+    r0, r1, r2 = r[:, 0], r[:, 1], r[:, 2]
+    h = _rows_cross(r, v)
+    h0, h1, h2 = h[:, 0], h[:, 1], h[:, 2]
+    m = np.empty((r.shape[0], 3, 3))
+    m[:, 0, :] = r / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)[:, None]
+    m[:, 2, :] = h / np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)[:, None]
+    m[:, 1, :] = _rows_cross(m[:, 2, :], m[:, 0, :])
+    return m, h
+
+
 def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, list, list]:
     """:func:`relative_state` for (n, >= 6) state rows at once: lists of rel_r, rel_v (RSW) and
     ranges, bit for bit the per-row values."""
     r1, v1 = y_target[:, :3], y_target[:, 3:6]
-    m = rsw_matrix(r1, v1)
+    m, h = _rsw_rows(r1, v1)
     dr = y_chaser[:, :3] - r1
     dv = y_chaser[:, 3:6] - v1
-    w = _rows_cross(r1, v1) / _rows_dot(r1, r1)[:, None]
+    w = h / _rows_dot(r1, r1)[:, None]
     rel_v = _rows_mv(m, dv - _rows_cross(w, dr))
     rel_r = _rows_mv(m, dr)
     rng = np.sqrt(_rows_dot(dr, dr))  # = np.linalg.norm(dr[k]) per row, bit for bit

@@ -76,19 +76,22 @@ class GnssReceivers:
         """Fixes of ``name`` at ``times`` (UTC ns, on the fix grid) from truth ``states``
         (shape (len(times), >= 6): r (m), v (m/s), GCRF): ``(index into times, fix)`` for each
         time outside an outage, in time order."""
-        keep = ([j for j, t in enumerate(times) if not self.in_outage(t, name)] if self.outages
-                else list(range(len(times))))
+        if self.outages:
+            keep = [j for j, t in enumerate(times) if not self.in_outage(t, name)]
+            y = states[keep]
+        else:
+            keep = range(len(times))
+            y = states
         if not keep:
             return []
-        y = states[keep]
         nr = self.rng[name].normal(0.0, 1.0, (len(keep), 6))
         r = y[:, :3] + self.sigma_r * nr[:, :3]
         if self.outliers:
             r = self._add_outliers(name, [times[j] for j in keep], r)
-        r = r.tolist()
-        v = (y[:, 3:6] + self.sigma_v * nr[:, 3:]).tolist()
-        return [(j, GnssFixMsg(times[j], name, tuple(r[i]), tuple(v[i]), self.sigma_r, self.sigma_v))
-                for i, j in enumerate(keep)]
+        v = y[:, 3:6] + self.sigma_v * nr[:, 3:]
+        sr, sv = self.sigma_r, self.sigma_v
+        return [(j, GnssFixMsg(times[j], name, tuple(ri), tuple(vi), sr, sv))
+                for j, ri, vi in zip(keep, r.tolist(), v.tolist())]
 
     def _add_outliers(self, name: str, times: list[int], r: np.ndarray) -> np.ndarray:
         """Outliers of ``name``'s fixes at ``times`` (positions ``r``, m, GCRF): a hit (counter
