@@ -180,3 +180,20 @@ def test_row_cross_products_equal_numpy_cross_bit_for_bit():
     b = np.c_[rng.normal(0, 7e3, (500, 3))]
     assert np.array_equal(_rows_cross(a, b), np.cross(a, b))
     assert np.array_equal(_rows_cross(b, a), -np.cross(a, b))   # antisymmetric, exactly (same products)
+
+
+def test_row_rsw_matrices_equal_rsw_matrix_bit_for_bit():
+    import numpy as np
+
+    from interfaces.astro.frames import rsw_matrix
+    from sim.truth import _rows_cross, _rsw_rows
+
+    rng = np.random.default_rng(13)
+    for n in (1, 6, 60, 500):
+        r = rng.normal(0, 7e6, (n, 3))
+        v = rng.normal(0, 7e3, (n, 3))
+        m, h = _rsw_rows(r, v)
+        assert np.array_equal(m, rsw_matrix(r, v)) and np.array_equal(h, _rows_cross(r, v))
+        # rows of a rotation: orthonormal to rounding (a real frame, not only the same numbers)
+        np.testing.assert_allclose(np.matmul(m, m.transpose(0, 2, 1)), np.broadcast_to(np.eye(3), (n, 3, 3)),
+                                   rtol=0, atol=1e-14)
