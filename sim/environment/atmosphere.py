@@ -109,7 +109,7 @@ def density_kg_m3(fn, buf, out, nbuf, doy, utsec, lat_rad, lon_rad, alt_m):
     buf[2] = lon_rad * 57.29577951308232
     buf[3] = lat_rad * 57.29577951308232
     buf[4] = alt_m * 1e-3
-    fn(buf[0:].ctypes.data, buf[1:].ctypes.data, buf[2:].ctypes.data, buf[3:].ctypes.data,
-       buf[4:].ctypes.data, buf[5:].ctypes.data, buf[6:].ctypes.data, buf[7:].ctypes.data,
-       out.ctypes.data, nbuf.ctypes.data)
+    # addresses of buf[0] .. buf[7] (float32: 4 bytes apart), without an array view for each
+    b = buf.ctypes.data
+    fn(b, b + 4, b + 8, b + 12, b + 16, b + 20, b + 24, b + 28, out.ctypes.data, nbuf.ctypes.data)
     return float(out[0])
