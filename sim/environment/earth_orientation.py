@@ -50,18 +50,18 @@ def gcrf_to_itrf(t_s, c2i, w, dut1, eo_s, m_out):
     era = era_rad(eo_s[1], eo_s[2] + (t_s + dut) / 86400.0)
     ce = np.cos(era)
     se = np.sin(era)
-    # R3(era) @ C2I
-    tmp = np.empty((3, 3))
+    # column j of R3(era) @ C2I (t0, t1, t2), then W @ it; the same sums as with the whole
+    # product in a (3, 3) scratch array, without allocating one per force evaluation
     for j in range(3):
         a0 = g * c2i[k, j] + f * c2i[k + 1, j]
         a1 = g * c2i[k, 3 + j] + f * c2i[k + 1, 3 + j]
         a2 = g * c2i[k, 6 + j] + f * c2i[k + 1, 6 + j]
-        tmp[0, j] = ce * a0 + se * a1
-        tmp[1, j] = -se * a0 + ce * a1
-        tmp[2, j] = a2
-    for i in range(3):
-        for j in range(3):
+        t0 = ce * a0 + se * a1
+        t1 = -se * a0 + ce * a1
+        t2 = a2
+        for i in range(3):
             s = 0.0
-            for l in range(3):
-                s += (g * w[k, 3 * i + l] + f * w[k + 1, 3 * i + l]) * tmp[l, j]
+            s += (g * w[k, 3 * i] + f * w[k + 1, 3 * i]) * t0
+            s += (g * w[k, 3 * i + 1] + f * w[k + 1, 3 * i + 1]) * t1
+            s += (g * w[k, 3 * i + 2] + f * w[k + 1, 3 * i + 2]) * t2
             m_out[i, j] = s
