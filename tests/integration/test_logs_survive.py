@@ -64,7 +64,7 @@ def _child_pids(port, cmd=None):
 
 
 def _wait_for_grants(p, log, size=200_000):
-    """Wait until the log holds ``size`` bytes (grants flow; a chunk is written per grant)."""
+    """Wait until the log holds ``size`` bytes (grants flow; a chunk is written per simulated hour)."""
     deadline = time.monotonic() + 300
     while not (log.exists() and log.stat().st_size > size) and time.monotonic() < deadline:
         if p.poll() is not None:

@@ -17,7 +17,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
 from interfaces import topics
-from tools.runtime.mcap_io import ChunkedWriter, McapLogWriter, envelope, iter_raw, read_log
+from tools.runtime.mcap_io import CHUNK_SPAN_NS, ChunkedWriter, McapLogWriter, envelope, iter_raw, read_log
 from tools.runtime.recorder import CHUNK_CAP_BYTES, Recorder
 
 
@@ -159,7 +159,9 @@ def test_the_recorder_s_log_reads_back_as_the_library_writer_s(log, tmp_path):
     assert ours[0] == theirs[0]          # every message, in file order
     assert ours[1] == theirs[1]          # metadata (manifest, count check)
     assert ours[2] == theirs[2]          # summary: counts, start/end, chunks, channels
-    assert ours[2]["n"][1] > 20          # a chunk per grant
+    starts = [c[0] for c in ours[2]["chunks"]]   # a chunk ends at the first grant CHUNK_SPAN_NS after it began
+    assert len(starts) >= 86400e9 / (2 * CHUNK_SPAN_NS)  # a day of grants at most 1 h apart
+    assert all(b - a >= CHUNK_SPAN_NS for a, b in zip(starts, starts[1:]))
     with open(files["ours"], "rb") as fh:  # the streaming reader (recovery path) agrees
         assert [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
                 for _, c, m in NonSeekingReader(fh, validate_crcs=True).iter_messages()] == theirs[0]

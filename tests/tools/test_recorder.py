@@ -18,7 +18,7 @@ from mcap.reader import NonSeekingReader, make_reader
 
 from interfaces import codec, topics
 from interfaces.scenario import default_path, load
-from tools.runtime.mcap_io import REJECTED_SCHEMA, REJECTED_TOPIC, read_metadata, salvage
+from tools.runtime.mcap_io import CHUNK_SPAN_NS, REJECTED_SCHEMA, REJECTED_TOPIC, read_metadata, salvage
 from tools.runtime.recorder import Recorder
 
 KEY_HEX = "6a" * 32
@@ -154,19 +154,24 @@ def test_sampled_messages_validate_against_their_channel_schemas(log):
     assert set(seen) == set(summary.channels) and n > 1000
 
 
-def test_a_killed_recorder_loses_only_the_grant_in_progress(log, tmp_path):
-    """The file of a recorder that never closes (SIGKILL) holds every finished chunk."""
+def test_a_killed_recorder_loses_at_most_the_last_hour_and_the_grant_in_progress(log, tmp_path):
+    """The file of a recorder that never closes (SIGKILL) holds every finished chunk; a chunk ends
+    at the first grant :data:`CHUNK_SPAN_NS` after its first message, so what is lost (the open
+    chunk and the messages waiting for their grant) spans at most that and one grant interval."""
     msgs = file_order(log)
     items = [(t, d) for t, _, _, _, d in msgs][: len(msgs) // 2]
     rec = _record(tmp_path / "k.mcap", items)
-    written = sum(rec.writer.counts.values())
     shutil.copy(tmp_path / "k.mcap", tmp_path / "killed.mcap")  # what a SIGKILL leaves on disk
     rec.close()
     r = salvage(str(tmp_path / "killed.mcap"), str(tmp_path / "saved.mcap"))
-    assert not r["complete"] and r["messages"] == written
-    # held back: at most the messages the next grant delivers
-    assert len(items) - written < 200
-    assert file_order(tmp_path / "saved.mcap") == msgs[:written]
+    kept = r["messages"]
+    assert not r["complete"] and 0 < kept < len(items)
+    assert file_order(tmp_path / "saved.mcap") == msgs[:kept]
+    times = sorted({m[1] for m in msgs})   # the delivering grants' times
+    longest_grant_gap = max(b - a for a, b in zip(times, times[1:]))
+    lost = msgs[kept:len(items)]
+    assert lost[-1][1] - lost[0][1] < CHUNK_SPAN_NS + longest_grant_gap
+    assert msgs[kept][1] > msgs[kept - 1][1]   # whole grants: the file ends where a grant's messages end
     assert read_metadata(str(tmp_path / "saved.mcap"))["manifest"]["scenario_name"] == "test"
 
 

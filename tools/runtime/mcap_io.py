@@ -12,12 +12,21 @@ message is known the moment it is lost.
 Crash safety: the file is written unbuffered, so every finished chunk is in the operating
 system the moment it is finished (a SIGKILL of the recorder loses only the open chunk);
 chunks end when the recorder ends a batch (the messages one grant delivers) at least
-:data:`CHUNK_SPAN_NS` of simulated time after the chunk's first message: with the span 0, at
-every grant, so a crash loses only the grant in progress (measured on the default scenario:
-~70 chunks per simulated day, a file 8 % larger than with 1 MiB chunks). Copies without
-batches end a chunk every :data:`CHUNK_BYTES` of uncompressed records (about 4.5 simulated
-hours of traffic). Both rules depend
-on the messages alone, so two runs with the same messages write the same chunks. :func:`salvage` rebuilds a valid file from the complete records of a damaged one.
+:data:`CHUNK_SPAN_NS` (1 h) of simulated time after the chunk's first message, so a crash
+loses at most the last simulated hour and the grant in progress (the default run: ~16 chunks
+per simulated day, 1,622 in all, ~22 kB of zstd each; a few hundredths of a second of the
+run's wall). Copies without batches end a chunk every :data:`CHUNK_BYTES` of uncompressed
+records (about 4.5 simulated hours of traffic). Both rules depend on the messages alone, so
+two runs with the same messages write the same chunks.
+
+Why not a chunk per grant (the span 0, 7,817 chunks): ``zstd`` compression and the file
+write release the GIL, and while the truth's work-ahead thread holds it for its Python parts
+the main thread waits for it back (the switch interval, longer on a loaded machine): per 20
+simulated days ``_end_chunk`` took 0.6 s of wall on an idle machine and 1.9-3.4 s on a loaded
+one, for 0.3 s of CPU; with 1-h chunks 0.13-0.5 s, and the file is 13 % smaller (the default
+run: 45.3 against 51.8 MB).
+
+:func:`salvage` rebuilds a valid file from the complete records of a damaged one.
 
 Speed: :class:`ChunkedWriter` writes what ``mcap.writer.Writer`` writes (byte for byte at the
 same zstd level) with a message's work cut to one struct pack into the open chunk, and the
@@ -46,8 +55,9 @@ from interfaces import codec, registry
 
 #: A chunk ends once it holds this many bytes of uncompressed records ...
 CHUNK_BYTES = 256 * 1024
-#: ... or at the end of a recorder batch (one grant) when it spans this much simulated time.
-CHUNK_SPAN_NS = 0
+#: ... or at the end of a recorder batch (one grant) when it spans this much simulated time
+#: (what a crash of the recorder loses at most, besides the grant in progress).
+CHUNK_SPAN_NS = 3600 * 10**9
 #: Log-only channel of the messages the recorder refused (unknown topic, undecodable, duplicate).
 REJECTED_TOPIC = "epg/_rejected"
 REJECTED_SCHEMA = {

@@ -39,7 +39,7 @@ from tools.runtime.mcap_io import REJECTED_TOPIC, McapLogWriter, envelope, is_me
 #: (a lost message; the count check then reports it): bounds the memory a loss can hold.
 MAX_PENDING_GRANTS = 64
 _TRIGGERS = (topics.CLOCK, topics.RUN_END)
-CHUNK_CAP_BYTES = 64 << 20  # a chunk ends with each batch; this only caps a pathological one
+CHUNK_CAP_BYTES = 64 << 20  # a chunk ends with a batch (its span); this only caps a pathological one
 _LINE_SEQ = re.compile(rb'(?:^|\n)\{"seq":(\d+),')  # each line's seq (a raw newline only ends a line)
 
 
@@ -53,7 +53,8 @@ class Recorder:
 
     def __init__(self, path: str | None, manifest: dict[str, str] | None = None, threaded: bool = True,
                  validate: bool = True, writer=None) -> None:
-        # Chunks end with the batches (a grant each), never inside one, so a crash loses whole grants.
+        # Chunks end with the batches (a grant each), never inside one, once they span an hour of
+        # simulated time (mcap_io.CHUNK_SPAN_NS), so a crash loses whole grants, the last hour at most.
         # ``writer`` instead of a file: e.g. a MemoryLogWriter (same counts and checks, no file).
         self.writer = writer if writer is not None else McapLogWriter(path, manifest, chunk_size=CHUNK_CAP_BYTES)
         self.threaded = threaded
