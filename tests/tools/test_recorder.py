@@ -19,7 +19,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from interfaces import codec, topics
 from interfaces.scenario import default_path, load
 from tools.runtime.mcap_io import CHUNK_SPAN_NS, REJECTED_SCHEMA, REJECTED_TOPIC, read_metadata, salvage
-from tools.runtime.recorder import Recorder
+from tools.runtime.recorder import Recorder, describe_mismatch
 
 KEY_HEX = "6a" * 32
 
@@ -271,3 +271,79 @@ def test_the_log_is_the_same_whether_messages_travel_in_frames_or_one_by_one(log
     facts = run_in_process(load(default_path()).with_overrides(days=1.0), tmp_path, ["pytest"])
     assert facts["count_check"]["ok"]
     assert file_order(tmp_path / "log.mcap") == file_order(log)
+
+
+def _lines_alone(items):
+    """Every frame's lines as publications of their own (the bus before frames)."""
+    return [(t, line) for t, f in items for line in codec.split_frame(f)]
+
+
+@pytest.mark.parametrize("validate", [False, True])
+def test_frames_whose_seqs_increase_are_recorded_as_their_lines_one_by_one_whatever_the_junk(
+        log, tmp_path, validate):
+    """A frame is recorded exactly as its lines published alone (module docstring), also when its
+    lines arrive out of order, twice, with junk among them or with a time too long to be an
+    integer: the same messages, the same rejections (reason, size, SHA-256) in the same order."""
+    rng = random.Random(7)
+    items = [it for it in _framed(file_order(log))]
+    for k in rng.sample(range(len(items)), 40):  # re-send a frame later (its lines are duplicates then)
+        items.insert(min(len(items), k + rng.randint(1, 30)), items[k])
+    out, grant = [], None
+    for topic, f in items:
+        lines = codec.split_frame(f)
+        roll = rng.random()
+        if topic == topics.CLOCK and (grant or roll < 0.1):  # two grants in one frame (triggers decode)
+            if grant:  # (unless a re-sent grant comes second: that frame would be refused whole)
+                pair = [grant, f] if codec.decode(topic, grant)[1] < codec.decode(topic, f)[1] else [grant]
+                out += [(topic, codec.join_frame(pair))] + ([] if len(pair) == 2 else [(topic, f)])
+            grant = None if grant else f
+        elif len(lines) > 1 and roll < 0.02:  # a frame on a topic no one knows
+            out += [("epg/evil/topic", f), (topic, f)]
+        elif len(lines) > 1 and roll < 0.05:  # an envelope right, a body wrong: undecodable if decoded
+            bad = lines[1][:-1] + b',"extra":1}'
+            out += [(topic, codec.join_frame(lines[:1] + [bad] + lines[2:])), (topic, f)]
+        elif len(lines) > 3 and roll < 0.2:  # the second half first: out of order, each half increasing
+            h = len(lines) // 2
+            out += [(topic, codec.join_frame(lines[h:])), (topic, codec.join_frame(lines[:h] if roll < 0.1 else lines))]
+        elif len(lines) > 1 and roll < 0.3:  # junk between lines (no envelope, or one cut short)
+            junk = rng.choice([b"\x00\xffjunk", b'{"seq":', b"", b'{"seq":-1,"pub_ns":1}'])
+            out.append((topic, codec.join_frame(lines[:1] + [junk] + lines[1:])))
+        elif len(lines) > 1 and roll < 0.35:  # a publish time too long for an integer: that line alone
+            bad = lines[1].replace(b'"pub_ns":', b'"pub_ns":' + b"9" * 5000, 1)
+            out += [(topic, codec.join_frame(lines[:1] + [bad] + lines[2:])), (topic, f)]  # then the genuine
+        elif len(lines) > 2 and roll < 0.4:  # a line missing (seqs increase, with a gap), then the genuine
+            out += [(topic, codec.join_frame(lines[:1] + lines[2:])), (topic, f)]
+        else:
+            out.append((topic, f))
+    assert sum(codec.frame_len(f) > 1 for _, f in out) > 100
+    framed = _record(tmp_path / "framed.mcap", out, validate=validate)
+    alone = _record(tmp_path / "alone.mcap", _lines_alone(out), validate=validate)
+    c1, c2 = framed.close(), alone.close()
+    assert c1["ok"], describe_mismatch(c1)
+    assert c1["rejected"] == c2["rejected"] and sum(c1["rejected"].values()) > 300, (c1["rejected"], c2["rejected"])
+    assert file_order(tmp_path / "framed.mcap") == file_order(tmp_path / "alone.mcap")
+
+
+@pytest.mark.parametrize("validate", [False, True])
+def test_a_frame_whose_seqs_do_not_increase_is_rejected_whole_before_any_line_is_kept(log, tmp_path, validate):
+    """Seqs read from each line's start, also of a line whose envelope is cut short after its seq;
+    one rejection for the frame (none for its lines), and its good lines come in later unharmed."""
+    msgs = file_order(log)
+    fixes = [d for t, _, _, _, d in msgs if t == topics.GNSS["chaser"]][:3]
+    s0 = fixes[0].split(b",", 1)[0] + b","          # '{"seq":0,'
+    frames = [codec.join_frame([fixes[1], s0 + b'"garbage"}']),          # 1 then 0 (cut short): whole
+              codec.join_frame([fixes[0], fixes[1], fixes[1]]),        # a seq twice: whole
+              codec.join_frame([fixes[0], b'{"seq":' + b"1" * 5000 + b","])]  # a seq no integer: whole
+    items = _framed(msgs)
+    first = next(k for k, (t, _) in enumerate(items) if t == topics.GNSS["chaser"])
+    for f in reversed(frames):   # before the fixes' own frame: nothing of them is held yet
+        items.insert(first, (topics.GNSS["chaser"], f))
+    check = _record(tmp_path / "w.mcap", items, validate=validate).close()
+    assert check["ok"] and check["rejected"] == {"bad frame": 3}
+    written = file_order(tmp_path / "w.mcap")
+    assert [m for m in written if m[0] != REJECTED_TOPIC] == msgs
+    rejected = [json.loads(m[4]) for m in written if m[0] == REJECTED_TOPIC]
+    assert [(r["size_bytes"], r["sha256"]) for r in rejected] == [(len(f), hashlib.sha256(f).hexdigest()) for f in frames]
+    assert [r["reason"] for r in rejected[:2]] == ["bad frame: 2 messages whose seqs do not increase",
+                                                   "bad frame: 3 messages whose seqs do not increase"]
+    assert "integer string conversion" in rejected[2]["reason"]

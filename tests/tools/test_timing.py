@@ -64,7 +64,7 @@ def test_an_in_process_run_reports_its_cpu_split_and_the_split_fits_in_the_proce
         assert cats[c]["calls"] > 0, c
     assert sum(c["cpu_s"] for c in cats.values()) <= rep["cpu_s"]
     # every message is encoded once and written once: the recorder saw what was published
-    assert cats["recorder"]["calls"] - 1 == rep["facts"]["messages"]  # + Recorder.close
+    assert rep["facts"]["recorded_messages"] == rep["facts"]["messages"]
     assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0
 
 

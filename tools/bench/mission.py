@@ -67,8 +67,7 @@ def _loop_s(mode: str, r: dict) -> float:
 def _messages(mode: str, r: dict) -> int:
     if mode == "in-process":
         return int(r["procs"]["in-process"]["facts"].get("messages", 0))
-    rec = r["procs"].get("recorder", {}).get("categories", {}).get("recorder", {})
-    return int(rec.get("calls", 1)) - 1  # McapLogWriter.write calls; Recorder.close counts once
+    return int(r["procs"].get("recorder", {}).get("facts", {}).get("recorded_messages", 0))  # the frames' lines
 
 
 def _clock_read_s() -> float:

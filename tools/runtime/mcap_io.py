@@ -77,12 +77,13 @@ REJECTED_SCHEMA = {
     "additionalProperties": False,
 }
 
-_HEAD = re.compile(rb'^\{"seq":(\d+),"pub_ns":(-?\d+),"t_ns":(-?\d+)')
+#: The envelope at the start of an encoded message: seq, pub_ns, t_ns (:mod:`interfaces.codec`).
+ENVELOPE = re.compile(rb'^\{"seq":(\d+),"pub_ns":(-?\d+),"t_ns":(-?\d+)')
 
 
 def envelope(payload: bytes) -> tuple[int, int, int]:
     """(seq, pub_ns, t_ns) of an encoded message, without decoding all of it."""
-    m = _HEAD.match(payload)
+    m = ENVELOPE.match(payload)
     if not m:
         raise ValueError(f"not an epg message payload: {payload[:60]!r}")
     seq, pub_ns, t_ns = m.groups()

@@ -33,14 +33,16 @@ import threading
 from collections import deque
 
 from interfaces import codec, topics
-from tools.runtime.mcap_io import REJECTED_TOPIC, McapLogWriter, envelope, is_message_topic, rejected_record
+from tools.runtime.mcap_io import (ENVELOPE, REJECTED_TOPIC, McapLogWriter, envelope, is_message_topic,
+                                   rejected_record)
 
 #: Grants that may wait for a message they count before the oldest is written without it
 #: (a lost message; the count check then reports it): bounds the memory a loss can hold.
 MAX_PENDING_GRANTS = 64
 _TRIGGERS = (topics.CLOCK, topics.RUN_END)
 CHUNK_CAP_BYTES = 64 << 20  # a chunk ends with a batch (its span); this only caps a pathological one
-_LINE_SEQ = re.compile(rb'(?:^|\n)\{"seq":(\d+),')  # each line's seq (a raw newline only ends a line)
+_head = ENVELOPE.match                       # a payload's envelope: seq, pub_ns, t_ns (mcap_io.envelope)
+_seq_head = re.compile(rb'\{"seq":(\d+),').match  # a payload's seq, when the rest of its envelope is bad
 
 
 class CountMismatch(RuntimeError):
@@ -89,20 +91,58 @@ class Recorder:
     def _accept_frame(self, topic: str, frame) -> None:
         """Split a frame into its payloads; a frame too large, or whose seqs do not increase line
         by line (a forgery: publishers number a topic's messages in framing order), is rejected
-        whole, as the nodes refuse it; otherwise each line is accepted or rejected on its own."""
+        whole, as the nodes refuse it; otherwise each line is accepted or rejected on its own.
+
+        Each line's envelope is read once, here (the seqs of the increase check, and the seq,
+        ``pub_ns`` and ``t_ns`` that :meth:`_stage` holds the message by)."""
         try:
             if b"\n" not in frame and len(frame) <= codec.MAX_FRAME_BYTES:
-                lines = [frame]
+                lines = None
             else:
                 lines = codec.split_frame(bytes(frame))
-                seqs = [int(s) for s in _LINE_SEQ.findall(frame)]
+                heads = [_head(line) for line in lines]
+                if all(heads):  # (the usual frame: every line has its envelope)
+                    seqs = [int(m[1]) for m in heads]
+                else:  # the lines that begin with a seq are checked all the same
+                    seqs = [int(m[1]) for m in map(_seq_head, lines) if m]
+                    heads = None
                 if any(a >= b for a, b in zip(seqs, seqs[1:])):
                     raise codec.FrameError(f"{len(lines)} messages whose seqs do not increase")
         except Exception as exc:  # noqa: BLE001 - a frame must never stop the recorder
             self._reject(topic, frame, f"bad frame: {exc}")
             return
-        for line in lines:
-            self._accept(topic, line)
+        if lines is None:
+            self._accept(topic, frame)
+        elif heads is None:
+            for line in lines:
+                self._accept(topic, line)
+        elif not self._stage_run(topic, lines, heads, seqs):
+            for line, m in zip(lines, heads):
+                self._accept(topic, line, m)
+
+    def _stage_run(self, topic: str, lines: list, heads: list, seqs: list) -> bool:
+        """The usual frame at once: what :meth:`_stage` of each line does when the lines are the
+        next seqs of a known topic that is no trigger, and nothing needs decoding. False (and
+        nothing done) for any other frame, which then goes line by line."""
+        held = self._known.get(topic)
+        if held is None or held is False or self.validate or topic in _TRIGGERS:
+            return False  # (an unknown topic, a topic not seen yet, decoding, a trigger)
+        ready = self._ready.get(topic, 0)
+        stop = ready + len(lines)
+        if seqs[0] != ready or seqs[-1] != stop - 1 or not held.keys().isdisjoint(range(ready, stop)):
+            return False  # not the next seqs (increasing, so these are consecutive), or some held
+        try:
+            entries = [(int(m[2]), False, int(m[3]), topic, seq, line) for m, seq, line in zip(heads, seqs, lines)]
+        except ValueError:  # a time too long to be an integer: that line is refused on its own
+            return False
+        for e in entries:
+            held[e[4]] = e
+        while stop in held:
+            stop += 1
+        self._ready[topic] = stop
+        if self._triggers:
+            self._flush_ready()
+        return True
 
     def _drain(self) -> None:
         try:
@@ -115,23 +155,27 @@ class Recorder:
             self.error = exc
 
     # ------------------------------------------------------------------ intake
-    def _accept(self, topic: str, payload) -> None:
+    def _accept(self, topic: str, payload, head=None) -> None:
         try:
-            reason = self._stage(topic, bytes(payload))
+            reason = self._stage(topic, bytes(payload), head)
         except Exception as exc:  # noqa: BLE001 - a message must never stop the recorder
             reason = f"does not decode: {type(exc).__name__}: {exc}"
         if reason:
             self._reject(topic, payload, reason)
 
-    def _stage(self, topic: str, payload: bytes) -> str | None:
-        """Hold a good message for its batch; return why not, for a bad one."""
+    def _stage(self, topic: str, payload: bytes, head=None) -> str | None:
+        """Hold a good message for its batch; return why not, for a bad one. ``head``: the
+        payload's envelope match (``_head``), when the caller has it."""
         held = self._known.get(topic)
         if held is None:
             ok = topic != REJECTED_TOPIC and is_message_topic(topic)
             held = self._known[topic] = self._held.setdefault(topic, {}) if ok else False
         if held is False:
             return "unknown topic"
-        seq, pub_ns, t_ns = envelope(payload)
+        if head is None:
+            seq, pub_ns, t_ns = envelope(payload)
+        else:
+            seq, pub_ns, t_ns = int(head[1]), int(head[2]), int(head[3])
         trigger = topic in _TRIGGERS
         if trigger or self.validate:
             msg, seq_d, pub_d = codec.decode(topic, payload)

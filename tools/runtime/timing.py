@@ -193,11 +193,26 @@ def _truth() -> None:
 def _recorder(first: bool) -> None:
     from tools.runtime.recorder import Recorder
 
-    # every payload's intake (checks, holding for its grant), its batch and the MCAP writing
-    _patch(Recorder, "_accept", _cpu("recorder"))
+    # every frame's intake (checks, holding for its grant), its batches and the MCAP writing
+    _patch(Recorder, "_accept_frame", _cpu("recorder"))
+    _patch(Recorder, "_accept_frame", _count_recorded)
     _patch(Recorder, "close", _cpu("recorder"))
     if first:
         _patch(Recorder, "on_payload", lambda fn: mark_first("first_grant", fn))
+
+
+def _count_recorded(fn):
+    """Count the messages the recorder takes (a frame's lines) as ``facts["recorded_messages"]``."""
+    def wrapper(self, topic, frame):
+        try:
+            n = frame.count(b"\n") + 1
+        except (AttributeError, TypeError):  # (junk that is not bytes: one message, refused)
+            n = 1
+        _facts["recorded_messages"] = _facts.get("recorded_messages", 0) + n
+        return fn(self, topic, frame)
+
+    wrapper.__wrapped__ = fn
+    return wrapper
 
 
 def stage_timed(name: str, fn):
