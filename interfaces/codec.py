@@ -51,7 +51,7 @@ MAX_FRAME_MESSAGES = 10_000
 FRAME_SEP = b"\n"
 
 __all__ = ["DecodeError", "FORMAT_VERSION", "FrameError", "MAX_FRAME_BYTES", "MAX_FRAME_MESSAGES", "decode",
-           "decode_frame", "encode", "frame_len", "frames", "join_frame", "split_frame"]
+           "decode_frame", "encode", "frame_envelopes", "frame_len", "frames", "join_frame", "split_frame"]
 
 
 class DecodeError(ValueError, KeyError):
@@ -217,6 +217,8 @@ def decode_frame(topic: str, frame: bytes) -> list:
     dec_lines, astuple = _lines_decoder(cls)
     out: list = []
     try:
+        if not _one_value_a_line(frame, n):
+            raise ValueError("not one value a line")  # (values across lines, blank lines): line by line
         wires = dec_lines(frame)  # one call for the whole frame (every line good: the usual case)
         if len(wires) != n:
             raise ValueError("blank lines")  # decode_lines skips them: find the bad one line by line
@@ -236,6 +238,37 @@ def decode_frame(topic: str, frame: bytes) -> list:
 
 
 _last_frame: dict[str, tuple[bytes, list]] = {}
+
+
+def _one_value_a_line(frame: bytes, n: int) -> bool:
+    """Whether the ``n`` lines of ``frame`` can only be ``n`` JSON values of one line each, so
+    that one ``decode_lines`` over the frame (a stream of values, blind to line ends) decodes
+    each line as :func:`decode` of it would: the frame begins with ``{``, ends with ``}``, and
+    every newline stands between ``}`` and ``{`` (after a ``}`` inside a value JSON allows
+    only ``,``, ``}`` or ``]``, so each such newline ends a value); a line holding two values
+    then shows as more values than lines."""
+    return frame[:1] == b"{" and frame[-1:] == b"}" and frame.count(b"}\n{") == n - 1
+
+
+def frame_envelopes(topic: str, frame: bytes) -> list[tuple[int, int, int]] | None:
+    """``(seq, pub_ns, t_ns)`` of each line of a frame, when every line is a valid encoded
+    message of ``topic``'s type (:func:`decode` of each would succeed), checked by one decoding
+    of the whole frame that builds no message; None when some line is not (or the frame does
+    not have one value a line): then decode line by line to know which and why.
+
+    Raises :class:`FrameError` for an oversized frame and :class:`DecodeError` for a topic no
+    message type is registered for."""
+    cls = _type_of(topic)
+    n = _check_frame(frame)
+    if not _one_value_a_line(frame, n):
+        return None
+    try:
+        wires = _lines_decoder(cls)[0](frame)
+    except (msgspec.DecodeError, TypeError, ValueError):
+        return None
+    if len(wires) != n:
+        return None
+    return [(w.seq, w.pub_ns, w.t_ns) for w in wires]
 
 
 @lru_cache(maxsize=None)

@@ -100,6 +100,37 @@ def test_a_frames_decoding_is_the_decoding_of_each_line_and_a_bad_line_spoils_on
         codec.decode_frame("epg/evil/topic", codec.join_frame(ps))
 
 
+def _spread(ps):
+    """A frame whose lines are not one message each, though it has as many messages as lines:
+    the first message spread over two lines (JSON allows a newline between tokens), the next two
+    on one line."""
+    cut = ps[0].index(b",") + 1
+    return b"\n".join([ps[0][:cut], ps[0][cut:], ps[1] + b" " + ps[2]] + ps[3:])
+
+
+def test_a_frame_is_decoded_line_by_line_also_when_its_messages_do_not_keep_to_their_lines():
+    ps = _fixes(5)
+    frame = _spread(ps)
+    lines = codec.split_frame(frame)
+    assert len(lines) == 5 and len(codec._lines_decoder(GnssFixMsg)[0](frame)) == 5  # the count matches
+    got = codec.decode_frame(TOPIC, frame)
+    assert [type(g) for g in got[:3]] == [codec.DecodeError] * 3   # as each line alone: none decodes
+    assert got[3:] == [codec.decode(TOPIC, p) for p in ps[3:]]
+    assert codec.frame_envelopes(TOPIC, frame) is None
+
+
+def test_a_frame_s_envelopes_are_those_of_its_lines_when_every_line_decodes():
+    ps = _fixes(4)
+    assert codec.frame_envelopes(TOPIC, codec.join_frame(ps)) == [
+        (seq, pub, msg.t_ns) for msg, seq, pub in (codec.decode(TOPIC, p) for p in ps)]
+    for bad in (b"", b"junk", _payload(extra_field=1), ps[0][:-1]):
+        assert codec.frame_envelopes(TOPIC, codec.join_frame([ps[0], bad, ps[1]])) is None
+    with pytest.raises(codec.DecodeError):
+        codec.frame_envelopes("epg/evil/topic", codec.join_frame(ps))
+    with pytest.raises(codec.FrameError):
+        codec.frame_envelopes(TOPIC, codec.join_frame([ps[0], b" " * codec.MAX_FRAME_BYTES]))
+
+
 def test_publishers_cut_frames_within_the_bounds_receivers_refuse_beyond(monkeypatch):
     ps = _fixes(10)
     assert list(codec.frames(ps)) == [codec.join_frame(ps)]

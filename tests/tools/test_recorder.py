@@ -299,6 +299,10 @@ def test_frames_whose_seqs_increase_are_recorded_as_their_lines_one_by_one_whate
             grant = None if grant else f
         elif len(lines) > 1 and roll < 0.02:  # a frame on a topic no one knows
             out += [("epg/evil/topic", f), (topic, f)]
+        elif len(lines) > 3 and roll < 0.04:  # as many messages as lines, not one a line: line by line
+            cut = lines[0].index(b",") + 1
+            spread = [lines[0][:cut], lines[0][cut:], lines[1] + b" " + lines[2]] + lines[3:]
+            out += [(topic, b"\n".join(spread)), (topic, f)]
         elif len(lines) > 1 and roll < 0.05:  # an envelope right, a body wrong: undecodable if decoded
             bad = lines[1][:-1] + b',"extra":1}'
             out += [(topic, codec.join_frame(lines[:1] + [bad] + lines[2:])), (topic, f)]

@@ -99,7 +99,8 @@ class Recorder:
             if b"\n" not in frame and len(frame) <= codec.MAX_FRAME_BYTES:
                 lines = None
             else:
-                lines = codec.split_frame(bytes(frame))
+                data = bytes(frame)
+                lines = codec.split_frame(data)
                 heads = [_head(line) for line in lines]
                 if all(heads):  # (the usual frame: every line has its envelope)
                     seqs = [int(m[1]) for m in heads]
@@ -116,27 +117,30 @@ class Recorder:
         elif heads is None:
             for line in lines:
                 self._accept(topic, line)
-        elif not self._stage_run(topic, lines, heads, seqs):
+        elif not self._stage_run(topic, data, lines, heads, seqs):
             for line, m in zip(lines, heads):
                 self._accept(topic, line, m)
 
-    def _stage_run(self, topic: str, lines: list, heads: list, seqs: list) -> bool:
+    def _stage_run(self, topic: str, frame: bytes, lines: list, heads: list, seqs: list) -> bool:
         """The usual frame at once: what :meth:`_stage` of each line does when the lines are the
-        next seqs of a known topic that is no trigger, and nothing needs decoding. False (and
-        nothing done) for any other frame, which then goes line by line."""
+        next seqs of a known topic that is no trigger (and, with ``validate``, every line decodes
+        to its envelope: one decoding of the frame, :func:`interfaces.codec.frame_envelopes`).
+        False (and nothing done) for any other frame, which then goes line by line."""
         held = self._known.get(topic)
-        if held is None or held is False or self.validate or topic in _TRIGGERS:
-            return False  # (an unknown topic, a topic not seen yet, decoding, a trigger)
+        if held is None or held is False or topic in _TRIGGERS:
+            return False  # (an unknown topic, a topic not seen yet, a trigger)
         ready = self._ready.get(topic, 0)
         stop = ready + len(lines)
         if seqs[0] != ready or seqs[-1] != stop - 1 or not held.keys().isdisjoint(range(ready, stop)):
             return False  # not the next seqs (increasing, so these are consecutive), or some held
         try:
-            entries = [(int(m[2]), False, int(m[3]), topic, seq, line) for m, seq, line in zip(heads, seqs, lines)]
-        except ValueError:  # a time too long to be an integer: that line is refused on its own
+            envs = [(seq, int(m[2]), int(m[3])) for m, seq in zip(heads, seqs)]
+            if self.validate and codec.frame_envelopes(topic, frame) != envs:
+                return False  # a line that does not decode, or not to its envelope
+        except Exception:  # noqa: BLE001 - e.g. a time too long to be an integer: that line is refused on its own
             return False
-        for e in entries:
-            held[e[4]] = e
+        for (seq, pub_ns, t_ns), line in zip(envs, lines):
+            held[seq] = (pub_ns, False, t_ns, topic, seq, line)
         while stop in held:
             stop += 1
         self._ready[topic] = stop
