@@ -185,7 +185,7 @@ def _decode_frame(topic: str, frame: bytes, anomalies: Anomalies) -> list | None
                                                f"line {k + 1} of {len(items)})")
             continue
         msg, seq, pub_ns = item
-        if not _envelope_ok(msg, seq, pub_ns):
+        if not (type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):  # _envelope_ok
             anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
             continue
         if seq <= last:
@@ -270,7 +270,7 @@ class _Inbox:
                     batch.append((msg.t_ns, topic, seq, msg))
                 if stop > start:
                     self.delivered[topic] = stop
-        batch.sort(key=lambda e: (e[0], e[1], e[2]))
+        batch.sort()  # by (t_ns, topic, seq): (topic, seq) is unique, so messages are never compared
         return [e[3] for e in batch]
 
 
