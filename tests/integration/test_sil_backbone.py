@@ -63,11 +63,13 @@ def test_zenoh_and_in_process_logs_hold_the_same_messages_times_and_chunks(runs)
     z, i = (_file_order(p) for p in runs)
     assert z == i
     assert all(pub <= log for _, log, pub, _, _ in z)
-    counts = []
+    chunks = []
     for p in runs:
         with open(p, "rb") as fh:
-            counts.append(make_reader(fh).get_summary().statistics.chunk_count)
-    assert counts[0] == counts[1] > 50
+            chunks.append([(c.message_start_time, c.message_end_time, c.uncompressed_size)
+                           for c in make_reader(fh).get_summary().chunk_indexes])
+    # a chunk ends with the first grant CHUNK_SPAN_NS (1 h) after it began: more than one per 2 simulated hours
+    assert chunks[0] == chunks[1] and len(chunks[0]) > float(DAYS) * 24 / 2
 
 
 def test_log_has_a_schema_channel_per_topic_and_matching_counts(runs):
