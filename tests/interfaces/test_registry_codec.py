@@ -96,3 +96,23 @@ def test_bad_payload_is_a_clear_error():
     with pytest.raises(KeyError):
         registry.type_for_topic("epg/nothing/here")
     assert registry.type_for_topic("epg/time/request/ground") is TimeRequestMsg
+
+
+@pytest.mark.parametrize("cls", list(registry.all_types().values()), ids=lambda c: c.__name__)
+def test_a_decoded_message_is_the_one_its_class_builds_from_the_decoded_values(cls):
+    """The codec sets a frozen message's slots itself (no ``__init__`` call per message): the
+    result is what ``cls(*values)`` gives, field for field and type for type, and still frozen."""
+    import msgspec
+
+    msg = _example(cls)
+    topic = registry.topic_of(msg)
+    payload = codec.encode(msg, seq=3, pub_ns=msg.t_ns)
+    wire = codec._decoder(cls)[0](payload)
+    ref = cls(*msgspec.structs.astuple(wire)[2:])
+    for back in (codec.decode(topic, payload)[0], codec.decode_frame(topic, payload + b"\n" + payload)[1][0]):
+        assert type(back) is cls and back == ref == msg
+        for f in dataclasses.fields(cls):
+            a, b = getattr(back, f.name), getattr(ref, f.name)
+            assert type(a) is type(b) and a == b, f.name
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(back, "t_ns", 0)
