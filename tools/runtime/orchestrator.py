@@ -25,6 +25,10 @@ SIM_EXIT_AFTER_END_S = 60.0
 MONITOR_CONNECT_SLICE_S = 1.0
 STOP_ORDER = ("sim", "flight", "ground", "recorder")
 STOP_GRACE_S = 20.0
+#: The progress display looks at the newest grant this often (wall seconds), before the first
+#: grant FIRST_GRANT_POLL_S (the loop's wall time starts there).
+POLL_S = 0.05
+FIRST_GRANT_POLL_S = 0.005
 
 
 class Interrupted(RuntimeError):
@@ -93,6 +97,7 @@ class _Monitor:
     def __init__(self, bus_cls, port: int, creds=None) -> None:
         self._lock = threading.Lock()
         self._subs: list = []
+        self._polls: dict = {}
         self._bus = None
         self._closed = threading.Event()
         self._thread = threading.Thread(target=self._open, args=(bus_cls, port, creds), name="monitor-open",
@@ -121,6 +126,17 @@ class _Monitor:
             self._subs.append((key_expr, callback))
             if self._bus is not None:
                 self._bus.subscribe(key_expr, callback)
+
+    def latest(self, key_expr: str):
+        """(topic, payload) of the newest sample on ``key_expr`` since the last call, or None
+        (``ZenohBus.latest``: for the display; none before the session is open)."""
+        with self._lock:
+            if self._bus is None:
+                return None
+            poll = self._polls.get(key_expr)
+            if poll is None:
+                poll = self._polls[key_expr] = self._bus.latest(key_expr)
+        return poll()
 
     def __enter__(self) -> "_Monitor":
         return self
@@ -192,22 +208,34 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
         with _Monitor(ZenohBus, port, creds) as mon:
             lock = threading.Lock()
 
-            def on_clock(topic: str, payload: bytes) -> None:
+            def take_clock(now: float) -> None:
+                # The newest grant since the last look (polled: the progress needs no callback
+                # per grant, see ZenohBus.latest); its wall time is that of the look, <= POLL_S late.
+                got_clock = mon.latest(topics.CLOCK)
+                if got_clock is None:
+                    return
                 try:
-                    g = codec.decode(topic, payload)[0]
+                    g = codec.decode(*got_clock)[0]
                 except ValueError:
                     return  # not a grant (junk on the bus): progress display only
                 with lock:
-                    state["t_ns"], state["steps"] = g.t_ns, g.step + 1
-                    now = time.monotonic()  # display and benchmark only
-                    state.setdefault("first_grant_wall", now)
-                    state["last_grant_wall"] = now
+                    state.setdefault("first_grant_wall", now)  # display and benchmark only
+                    if "run_end_wall" not in state:  # (the run end has the last word)
+                        state["t_ns"], state["steps"] = g.t_ns, g.step + 1
+                        state["last_grant_wall"] = now
 
             def on_run_end(topic: str, payload: bytes) -> None:
+                now = time.monotonic()
+                try:
+                    end = codec.decode(topic, payload)[0]
+                except ValueError:
+                    return  # junk on the bus: progress display only
                 with lock:
-                    state["run_end_wall"] = time.monotonic()
+                    state["run_end_wall"] = now
+                    state["t_ns"], state["steps"] = end.t_ns, end.steps
+                    if "first_grant_wall" in state:
+                        state["last_grant_wall"] = now
 
-            mon.subscribe(topics.CLOCK, on_clock)
             mon.subscribe(topics.RUN_END, on_run_end)
             while True:
                 if got:
@@ -244,10 +272,12 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 if timeout_s is not None and time.monotonic() - wall0 > timeout_s:
                     failure = f"timed out after {timeout_s:.0f} s"
                     break
+                take_clock(time.monotonic())
                 if bar:
                     with lock:
                         bar.update((state["t_ns"] - scenario.epoch_ns) / 86400e9, state["steps"])
-                time.sleep(0.05)
+                # Look often until the run starts (the first grant's wall time), then 20 times a second.
+                time.sleep(POLL_S if "first_grant_wall" in state else FIRST_GRANT_POLL_S)
     finally:
         stopped = {}
         if failure or any(p.poll() is None for p in procs.values()):

@@ -153,6 +153,25 @@ class ZenohBus:
 
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
 
+    def latest(self, key_expr: str) -> Callable[[], tuple[str, bytes] | None]:
+        """A poll for the newest sample on ``key_expr``: ``poll()`` returns (topic, payload) of
+        the newest sample not polled yet, or None. For displays only (a progress bar): zenoh
+        keeps the newest sample alone (a ring channel of one), the ones before it are dropped.
+
+        No Python thread per sample (zenoh's receiving thread only swaps the ring's slot): a
+        callback costs the observer ~80 us of CPU per grant (7,816 on the default run), at the
+        moment flight, ground and the recorder wake for the same grant."""
+        sub = self._session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(1))
+        self._subs.append(sub)
+
+        def poll() -> tuple[str, bytes] | None:
+            newest = None
+            sample = sub.try_recv()
+            while sample is not None:
+                newest, sample = sample, sub.try_recv()
+            return None if newest is None else (str(newest.key_expr), newest.payload.to_bytes())
+        return poll
+
     # ---------------------------------------------------------------- queries
     def serve(self, key_expr: str, answer: Callable[[str], bytes]) -> None:
         """Answer zenoh queries on ``key_expr`` with ``answer(key)`` (a failure is reported, never raised)."""
