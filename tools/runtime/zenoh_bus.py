@@ -27,6 +27,24 @@ every subscriber. ``epg bench stress`` measures it.
 
 Liveliness: each process declares ``epg/alive/<name>``; a process that dies loses its
 token at once, which the others see and report by name.
+
+Where the zenoh overhead goes (issue 12, measured; keep what pays). zenoh-python runs each
+subscriber's callback on a Python thread of its own ("pyo3-closure"), fed by zenoh's
+receiving thread: ~70-80 us of CPU per sample even when the callback does almost nothing
+(a grant decodes in 0.2 us), i.e. thread wake-ups and GIL hand-overs. Alternatives tried on
+30-day runs (A/B interleaved, 3 each, shared machine at load 2-7) that were *not* better and
+are not used: the callback on zenoh's receiving thread (``Callback(indirect=False)``, the GIL
+taken from a foreign thread: best loop 7.6 -> 9.6 s, CPU 14.8 -> 15.6 s); the samples only
+queued there and the callbacks run by the node's main thread while it waits (slower); the
+inputs left in FIFO channels and drained by the main thread at each grant (no less CPU, loop
+no better); ``express`` for the step-ending messages (a bare Python ping-pong's round trip
+280 -> 110 us, but whole runs ~10 % slower, probably as a step's frames then leave in two
+batches, not one); a 0.5-1 ms GIL switch interval (no change). A declared publisher saves
+~0.1-0.4 us of the caller's CPU per put (~0.03 s a run) against the first-sample risk above.
+The 101-day run over zenoh is CPU-bound on 2 cores (~51 s of CPU in a ~27 s loop), so the
+lockstep's latency per grant (~3-4 ms median on the loaded machine, each hop waiting for a
+core) follows the CPU, not the transport's settings. Only the progress display polls
+(:meth:`ZenohBus.latest`: no thread per grant).
 """
 from __future__ import annotations
 
