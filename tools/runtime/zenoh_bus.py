@@ -27,6 +27,24 @@ every subscriber. ``epg bench stress`` measures it.
 
 Liveliness: each process declares ``epg/alive/<name>``; a process that dies loses its
 token at once, which the others see and report by name.
+
+Where the zenoh overhead goes (issue 12, measured; keep what pays). zenoh-python runs each
+subscriber's callback on a Python thread of its own ("pyo3-closure"), fed by zenoh's
+receiving thread: ~70-80 us of CPU per sample even when the callback does almost nothing
+(a grant decodes in 0.2 us), i.e. thread wake-ups and GIL hand-overs. Alternatives tried on
+30-day runs (A/B interleaved, 3 each, shared machine at load 2-7) that were *not* better and
+are not used: the callback on zenoh's receiving thread (``Callback(indirect=False)``, the GIL
+taken from a foreign thread: best loop 7.6 -> 9.6 s, CPU 14.8 -> 15.6 s); the samples only
+queued there and the callbacks run by the node's main thread while it waits (slower); the
+inputs left in FIFO channels and drained by the main thread at each grant (no less CPU, loop
+no better); ``express`` for the step-ending messages (a bare Python ping-pong's round trip
+280 -> 110 us, but whole runs ~10 % slower, probably as a step's frames then leave in two
+batches, not one); a 0.5-1 ms GIL switch interval (no change). A declared publisher saves
+~0.1-0.4 us of the caller's CPU per put (~0.03 s a run) against the first-sample risk above.
+The 101-day run over zenoh is CPU-bound on 2 cores (~51 s of CPU in a ~27 s loop), so the
+lockstep's latency per grant (~3-4 ms median on the loaded machine, each hop waiting for a
+core) follows the CPU, not the transport's settings. Only the progress display polls
+(:meth:`ZenohBus.latest`: no thread per grant).
 """
 from __future__ import annotations
 
@@ -152,6 +170,25 @@ class ZenohBus:
                           f"(dropped; further ones on this topic are counted)", file=sys.stderr, flush=True)
 
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
+
+    def latest(self, key_expr: str) -> Callable[[], tuple[str, bytes] | None]:
+        """A poll for the newest sample on ``key_expr``: ``poll()`` returns (topic, payload) of
+        the newest sample not polled yet, or None. For displays only (a progress bar): zenoh
+        keeps the newest sample alone (a ring channel of one), the ones before it are dropped.
+
+        No Python thread per sample (zenoh's receiving thread only swaps the ring's slot): a
+        callback costs the observer ~80 us of CPU per grant (7,816 on the default run), at the
+        moment flight, ground and the recorder wake for the same grant."""
+        sub = self._session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(1))
+        self._subs.append(sub)
+
+        def poll() -> tuple[str, bytes] | None:
+            newest = None
+            sample = sub.try_recv()
+            while sample is not None:
+                newest, sample = sample, sub.try_recv()
+            return None if newest is None else (str(newest.key_expr), newest.payload.to_bytes())
+        return poll
 
     # ---------------------------------------------------------------- queries
     def serve(self, key_expr: str, answer: Callable[[str], bytes]) -> None:
