@@ -20,3 +20,6 @@ def test_bench_mission_reports_each_process_and_the_split_in_both_modes(tmp_path
     for part in ("truth", "flight", "ground", "codec", "transport", "recorder"):
         assert f"in-process: split CPU s, {part}" in flat and f"zenoh: split CPU s, {part}" in flat, part
     assert "zenoh / in-process loop ratio" in flat
+    # walls from plain runs, the split from a timed run of its own (its loop printed beside)
+    assert "in-process: timed run (for the split): loop wall s / CPU s" in flat
+    assert "zenoh: timed run (for the split): loop wall s / CPU s" in flat

@@ -82,3 +82,22 @@ def test_a_stage_counts_the_cpu_of_its_forked_workers_apart_from_its_own():
     assert 0.15 - 0.02 <= st["children_cpu_s"] < 0.15 + 0.15   # os.times() counts in 10 ms clock ticks
     assert 0.03 <= st["cpu_s"] < 0.15   # the parent's own part, without the worker's
     assert st["wall_s"] >= 0.15
+
+
+def test_without_the_split_a_run_has_its_marks_and_facts_but_no_timer(tmp_path):
+    """EPG_TIMING_SPLIT=0 (the plain runs of `epg bench mission`): the loop's wall, the first
+    grant and the message count are there; no category and no wall timer wraps a hot path."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, EPG_TIMING_DIR=str(tmp_path / "timing"), EPG_TIMING_SPLIT="0")
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--in-process", "--days", "0.1", "--no-report",
+                           "--quiet", "--out", str(tmp_path / "run")], env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    rep = json.loads((tmp_path / "timing" / "in-process.json").read_text())
+    assert rep["categories"] == {} and rep["walls"] == {}
+    assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0 and rep["cpu_s"] > 0
+    assert rep["facts"]["messages"] > 0

@@ -11,9 +11,12 @@ workers included), the first-grant latency of each
 process, and the lockstep overlap (how much of the truth's integration runs ahead,
 while flight and ground work, and how long the simulator waits for them).
 
-On a shared machine the walls vary with the load: ``--repeat N`` runs each mode N
-times and keeps the fastest (the CPU split comes from that run); the load average is
-printed beside the figures.
+The walls, messages/s and CPU per process come from plain runs (``EPG_TIMING_SPLIT=0``: only
+the first-grant and run-end marks, no timer on the hot paths): the figures a user's
+``epg run`` gives. The CPU split, the timers' overhead and the overlap come from one more run
+of each mode with the timers, whose loop (printed too) is slower by their cost. On a shared
+machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode and
+keeps the fastest; the load average is printed beside the figures.
 """
 from __future__ import annotations
 
@@ -34,10 +37,13 @@ CATEGORIES = ("truth", "flight", "ground", "codec", "transport", "recorder", "no
 POST_RUN_PARTS = ("summary", "report", "safety")
 
 
-def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: bool = False) -> dict:
+def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: bool = False,
+              split: bool = True) -> dict:
+    """One ``epg run`` of ``mode``; ``split``: with the CPU categories and wall timers."""
     from tools.cli.runargs import free_port
+    from tools.runtime import timing
 
-    out = tmp / f"{mode}-{k}"
+    out = tmp / f"{mode}-{k}{'-split' if split else ''}"
     timing_dir = out / "timing"
     cmd = [sys.executable, "-m", "tools.cli", "run", "--out", str(out), "--quiet"]
     if days is not None:
@@ -48,7 +54,7 @@ def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: 
         cmd.append("--in-process")
     else:
         cmd += ["--port", str(free_port())]
-    env = dict(os.environ, EPG_TIMING_DIR=str(timing_dir))
+    env = dict(os.environ, **{timing.ENV: str(timing_dir), timing.SPLIT_ENV: "1" if split else "0"})
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -96,7 +102,9 @@ def split(procs: dict) -> dict[str, float]:
     return out
 
 
-def _figures(mode: str, r: dict) -> dict:
+def _figures(mode: str, r: dict, timed: dict) -> dict:
+    """Walls and CPU per process from the plain run ``r``; the split, the timers' overhead and
+    the overlap from the timed run ``timed``."""
     loop = _loop_s(mode, r)
     msgs = _messages(mode, r)
     f = {
@@ -111,10 +119,12 @@ def _figures(mode: str, r: dict) -> dict:
         if "first_grant_s" in p:
             extra = f", first grant {p['first_grant_s']:.2f} s after start ({p['startup_cpu_s']:.2f} s CPU)"
         f[f"CPU s, {name}"] = f"{p['cpu_s']:.2f}{extra}"
-    for c, v in split(r["procs"]).items():
+    f["timed run (for the split): loop wall s / CPU s"] = (
+        f"{_loop_s(mode, timed):.2f} / {sum(p['cpu_s'] for p in timed['procs'].values()):.2f}")
+    for c, v in split(timed["procs"]).items():
         f[f"split CPU s, {c}"] = round(v, 2)
-    calls = sum(c["calls"] for p in r["procs"].values() for c in p["categories"].values())
-    f["timer overhead (estimate, in the figures above) s"] = round(calls * 2 * _clock_read_s(), 2)
+    calls = sum(c["calls"] for p in timed["procs"].values() for c in p["categories"].values())
+    f["timer overhead (estimate, in the split's CPU) s"] = round(calls * 2 * _clock_read_s(), 2)
     main = r["procs"].get("run" if mode != "in-process" else "in-process", {})
     stages = main.get("stages", {})
     if "post-run" in stages:
@@ -125,7 +135,7 @@ def _figures(mode: str, r: dict) -> dict:
                     f"{st['wall_s']:.2f} / {st['cpu_s'] + st['children_cpu_s']:.2f} ({st['children_cpu_s']:.2f})")
     elif "post-run" in main.get("walls", {}):
         f["post-run wall s"] = main["walls"]["post-run"]["wall_s"]
-    sim = r["procs"].get("sim" if mode != "in-process" else "in-process", {}).get("walls", {})
+    sim = timed["procs"].get("sim" if mode != "in-process" else "in-process", {}).get("walls", {})
     if "truth.precompute" in sim:
         pre = sim["truth.precompute"]["wall_s"]
         adv = sim.get("truth.advance", {}).get("wall_s", 0.0)
@@ -143,15 +153,17 @@ def run(args) -> dict:
     repeat = max(1, int(getattr(args, "repeat", None) or 1))
     safety = bool(getattr(args, "safety", False))
     results: dict[str, dict] = {}
+    timed: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
         for mode in ("in-process", "zenoh"):
-            runs = [_run_once(mode, days, pathlib.Path(tmp), k, safety) for k in range(repeat)]
+            runs = [_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False) for k in range(repeat)]
             results[mode] = min(runs, key=lambda r: _loop_s(mode, r))
+            timed[mode] = _run_once(mode, days, pathlib.Path(tmp), repeat, safety, split=True)
     fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
                        f"{', with the thrust-loss analysis' if safety else ''}",
            "cores": os.cpu_count()}
     for mode, r in results.items():
-        for k, v in _figures(mode, r).items():
+        for k, v in _figures(mode, r, timed[mode]).items():
             fig[f"{mode}: {k}"] = v
     li, lz = _loop_s("in-process", results["in-process"]), _loop_s("zenoh", results["zenoh"])
     fig["zenoh / in-process loop ratio"] = round(lz / li, 2) if li > 0 else None

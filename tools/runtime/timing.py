@@ -30,7 +30,10 @@ simulator's main thread waiting for that worker); they measure the lockstep's ov
 (or, for the recorder, its first message); ``startup_cpu_s`` the CPU it spent until then.
 
 The timers read the thread CPU clock (about 0.3-0.7 us a read): a 101-day run makes
-some 5 million reads, a few per cent of the run, which the benchmark reports.
+some 5 million reads, a few per cent of the run's CPU, which the benchmark reports; their wall
+cost is larger (the in-process 101-day loop: ~12 s without them, ~15 s with them, 2026-12-15),
+so with :data:`SPLIT_ENV` ``=0`` only the marks (first grant, run end), the post-run stages
+and the facts are taken, no category or wall timer: the figures of a plain run.
 """
 from __future__ import annotations
 
@@ -42,6 +45,9 @@ import threading
 import time
 
 ENV = "EPG_TIMING_DIR"
+#: ``0``: no CPU categories and no wall timers on the hot paths, only what costs nothing
+#: (``epg bench mission`` times the walls with it, the split in a run of its own).
+SPLIT_ENV = "EPG_TIMING_SPLIT"
 
 _tls = threading.local()
 _threads: list[dict] = []
@@ -55,6 +61,11 @@ _process = {"name": None}
 
 def enabled() -> bool:
     return bool(os.environ.get(ENV))
+
+
+def split_enabled() -> bool:
+    """The CPU categories and wall timers are installed (unless :data:`SPLIT_ENV` is ``0``)."""
+    return os.environ.get(SPLIT_ENV, "1") != "0"
 
 
 def _state():
@@ -168,16 +179,18 @@ def _zenoh() -> None:
     processes._make_waiter = make_waiter
 
 
-def _nodes(sim: bool, participant: bool) -> None:
+def _nodes(sim: bool, participant: bool, cpu: bool = True) -> None:
     from tools.runtime import node
 
     if sim:
-        _patch(node.SimNode, "grant", _cpu("node"))
+        if cpu:
+            _patch(node.SimNode, "grant", _cpu("node"))
+            _patch(node.SimNode, "collect", _cpu("node"))
         _patch(node.SimNode, "grant", lambda fn: mark_first("first_grant", fn))
-        _patch(node.SimNode, "collect", _cpu("node"))
         _patch(node.SimNode, "finish", lambda fn: mark_first("run_end", fn))
     if participant:
-        _patch(node.ParticipantNode, "handle_grant", _cpu("node"))
+        if cpu:
+            _patch(node.ParticipantNode, "handle_grant", _cpu("node"))
         _patch(node.ParticipantNode, "handle_grant", lambda fn: mark_first("first_grant", fn))
 
 
@@ -190,13 +203,14 @@ def _truth() -> None:
     _patch(TruthSimulator, "precompute_step", lambda fn: wall_timed("truth.precompute", fn))
 
 
-def _recorder(first: bool) -> None:
+def _recorder(first: bool, cpu: bool = True) -> None:
     from tools.runtime.recorder import Recorder
 
     # every frame's intake (checks, holding for its grant), its batches and the MCAP writing
-    _patch(Recorder, "_accept_frame", _cpu("recorder"))
+    if cpu:
+        _patch(Recorder, "_accept_frame", _cpu("recorder"))
+        _patch(Recorder, "close", _cpu("recorder"))
     _patch(Recorder, "_accept_frame", _count_recorded)
-    _patch(Recorder, "close", _cpu("recorder"))
     if first:
         _patch(Recorder, "on_payload", lambda fn: mark_first("first_grant", fn))
 
@@ -269,23 +283,28 @@ def _facts_of(fn):
 
 
 def install(command: str, in_process: bool = False) -> None:
-    """Wrap what the process of ``command`` runs; write the figures at exit."""
+    """Wrap what the process of ``command`` runs; write the figures at exit. Without the
+    split (:func:`split_enabled`), only the first-grant and run-end marks, the recorder's
+    message count, the post-run stages and the facts."""
     name = {"record": "recorder"}.get(command, command)
     if command == "run":
         name = "in-process" if in_process else "run"
     _process["name"] = name
+    cpu = split_enabled()
     if command in ("sim", "flight", "ground", "record"):
-        _codec()
-        _zenoh()
-        _nodes(sim=command == "sim", participant=command in ("flight", "ground"))
+        if cpu:
+            _codec()
+            _zenoh()
+        _nodes(sim=command == "sim", participant=command in ("flight", "ground"), cpu=cpu)
         if command == "sim":
-            from tools.runtime import work_ahead
+            if cpu:
+                from tools.runtime import work_ahead
 
-            _truth()
-            _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
+                _truth()
+                _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
         elif command == "record":
-            _recorder(first=True)
-        else:
+            _recorder(first=True, cpu=cpu)
+        elif cpu:
             from tools.runtime import composition
 
             _component(composition.participant_class(command), command)
@@ -294,14 +313,15 @@ def install(command: str, in_process: bool = False) -> None:
         if in_process:
             from tools.runtime import composition, inprocess, work_ahead
 
-            _codec()
-            _bus()
-            _nodes(sim=True, participant=True)
-            _truth()
-            _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
-            _recorder(first=False)
-            for p in composition.PARTICIPANTS:
-                _component(composition.participant_class(p), p)
+            _nodes(sim=True, participant=True, cpu=cpu)
+            if cpu:
+                _codec()
+                _bus()
+                _truth()
+                _patch(work_ahead.AheadOnThread, "_wait", lambda fn: wall_timed("truth.wait", fn))
+                _recorder(first=False)
+                for p in composition.PARTICIPANTS:
+                    _component(composition.participant_class(p), p)
             _patch(inprocess, "run_in_process", _facts_of)
         else:
             from tools.runtime import orchestrator
