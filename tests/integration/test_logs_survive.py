@@ -208,6 +208,7 @@ def on_any(topic, payload):
     time.sleep(0.05)  # 50 ms per message: far slower than the run publishes
 with ZenohBus("slow", "client", int(sys.argv[1]), credentials.load(sys.argv[3])) as bus:   # an observer
     bus.subscribe("epg/**", on_any)
+    print("subscribed after", round(time.monotonic() - deadline + 120, 2), "s", flush=True)
     time.sleep(float(sys.argv[2]))
 print("received", n[0], flush=True)
 """
@@ -215,23 +216,24 @@ print("received", n[0], flush=True)
 
 def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
     """Without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day run
-    for good (measured: still stalled after 180 s). 12 days: since a step's messages travel in
+    for good (measured: still stalled after 180 s). 30 days: since a step's messages travel in
     one frame per topic, a 6-day run's ~4,000 publications fit in the slow client's buffers
-    (no stall at all); 12 days' do not."""
+    (no stall at all); 12 days' did not, but on a fresh clone (cold caches: the client
+    subscribes later, the run is faster now) a 12-day run once ended without a stall."""
     port = free_port()
     env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
     slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials")],
                             stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     try:
         t0 = time.monotonic()
-        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "12", "--out", str(tmp_path / "r"),
+        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "30", "--out", str(tmp_path / "r"),
                               "--no-report", "--quiet", "--port", str(port)],
                              capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
         wall = time.monotonic() - t0
     finally:
         slow.kill()
-        slow.communicate()
+        seen = slow.communicate()[0]
     assert run.returncode == 0, run.stderr
-    assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr
+    assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr, (run.stderr, seen)
     assert wall < 150
     assert _check(tmp_path / "r" / "log.mcap")["ok"]
