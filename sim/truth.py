@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from interfaces.astro.constants import G0_M_S2
+from interfaces.astro.frames import cross_rows as _rows_cross
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
 from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
@@ -404,7 +405,7 @@ class TruthSimulator:
                 for j, fix in self.gnss.measure(name, gtimes, ys[name][gidx]):
                     rows[gl[j]].append(fix)
             yc = ys["chaser"][gidx]
-            m, _ = _rsw_rows(yc[:, :3], yc[:, 3:6])
+            m = rsw_matrix(yc[:, :3], yc[:, 3:6])
             lit, sun = self.prop["chaser"].illumination_batch(np.array([(times[k] - e) / NS_PER_S for k in gidx]),
                                                               yc[:, :3])
             sun_rsw = _rows_mv(m, sun).tolist()
@@ -436,36 +437,14 @@ def _rows_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
 
-def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``np.cross(a[k], b[k])`` for (n, 3) rows: numpy's own products and differences
-    (x = a1 b2 - a2 b1, ...), so bit for bit, without its axis handling (~20 us a call)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
-
-
-def _rsw_rows(r: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`interfaces.astro.frames.rsw_matrix` for (n, 3) rows, bit for bit (the same
-    quotients, :func:`_rows_cross` products and sums of squares in numpy's order), without
-    np.cross's axis handling and np.stack (~2x faster on a segment's 60 rows); also ``r x v``."""
-    r0, r1, r2 = r[:, 0], r[:, 1], r[:, 2]
-    h = _rows_cross(r, v)
-    h0, h1, h2 = h[:, 0], h[:, 1], h[:, 2]
-    m = np.empty((r.shape[0], 3, 3))
-    m[:, 0, :] = r / np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)[:, None]
-    m[:, 2, :] = h / np.sqrt(h0 * h0 + h1 * h1 + h2 * h2)[:, None]
-    m[:, 1, :] = _rows_cross(m[:, 2, :], m[:, 0, :])
-    return m, h
-
-
 def relative_states(y_target: np.ndarray, y_chaser: np.ndarray) -> tuple[list, list, list]:
     """:func:`relative_state` for (n, >= 6) state rows at once: lists of rel_r, rel_v (RSW) and
     ranges, bit for bit the per-row values."""
     r1, v1 = y_target[:, :3], y_target[:, 3:6]
-    m, h = _rsw_rows(r1, v1)
+    m = rsw_matrix(r1, v1)
     dr = y_chaser[:, :3] - r1
     dv = y_chaser[:, 3:6] - v1
-    w = h / _rows_dot(r1, r1)[:, None]
+    w = _rows_cross(r1, v1) / _rows_dot(r1, r1)[:, None]
     rel_v = _rows_mv(m, dv - _rows_cross(w, dr))
     rel_r = _rows_mv(m, dr)
     rng = np.sqrt(_rows_dot(dr, dr))  # = np.linalg.norm(dr[k]) per row, bit for bit

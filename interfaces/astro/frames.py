@@ -83,14 +83,32 @@ def rsw_matrix(r_m, v_m_s) -> np.ndarray:
 
     R = r/|r| (radial), W = r×v/|r×v| (orbit normal), S = W×R (along-track, in the velocity
     direction for a prograde orbit). ``x_rsw = M @ x_frame``; works on (3,) or (n, 3) inputs.
+    Built from components (:func:`cross_rows`, sums of squares in numpy's order): bit for bit
+    ``np.stack([r/|r|, w×r̂, w])`` with ``np.cross`` and ``np.linalg.norm``, without their axis
+    handling (~2x faster on the truth's 60-row batches).
     """
     r = np.asarray(r_m, dtype=float)
     v = np.asarray(v_m_s, dtype=float)
-    rh = r / np.linalg.norm(r, axis=-1, keepdims=True)
-    h = np.cross(r, v)
-    wh = h / np.linalg.norm(h, axis=-1, keepdims=True)
-    sh = np.cross(wh, rh)
-    return np.stack([rh, sh, wh], axis=-2)
+    h = cross_rows(r, v)
+    m = np.empty(h.shape[:-1] + (3, 3))
+    m[..., 0, :] = r / _norm_rows(r)
+    m[..., 2, :] = h / _norm_rows(h)
+    m[..., 1, :] = cross_rows(m[..., 2, :], m[..., 0, :])
+    return m
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross(a, b)`` over the last axis of (3,) or (n, 3) arrays: numpy's own products and
+    differences (x = a1 b2 - a2 b1, ...), so bit for bit, without its axis handling (~20 us a call)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _norm_rows(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=-1, keepdims=True)``, bit for bit (the same sum of squares in order)."""
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+    return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)[..., None]
 
 
 def era_rad(ut1_jd1, ut1_jd2):

@@ -183,17 +183,26 @@ def test_row_cross_products_equal_numpy_cross_bit_for_bit():
 
 
 def test_row_rsw_matrices_equal_rsw_matrix_bit_for_bit():
+    """rsw_matrix, built from components, is bit for bit the np.cross / np.linalg.norm form
+    (for one state and for rows), and a rotation."""
     import numpy as np
 
     from interfaces.astro.frames import rsw_matrix
-    from sim.truth import _rows_cross, _rsw_rows
+
+    def reference(r, v):
+        rh = r / np.linalg.norm(r, axis=-1, keepdims=True)
+        h = np.cross(r, v)
+        wh = h / np.linalg.norm(h, axis=-1, keepdims=True)
+        return np.stack([rh, np.cross(wh, rh), wh], axis=-2)
 
     rng = np.random.default_rng(13)
+    one_r, one_v = rng.normal(0, 7e6, 3), rng.normal(0, 7e3, 3)
+    assert np.array_equal(rsw_matrix(one_r, one_v), reference(one_r, one_v))
     for n in (1, 6, 60, 500):
         r = rng.normal(0, 7e6, (n, 3))
         v = rng.normal(0, 7e3, (n, 3))
-        m, h = _rsw_rows(r, v)
-        assert np.array_equal(m, rsw_matrix(r, v)) and np.array_equal(h, _rows_cross(r, v))
+        m = rsw_matrix(r, v)
+        assert np.array_equal(m, reference(r, v))
         # rows of a rotation: orthonormal to rounding (a real frame, not only the same numbers)
         np.testing.assert_allclose(np.matmul(m, m.transpose(0, 2, 1)), np.broadcast_to(np.eye(3), (n, 3, 3)),
                                    rtol=0, atol=1e-14)

@@ -185,7 +185,7 @@ def _decode_frame(topic: str, frame: bytes, anomalies: Anomalies) -> list | None
                                                f"line {k + 1} of {len(items)})")
             continue
         msg, seq, pub_ns = item
-        if not (type(seq) is int and seq >= 0 and type(pub_ns) is int and type(msg.t_ns) is int):  # _envelope_ok
+        if not _envelope_ok(msg, seq, pub_ns):
             anomalies.add("input_undecodable", f"payload on {topic} with a bad envelope or time field")
             continue
         if seq <= last:

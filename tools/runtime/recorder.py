@@ -141,9 +141,7 @@ class Recorder:
             return False
         for (seq, pub_ns, t_ns), line in zip(envs, lines):
             held[seq] = (pub_ns, False, t_ns, topic, seq, line)
-        while stop in held:
-            stop += 1
-        self._ready[topic] = stop
+        self._advance(topic, held, stop)
         if self._triggers:
             self._flush_ready()
         return True
