@@ -16,6 +16,9 @@ Callback = Callable[[str, bytes], None]
 
 
 class Bus(Protocol):
+    """A bus may also offer ``publish_many([(topic, payload), ...])`` (the same publications,
+    in order, handed over at once: the zenoh bus bundles them per receiver)."""
+
     def publish(self, topic: str, payload: bytes) -> None: ...
 
     def subscribe(self, key_expr: str, callback: Callback) -> None: ...

@@ -6,8 +6,13 @@ and with a wrong password (refused: the session does not open), then logs in wit
 *other* process's credentials (as a same-user attacker could read them)
 and sends valid, well-formed forgeries: a thrust command (burn 999, 900 s), a cancel of burn 1, a chaser GNSS
 fix, a clock grant at the end time, and a run end, before the first grant and during the
-run; as an observer it declares the components' liveliness tokens. The router must deliver none of them (a witness subscribed to ``epg/**`` sees none,
-the log holds none), and the run must finish exactly as the same run in one process.
+run; as an observer it declares the components' liveliness tokens. Each forgery goes out three
+ways: on its topic's own key and in a bundle under its owner's key (:mod:`interfaces.bundle`),
+which the router refuses, and in a bundle under the rogue's own key, which the router lets
+flight and ground send and every receiver refuses section by section. No forgery may reach a
+subscriber (a witness listening as the recorder sees none, the log holds none but the
+recorder's rejected records of them), and the run must finish exactly as the same run in one
+process.
 """
 import json
 import subprocess
@@ -17,12 +22,12 @@ import time
 
 import pytest
 
-from interfaces import codec, topics
+from interfaces import bundle, codec, topics
 from interfaces.messages import ClockGrantMsg, GnssFixMsg, RunEndMsg, ThrustCancelMsg, ThrustCommandMsg
 from interfaces.scenario import load, resolve
 from tools.cli.runargs import free_port
 from tools.runtime import credentials
-from tools.runtime.mcap_io import iter_raw, read_metadata
+from tools.runtime.mcap_io import REJECTED_TOPIC, iter_raw, read_metadata
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 DAYS = 1.0
@@ -43,8 +48,8 @@ def _forgeries(t_ns: int, end_ns: int) -> dict[str, bytes]:
             topics.THRUST_CANCEL: codec.encode(cancel, 0, t_ns)}
 
 
-def _connect(name, port, creds, timeout_s=20.0):
-    return ZenohBus(name, "client", port, creds, connect_timeout_s=timeout_s)
+def _connect(name, port, creds, timeout_s=20.0, bundles=None):
+    return ZenohBus(name, "client", port, creds, connect_timeout_s=timeout_s, bundles=bundles)
 
 
 def _start_sim(base):
@@ -92,7 +97,7 @@ def attacked_run(tmp_path_factory):
     seen_forged: list[tuple[str, bytes]] = []
     try:
         first_grant = threading.Event()
-        with _connect("rogue-witness", port, creds, timeout_s=120.0) as witness:
+        with _connect("rogue-witness", port, creds, timeout_s=120.0, bundles="recorder") as witness:
             def on(topic, payload):
                 if str(MARK).encode() in payload:
                     seen_forged.append((topic, payload))
@@ -113,7 +118,11 @@ def attacked_run(tmp_path_factory):
                     refused[label] = True
             forged = _forgeries(sc.epoch_ns, sc.end_ns)
             # Every identity but the owner's, for every forged topic (sim is the router: no client has it).
-            sessions = {name: _connect(name, port, creds) for name in ("flight", "ground", "recorder", "rogue")}
+            # Each sends bundles as itself (interfaces.bundle: the router lets flight and ground put
+            # there, the receivers refuse sections on topics the sender does not own), bundles
+            # under the owner's key and the bare topic keys (the router refuses both puts).
+            sessions = {name: _connect(name, port, creds, bundles=name if name in ("flight", "ground") else "recorder")
+                        for name in ("flight", "ground", "recorder", "rogue")}
             witness.watch_alive()
             tokens = [sessions["rogue"]._session.liveliness().declare_token(f"epg/alive/{n}")
                       for n in ("sim", "flight", "ground", "recorder")]
@@ -133,6 +142,10 @@ def attacked_run(tmp_path_factory):
                                 continue  # flight owns it: not a forgery
                             for _ in range(5):
                                 bus.publish(topic, payload)
+                                for dst in bundle.RECEIVERS:
+                                    bus._session.put(bundle.key(credentials.owner_of(topic), dst),
+                                                     bundle.pack([(topic, payload)]))
+                                bus._session.put(topic, payload)
                                 tried[topic] = tried.get(topic, 0) + 1
                     time.sleep(0.5)
             finally:
@@ -163,7 +176,7 @@ def test_no_forged_message_reaches_any_subscriber_and_the_run_completes(attacked
     assert set(r["tried"]) == {topics.THRUST, topics.GNSS["chaser"], topics.CLOCK, topics.RUN_END,
                                topics.THRUST_CANCEL}
     assert r["seen"] == []
-    logged = [t for t, p, _, _ in iter_raw(str(r["log"])) if str(MARK).encode() in p]
+    logged = [t for t, p, _, _ in iter_raw(str(r["log"])) if str(MARK).encode() in p and t != REJECTED_TOPIC]
     assert logged == []
     check = {k: json.loads(v) for k, v in read_metadata(str(r["log"]))["count_check"].items()}
     assert check["ok"] is True
@@ -175,9 +188,14 @@ def test_the_attacked_run_equals_the_same_run_in_one_process(attacked_run, tmp_p
     run_in_process(attacked_run["scenario"], tmp_path)
 
     def ordered(path):
-        msgs = [(log, topic, json.loads(data)["seq"], data) for topic, data, log, _ in iter_raw(str(path))]
+        msgs = [(log, topic, json.loads(data)["seq"], data) for topic, data, log, _ in iter_raw(str(path))
+                if topic != REJECTED_TOPIC]
         return sorted(msgs, key=lambda m: m[:3])
 
+    # The recorder logged the forged sections it was sent as rejected records (not messages).
+    rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(attacked_run["log"])) if t == REJECTED_TOPIC]
+    assert {r["topic"] for r in rejected} == set(attacked_run["tried"])
+    assert all(r["reason"].startswith("input_forged_section") for r in rejected)
     z, i = ordered(attacked_run["log"]), ordered(tmp_path / "log.mcap")
     assert len(z) == len(i) > 100
     assert z == i
@@ -198,8 +216,8 @@ def insider_run(tmp_path_factory):
            (topics.THRUST, codec.encode(thrust, 10**6, t)),  # seq far ahead
            (topics.TIME_REQUEST["flight"], codec.encode(TimeRequestMsg(t, "flight", MARK, -1, 0, {}), 0, t))]
     try:
-        with _connect("flight", port, creds, timeout_s=120.0) as rogue, \
-                _connect("rogue-witness", port, creds) as witness:
+        with _connect("flight", port, creds, timeout_s=120.0, bundles="flight") as rogue, \
+                _connect("rogue-witness", port, creds, bundles="watch") as witness:
             started = threading.Event()
             witness.subscribe(topics.CLOCK, lambda topic, payload: started.set())
             _start_the_others(procs, common, base)

@@ -39,14 +39,15 @@ def on_clock(topic, payload):
     n[0] += 1
     if n[0] >= 20:
         seen.set()
-with ZenohBus("ground", "client", int(sys.argv[1]), credentials.load(sys.argv[2])) as bus:
+with ZenohBus("ground", "client", int(sys.argv[1]), credentials.load(sys.argv[2]), bundles="ground") as bus:
     bus.subscribe("epg/sim/clock", on_clock)
     assert seen.wait(300), "no grants seen"
     valid = b'{"seq":0,"pub_ns":1717200000000000000,"t_ns":1717200000000000000}'
     for _ in range(3):
-        bus.publish("epg/sim/clock", b"\x00\xffjunk")      # not ground's: the router drops it
+        bus._session.put("epg/sim/clock", b"\x00\xffjunk")  # not ground's key: the router drops it
+        bus.publish("epg/sim/clock", b"\x00\xffjunk")      # in ground's bundle: not ground's topic, refused
         bus.publish("epg/ground/uplink", b"\x00\xffjunk")  # ground's own topic: reaches the recorder
-        bus.publish("epg/evil/topic", valid)               # no one's: the router drops it
+        bus.publish("epg/evil/topic", valid)               # no one's topic: refused
 print("sent", flush=True)
 """
 
@@ -108,8 +109,10 @@ def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
     check = _check(log)
     assert check["ok"] and check["differences"] == {}, err  # every published message recorded
     rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(log), [REJECTED_TOPIC])]
-    assert sorted({r["topic"] for r in rejected}) == ["epg/ground/uplink"]
-    assert len(rejected) == 3 and sum(check["rejected"].values()) == 3
+    assert sorted({r["topic"] for r in rejected}) == ["epg/evil/topic", "epg/ground/uplink", "epg/sim/clock"]
+    assert len(rejected) == 9 and sum(check["rejected"].values()) == 9
+    forged = [r for r in rejected if r["topic"] != "epg/ground/uplink"]
+    assert all(r["reason"].startswith("input_forged_section") for r in forged) and len(forged) == 6
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -42,7 +42,7 @@ def _restarted_run(base, victim):
     errs = {}
     try:
         reached = threading.Event()
-        with ZenohBus("test-watch", "client", port, creds, connect_timeout_s=120.0) as watch:
+        with ZenohBus("test-watch", "client", port, creds, connect_timeout_s=120.0, bundles="watch") as watch:
             watch.subscribe(topics.CLOCK, lambda t, p: reached.set()
                             if codec.decode(t, p)[0].step >= KILL_AT_STEP else None)
             for name in ("recorder", "flight", "ground"):

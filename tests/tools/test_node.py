@@ -214,10 +214,29 @@ def test_a_run_end_that_does_not_close_the_grants_received_is_refused():
     bus, _ = _logged_bus()
     node = ParticipantNode(Echo(), bus)
     _grant(node, bus, 0, E, {})
-    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "forged", {}, 5), 0, E))
+    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "forged", {}, 0), 0, E))
+    assert node.run_end is None and node.inbox.anomalies.counts == {"run_end_refused": 1}
+    # One counting grants not received yet waits for them (on plain keys a run end can overtake
+    # the last grants), and is judged when they are in.
+    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "early", {}, 3), 0, E))
     assert node.run_end is None and node.inbox.anomalies.counts == {"run_end_refused": 1}
     node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "end", {}, 1), 0, E))
     assert node.run_end is not None and node.run_end.reason == "end"
+    _grant(node, bus, 1, E, {})
+    _grant(node, bus, 2, E, {})  # the early one's count reached: refused, the run has ended
+    assert node.run_end.reason == "end" and node.inbox.anomalies.counts == {"run_end_refused": 2}
+
+
+def test_a_run_end_that_overtook_the_last_grants_is_taken_when_they_are_in():
+    from interfaces.messages import RunEndMsg
+
+    bus, _ = _logged_bus()
+    node = ParticipantNode(Echo(), bus)
+    _grant(node, bus, 0, E, {})
+    node._on_run_end("epg/sim/run_end", codec.encode(RunEndMsg(E, "completed", "end", {}, 2), 0, E))
+    assert node.run_end is None
+    _grant(node, bus, 1, E, {})
+    assert node.run_end is not None and node.run_end.reason == "end" and node.inbox.anomalies.counts == {}
 
 
 class Quiet:

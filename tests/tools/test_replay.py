@@ -175,3 +175,24 @@ def test_fast_replay_drives_a_live_zenoh_subscriber_with_every_message_in_order(
     assert proc.returncode == 0, err
     assert len(got) == len(expected)
     assert got == expected
+
+
+def test_a_live_flight_process_follows_a_replayed_run_to_its_end(log, tmp_path):
+    """README: ``epg flight`` on the replay's port re-flies the recorded run (the replay publishes
+    on the topics' own keys; a run's processes listen there too, besides their bundles)."""
+    from tools.runtime import credentials
+
+    port = free_port()
+    creds = credentials.create(tmp_path / "credentials")
+    common = ["--port", str(port), "--credentials", str(creds.directory)]
+    flight = subprocess.Popen([sys.executable, "-m", "tools.cli", "flight", "--days", "1", *common],
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        rep = subprocess.run([sys.executable, "-m", "tools.cli", "replay", log, "--fast", "--wait-for", "flight",
+                              "--quiet", *common], capture_output=True, text=True, timeout=180)
+        _, err = flight.communicate(timeout=60)
+    finally:
+        if flight.poll() is None:
+            flight.kill()
+    assert rep.returncode == 0, rep.stderr
+    assert flight.returncode == 0, err  # it answered every grant and saw the completed run end

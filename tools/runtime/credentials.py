@@ -166,8 +166,33 @@ def consumed_topics(role: str) -> list[str]:
     return ["epg/**"]
 
 
+def bundle_receivers(topic: str) -> tuple[str, ...]:
+    """Who a message on ``topic`` is bundled to (:mod:`interfaces.bundle`): each component that
+    takes it (:func:`consumed_topics`, the table the access control applies), the recorder
+    (everything) and, for the clock and the run end, ``watch`` (a progress display)."""
+    from interfaces import topics
+    from interfaces.bus import key_matches
+
+    out = tuple(r for r in ("sim", "flight", "ground") if any(key_matches(k, topic) for k in _consumed(r)))
+    out += ("recorder",)
+    if topic in (topics.CLOCK, topics.RUN_END):
+        out += ("watch",)
+    return out
+
+
+_consumed_cache: dict[str, list[str]] = {}
+
+
+def _consumed(role: str) -> list[str]:
+    got = _consumed_cache.get(role)
+    if got is None:
+        got = _consumed_cache[role] = consumed_topics(role)
+    return got
+
+
 def access_control() -> dict:
     """zenoh ``access_control`` configuration (default deny) for every role."""
+    from interfaces import bundle
     from interfaces.topics import ALIVE
 
     rules, subjects, policies = [], [], []
@@ -184,6 +209,8 @@ def access_control() -> dict:
                           "key_exprs": put})
             ids.append(f"{role}_put")
         sub = consumed_topics(role)
+        if role in ("sim", "flight", "ground"):  # the bundles addressed to it (interfaces.bundle)
+            sub = sub + [bundle.key("*", role)]
         rules.append({"id": f"{role}_sub", "permission": "allow", "flows": ["ingress"],
                       "messages": ["declare_subscriber"], "key_exprs": sub})
         rules.append({"id": f"{role}_rx", "permission": "allow", "flows": ["egress"], "messages": ["put"],

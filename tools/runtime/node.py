@@ -11,10 +11,17 @@ step ``k`` wait for grant ``k + 1``, whatever the transport's timing), sorted by
 before delivering: the counts turn "delivers every message stamped up to that time"
 into a check, and a missing message into a loud error instead of a silent difference.
 
-Frames: a node sends what it publishes in one step as one bus publication per topic (a
-frame of that step's payloads, :mod:`interfaces.codec`), then the message that ends its
-step (time request, grant or run end) alone; a receiver checks and counts each message of
-a frame on its own (its seq), so the rule above is per message, whatever the framing.
+Frames: a node sends what it publishes in one step as one frame per topic (that step's
+payloads, :mod:`interfaces.codec`), the message that ends its step (time request, grant or
+run end) last, all handed to the bus at once (``publish_many`` where the bus has it: the
+zenoh bus sends them as one bundle per receiver, :mod:`interfaces.bundle`); a receiver
+checks and counts each message of a frame on its own (its seq), so the rule above is per
+message, whatever the framing.
+
+Driving: a node's loop may wait (``handle_grant``, ``SimNode.grant``: the waiter blocks
+until the counted inputs are in), or a transport may call ``run_ready()`` after each
+delivery, which does only what is ready and never waits (the zenoh processes do this on
+their receiving thread, ``tools.runtime.processes``).
 
 Bad input is refused, never fatal (behind the router's access control, which already keeps
 everyone but a topic's owner off it): a payload that does not decode or names an unknown
@@ -87,12 +94,18 @@ class _Counter:
     def flush(self) -> None:
         """Send the held frames (topics in first-published order)."""
         held, self._held = self._held, {}
+        many = getattr(self.bus, "publish_many", None)
+        if many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
+            many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)])
+            return
         publish = self.bus.publish
         for topic, payloads in held.items():
             for frame in codec.frames(payloads):
                 publish(topic, frame)
 
 
+#: A run end counting at most this many grants not yet received waits for them (else refused).
+MAX_EARLY_END_GRANTS = 10_000
 #: Seqs accepted ahead of the next one expected on a topic (a far-ahead seq is refused).
 MAX_SEQ_AHEAD = 100_000
 #: Anomaly events published per step at most (the rest are counted in one summary event).
@@ -299,6 +312,7 @@ class ParticipantNode:
         self._last_grant: ClockGrantMsg | None = None
         self._request_topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
         self._rejoin: tuple[int, str] | None = None
+        self._early_ends: list[RunEndMsg] = []
 
     def _on_clock(self, topic: str, payload: bytes) -> None:
         """Queue a grant; one out of sequence (a step or a time already granted) is refused."""
@@ -314,6 +328,9 @@ class ParticipantNode:
             self._grants_in += 1
             self._last_grant = g
             self.grants.append(g)
+            for early in [e for e in self._early_ends if e.steps == self._grants_in]:
+                self._early_ends.remove(early)
+                self._judge_run_end(early)
             self.inbox.lock.notify_all()
 
     def _grant_refusal(self, g: ClockGrantMsg) -> str:
@@ -337,15 +354,27 @@ class ParticipantNode:
             return
         end = got[0]
         with self.inbox.lock:
-            last = self._last_grant
-            ok = (end.status in ("completed", "aborted") and end.steps == self._grants_in
-                  and (last.t_ns if last else end.t_ns) == end.t_ns and _counts_ok(end.published))
-            if not ok:
-                self.inbox.anomalies.add("run_end_refused", f"run end after {end.steps} steps at {end.t_ns}, but "
-                                         f"{self._grants_in} grants were received (refused)")
+            if type(end.steps) is int and self._grants_in < end.steps <= self._grants_in + MAX_EARLY_END_GRANTS \
+                    and len(self._early_ends) < 4:
+                # Grants still on their way (on plain keys each key has its own receiving
+                # thread, so a run end can overtake the last grants): judged when they are in.
+                self._early_ends.append(end)
                 return
-            self.run_end = end
-            self.inbox.lock.notify_all()
+            self._judge_run_end(end)
+
+    def _judge_run_end(self, end: RunEndMsg) -> None:
+        """Take the run end, or refuse it (with ``inbox.lock`` held)."""
+        last = self._last_grant
+        ok = (self.run_end is None and end.status in ("completed", "aborted") and end.steps == self._grants_in
+              and (last.t_ns if last else end.t_ns) == end.t_ns and _counts_ok(end.published))
+        if not ok:
+            why = ("the run had ended already" if self.run_end is not None
+                   else f"{self._grants_in} grants were received")
+            self.inbox.anomalies.add("run_end_refused", f"run end after {end.steps} steps at {end.t_ns}, but "
+                                     f"{why} (refused)")
+            return
+        self.run_end = end
+        self.inbox.lock.notify_all()
 
     def restore(self, history: list[tuple[str, bytes]]) -> dict[str, int]:
         """Rebuild a restarted participant from the run's history (the recorder's copy).
@@ -377,6 +406,19 @@ class ParticipantNode:
             self._rejoin = (answered, f"{self.name} restarted: re-lived {answered} answered grants from "
                                       f"{n_inputs} recorded inputs; rejoined at grant {answered}")
         return {"grants": len(grants), "answered": answered, "inputs": n_inputs, "own": sum(own.values())}
+
+    def run_ready(self) -> bool:
+        """Handle, in order, every queued grant whose counted inputs are all here (a transport
+        that runs the node on its receiving thread calls this after each delivery); True once
+        the run end is in and no grant is left."""
+        grants = self.grants
+        while grants:
+            g = grants[0]
+            if not self.inbox.complete(g.published, self.input_topics):
+                return False
+            grants.popleft()
+            self.handle_grant(g)
+        return self.run_end is not None
 
     def handle_grant(self, grant: ClockGrantMsg) -> None:
         if not self._reset:
@@ -537,6 +579,30 @@ class SimNode:
         beat = self.epoch_ns + ((now - self.epoch_ns) // self.heartbeat_ns + 1) * self.heartbeat_ns
         ev = self.sim.next_wakeup_ns()
         return beat if ev is None else min(beat, ev)
+
+    def ready(self) -> bool:
+        """Whether :meth:`collect` would not wait: every participant answered the last grant
+        and every message their answers count is here (true before the first grant)."""
+        if self.step_no == 0:
+            return True
+        with self.inbox.lock:
+            if not self._requests_in(self.step_no - 1):
+                return False
+            counts = dict(self.out.sent_total)
+            for p in self.participants:
+                counts.update(self._pending_requests[p].sent_total)
+        return self.inbox.complete(counts, self.input_topics)
+
+    def run_ready(self) -> bool:
+        """Issue grants for as long as the answers to the last one are all here (a transport
+        that runs the node on its receiving thread calls this after each delivery); True
+        once the run has ended."""
+        while not self.finished:
+            if not self.ready():
+                return False
+            if self.grant() is None:
+                return True
+        return True
 
     def collect(self) -> None:
         """Wait for every participant's answer to the last grant and its messages."""

@@ -109,7 +109,8 @@ class _Monitor:
 
         while not self._closed.is_set():
             try:
-                bus = bus_cls("monitor", "client", port, creds, connect_timeout_s=MONITOR_CONNECT_SLICE_S)
+                bus = bus_cls("monitor", "client", port, creds, connect_timeout_s=MONITOR_CONNECT_SLICE_S,
+                              bundles="watch")  # the clock and the run end only
             except BusRefused:
                 continue  # the router is not up yet (or gone): try again unless closed
             with self._lock:

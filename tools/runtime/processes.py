@@ -11,6 +11,7 @@ import struct
 import sys
 import threading
 import time
+from typing import Callable
 
 from interfaces import topics
 from interfaces.scenario import Scenario
@@ -117,6 +118,8 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
             elif now - gone_since[n] > hold_s:
                 raise PeerDied(f"the {n} process is gone and did not restart within {hold_s:.0f} s")
 
+    check.holding = lambda: bool(gone_since)
+
     def wait(predicate, what: str) -> None:
         deadline = time.monotonic() + timeout_s
         with cv:
@@ -136,6 +139,84 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
             finally:
                 inbox.watching = False
     return wait, check
+
+
+class _Driven:
+    """A node run on the transport's receiving thread: after each bundle, ``step()`` (the
+    node's ``run_ready``) does what the bundle made ready (a grant answered, the next grant
+    issued) where it arrived, with no hand-over to the main thread per grant; the main thread
+    only watches (liveness, the step timeout, signals) and starts and stops it.
+
+    ``step()`` returns True once the run has ended (:attr:`done`); an exception it raises is
+    kept in :attr:`failure` (and ends it) for the main thread to report or raise.
+    """
+
+    def __init__(self, step: Callable[[], bool]) -> None:
+        self._step = step
+        self._lock = threading.Lock()
+        self._started = False
+        self._halted = False
+        self.done = threading.Event()
+        #: Set by :meth:`poke` (a sample on a plain key: ``epg replay`` feeding a participant):
+        #: the main thread then runs the step (:func:`_watch`).
+        self.woken = threading.Event()
+        self.failure: BaseException | None = None
+
+    def poke(self) -> None:
+        self.woken.set()
+
+    def start(self) -> None:
+        """Run what is ready now (the first grant, or a restarted participant's re-lived steps)."""
+        self._started = True
+        self.pump()
+
+    def pump(self) -> None:
+        if not self._started or self._halted:
+            return
+        with self._lock:
+            if self._halted or self.done.is_set():
+                return
+            try:
+                if self._step():
+                    self.done.set()
+            except BaseException as exc:  # noqa: BLE001 - given to the main thread
+                self.failure = exc
+                self.done.set()
+
+    def halt(self) -> None:
+        """No more steps from the receiving thread (a step under way ends first)."""
+        self._halted = True
+        with self._lock:
+            pass
+
+
+def _watch(driven: _Driven, check, stop: StopSignal, stuck: Callable[[], tuple[object, str] | None],
+           timeout_s: float) -> None:
+    """The main thread while ``driven`` runs: every 0.25 s check the peers (``check`` raises
+    :class:`PeerDied`), and raise :class:`ProtocolError` when the thing ``stuck()`` names (an
+    identity, what it waits for) has not changed for ``timeout_s`` of wall time (unless the
+    clock is held for a restarting peer). Returns when done or on a stop signal."""
+    since, last = time.monotonic(), None
+    while not driven.done.is_set():
+        if driven.woken.wait(0.25):
+            driven.woken.clear()
+            driven.pump()
+        if driven.done.is_set():  # (the peers may leave once the run has ended: no check then)
+            break
+        try:
+            check()
+        except PeerDied:
+            if driven.done.is_set():  # it ended meanwhile, and the peer left for that reason
+                break
+            raise
+        if stop:
+            return
+        now = time.monotonic()
+        got = stuck()
+        if got is None or getattr(check, "holding", lambda: False)() or last is None or got[0] is not last:
+            since, last = now, (got[0] if got is not None else None)
+        elif now - since > timeout_s:
+            raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {got[1]}")
 
 
 #: How long a starting participant waits for the recorder's answer about a run in progress.
@@ -204,7 +285,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
     """The simulator process; ``rejoin_timeout_s`` > 0: hold the clock that long for a lost
     flight or ground process to be started again (0: a lost participant ends the run)."""
     stop = StopSignal()
-    with ZenohBus("sim", "router", port, credentials) as bus:
+    with ZenohBus("sim", "router", port, credentials, bundles="sim") as bus:
         bus.watch_alive()
         # Build the simulator (its imports and models: ~1 s) while the others start, not after.
         # Its work-ahead runs on a worker thread (as in-process): the main thread answers the
@@ -223,20 +304,31 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         if missing:
             _say("sim", f"gave up after {STARTUP_TIMEOUT_S:.0f} s: no {', '.join(sorted(missing))} process joined on port {port}")
             return 1
+        driven = _Driven(node.run_ready)
+        bus.after_bundle(driven.pump, plain=driven.poke)
         bus.announce()
         stop_watch = threading.Event()
         threading.Thread(target=_watch_stalls, args=(node, stop_watch), name="stall-watch", daemon=True).start()
+
+        def waiting_for():
+            step = node.step_no - 1
+            return (step, f"time requests for grant {step} from {', '.join(node.participants)} and what they count")
         try:
-            while not stop and node.grant() is not None:
-                pass
-            if stop:  # collect the answers to the last grant, so the RunEnd counts every message
+            driven.start()   # the first grant; the others are issued as the answers arrive
+            _watch(driven, check, stop, waiting_for, STEP_TIMEOUT_S)
+            driven.halt()
+            if driven.failure is not None:
+                raise driven.failure
+            if stop and not node.finished:  # collect the answers to the last grant: the RunEnd counts every message
                 node.collect()
         except (PeerDied, ProtocolError) as exc:
+            driven.halt()
             _say("sim", f"aborting the run: {exc}")
             node.finish("aborted", str(exc))
             time.sleep(0.5)
             return 1
         finally:
+            driven.halt()
             stop_watch.set()
             if hasattr(sim, "close"):
                 sim.close()     # the worker thread ends with the loop (a worker failure is raised here)
@@ -253,7 +345,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
 @_refused_is_one_line(lambda a: a[0])
 def run_participant(name: str, scenario: Scenario, port: int, credentials=None) -> int:
     stop = StopSignal()
-    with ZenohBus(name, "client", port, credentials) as bus:
+    with ZenohBus(name, "client", port, credentials, bundles=name) as bus:
         bus.watch_alive()
         node = ParticipantNode(composition.build_participant(name, scenario), bus)
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
@@ -262,6 +354,8 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
         # only once we can answer. At a fresh start the history has no grant.
         from tools.runtime.credentials import HISTORY
 
+        driven = _Driven(node.run_ready)
+        bus.after_bundle(driven.pump, plain=driven.poke)
         for blob in bus.query(HISTORY.format(role=name), HISTORY_TIMEOUT_S):
             done = node.restore(unpack_history(blob))
             if done["grants"]:
@@ -271,23 +365,26 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
         if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
             _say(name, f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
             return 1
-        cv = node.inbox.lock
+        def waiting_for():
+            try:
+                head = node.grants[0]
+            except IndexError:  # none queued (or just taken by the receiving thread)
+                return None
+            return (head, f"{name}: inputs of grant {head.step} "
+                          f"({node.inbox.missing(head.published, node.input_topics)})")
         try:
-            while True:
-                with cv:
-                    while not node.grants and node.run_end is None:
-                        if not cv.wait(0.25):  # grants and the run end notify; a timeout checks the sim
-                            check()
-                        if stop:
-                            raise PeerDied(f"stopped by {stop.name}")
-                    grant = node.grants.popleft() if node.grants else None
-                if grant is not None:
-                    node.handle_grant(grant)
-                    continue
-                break
+            driven.start()   # re-lived grants of a restart; the others are answered as they arrive
+            _watch(driven, check, stop, waiting_for, STEP_TIMEOUT_S)
+            driven.halt()
+            if stop:
+                raise PeerDied(f"stopped by {stop.name}")
+            if driven.failure is not None:
+                raise driven.failure
         except (PeerDied, ProtocolError) as exc:
             _say(name, f"stopping: {exc}")
             return 1
+        finally:
+            driven.halt()
         if node.run_end.status != "completed":
             _say(name, f"run ended: {node.run_end.status}: {node.run_end.reason}")
             return 1
@@ -331,9 +428,10 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
 
     stop = StopSignal()
     reported_queue = False
-    with ZenohBus("recorder", "client", port, credentials) as bus:
+    with ZenohBus("recorder", "client", port, credentials, bundles="recorder") as bus:
         bus.watch_alive()
         bus.subscribe(topics.ROOT, on_payload)
+        bus.on_refused(lambda kind, text, topic, payload: rec.on_refused(topic, payload, f"{kind}: {text}"))
         if history is not None:
             bus.serve(HISTORY.format(role="*"), history.answer)
         bus.announce()

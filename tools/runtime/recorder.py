@@ -88,6 +88,14 @@ class Recorder:
         else:
             self._accept_frame(topic, payload)
 
+    def on_refused(self, topic: str, payload: bytes, reason: str) -> None:
+        """What the transport refused below the frames (a forged bundle section): logged as a
+        rejected record (``epg/_rejected``), never as a message."""
+        if self.threaded:
+            self._q.put((topic, payload, reason))
+        else:
+            self._reject(topic, payload, reason)
+
     def _accept_frame(self, topic: str, frame) -> None:
         """Split a frame into its payloads; a frame too large, or whose seqs do not increase line
         by line (a forgery: publishers number a topic's messages in framing order), is rejected
@@ -152,7 +160,10 @@ class Recorder:
                 item = self._q.get()
                 if item is None:
                     return
-                self._accept_frame(*item)
+                if len(item) == 2:
+                    self._accept_frame(*item)
+                else:
+                    self._reject(*item)
         except BaseException as exc:  # noqa: BLE001 - only a failing disk gets here; reported by close()
             self.error = exc
 

@@ -12,8 +12,11 @@ put may wait before the link is closed is raised from zenoh's 5 s to a bound
 (the recorder only enqueues in its callback), which still stops a foreign slow subscriber
 from holding the run for good.
 
-One put per frame (:mod:`interfaces.codec`): a node's messages of one step on one topic go
-out together (a 101-day run: ~73,000 puts for its 515,355 messages, instead of one each).
+One put per receiver and step (:mod:`interfaces.bundle`): the run's processes
+(``bundles=<receiver>``) send a step's frames (:mod:`interfaces.codec`) as one bundle to
+each receiver that takes any of them, and listen on ``epg/*/to/<themselves>`` alone (a
+101-day run: ~55,000 receptions instead of ~134,000; zenoh loop 21.4 -> 20.2 s). Tools,
+replay and benchmarks use plain topic keys (``bundles=None``).
 
 No writer-side filtering: every frame goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
@@ -30,21 +33,20 @@ token at once, which the others see and report by name.
 
 Where the zenoh overhead goes (issue 12, measured; keep what pays). zenoh-python runs each
 subscriber's callback on a Python thread of its own ("pyo3-closure"), fed by zenoh's
-receiving thread: ~70-80 us of CPU per sample even when the callback does almost nothing
-(a grant decodes in 0.2 us), i.e. thread wake-ups and GIL hand-overs. Alternatives tried on
-30-day runs (A/B interleaved, 3 each, shared machine at load 2-7) that were *not* better and
-are not used: the callback on zenoh's receiving thread (``Callback(indirect=False)``, the GIL
-taken from a foreign thread: best loop 7.6 -> 9.6 s, CPU 14.8 -> 15.6 s); the samples only
-queued there and the callbacks run by the node's main thread while it waits (slower); the
-inputs left in FIFO channels and drained by the main thread at each grant (no less CPU, loop
-no better); ``express`` for the step-ending messages (a bare Python ping-pong's round trip
-280 -> 110 us, but whole runs ~10 % slower, probably as a step's frames then leave in two
-batches, not one); a 0.5-1 ms GIL switch interval (no change). A declared publisher saves
-~0.1-0.4 us of the caller's CPU per put (~0.03 s a run) against the first-sample risk above.
-The 101-day run over zenoh is CPU-bound on 2 cores (~51 s of CPU in a ~27 s loop), so the
-lockstep's latency per grant (~3-4 ms median on the loaded machine, each hop waiting for a
-core) follows the CPU, not the transport's settings. Only the progress display polls
-(:meth:`ZenohBus.latest`: no thread per grant).
+receiving thread: tens of microseconds of CPU per sample even when the callback does almost
+nothing, i.e. thread wake-ups and GIL hand-overs, whatever the sample's size. Hence the
+bundles above, and the nodes running on that thread (``processes._Driven``: a grant is
+answered, and the next grant issued, where the bundle that completes it arrives, with no
+hand-over to the main thread: zenoh loop 20.2 -> 18.7 s). Alternatives tried on 30-day runs
+(A/B interleaved, 3 each) that were *not* better and are not used: the callback on zenoh's
+receiving thread (``Callback(indirect=False)``, the GIL taken from a foreign thread: best
+loop 7.6 -> 9.6 s, CPU 14.8 -> 15.6 s); the samples only queued there and the callbacks run
+by the node's main thread while it waits (slower); ``express`` for the step-ending messages
+(a bare Python ping-pong's round trip 280 -> 110 us, but whole runs ~10 % slower); a 0.5-1 ms
+GIL switch interval (no change); a lower priority (nice 10) for the truth's work-ahead
+thread or for the recorder (no change: the run is short of CPU, not of scheduling). A
+declared publisher saves ~0.1-0.4 us of the caller's CPU per put against the first-sample
+risk above. Only the progress display polls (:meth:`ZenohBus.latest`: no thread per grant).
 """
 from __future__ import annotations
 
@@ -56,8 +58,10 @@ from typing import Callable
 
 import zenoh
 
-from interfaces.bus import Callback
+from interfaces import bundle
+from interfaces.bus import Callback, key_matches
 from interfaces.topics import ALIVE
+from tools.runtime.credentials import owner_of
 
 #: A client waits this long for its router (started in any order), or for the router to
 #: accept its credentials: a refused client fails after it, naming the port and its name.
@@ -123,13 +127,40 @@ def block_wait_before_close_us() -> int:
 
 
 class ZenohBus:
-    """Bus over one zenoh session. Use as a context manager: sessions must be closed."""
+    """Bus over one zenoh session. Use as a context manager: sessions must be closed.
+
+    Two ways to be on the bus:
+
+    - ``bundles=None`` (tools, replay, benchmarks): one zenoh publication per frame on its
+      topic's key, and one zenoh subscriber per :meth:`subscribe`;
+    - ``bundles=<receiver>`` (the run's own processes): :meth:`publish_many` sends a step's
+      frames as one bundle per receiver that takes any of them (:mod:`interfaces.bundle`,
+      routed by :func:`tools.runtime.credentials.bundle_receivers`), on
+      ``epg/<name>/to/<receiver>``; this bus listens on ``epg/*/to/<bundles>`` alone and hands
+      each section to the callbacks whose key expression matches its topic, after checking
+      that the sender owns that topic. Refusals (a malformed bundle, a section on somebody
+      else's topic) are counted in :attr:`refused`, told once per kind on stderr and given to
+      the sinks of :meth:`on_refused` (the recorder's rejected records).
+    """
 
     def __init__(self, name: str, mode: str, port: int, credentials=None,
-                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S, bundles: str | None = None) -> None:
         """``credentials``: the run's bus credentials (None: an open bus, for benchmarks); a
-        client logs in with the role its name implies (a component's own, else observer)."""
+        client logs in with the role its name implies (a component's own, else observer).
+        ``bundles``: the receiver this process listens as (see the class), None: no bundles."""
         from tools.runtime.credentials import role_of
+
+        if bundles is not None and bundles not in bundle.RECEIVERS:
+            raise ValueError(f"bundles={bundles!r}: not one of {', '.join(bundle.RECEIVERS)}")
+        self.bundles = bundles
+        self._local: list[tuple[str, Callback]] = []
+        self._route: dict[str, list[Callback]] = {}
+        self._receivers: dict[str, tuple[str, ...]] = {}
+        self._bundle_sub = None
+        self.refused: dict[str, int] = {}
+        self._refusal_sinks: list[Callable[[str, str], None]] = []
+        self._after_bundle: list[Callable[[], None]] = []
+        self._after_plain: list[Callable[[], None]] = []
 
         self.name = name
         try:
@@ -152,24 +183,126 @@ class ZenohBus:
         self.close()
 
     def publish(self, topic: str, payload: bytes) -> None:
+        if self.bundles is not None:
+            self.publish_many([(topic, payload)])
+            return
         self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    def publish_many(self, items: list[tuple[str, bytes]]) -> None:
+        """Send (topic, frame) pairs in order: with bundles, one bundle per receiver (receivers
+        in :data:`interfaces.bundle.RECEIVERS` order, each bundle's sections in ``items`` order)."""
+        if self.bundles is None:
+            for topic, payload in items:
+                self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+            return
+        per: dict[str, list[tuple[str, bytes]]] = {}
+        receivers = self._receivers
+        for item in items:
+            to = receivers.get(item[0])
+            if to is None:
+                from tools.runtime.credentials import bundle_receivers
+
+                to = receivers[item[0]] = bundle_receivers(item[0])
+            for dst in to:
+                got = per.get(dst)
+                if got is None:
+                    per[dst] = [item]
+                else:
+                    got.append(item)
+        put = self._session.put
+        block = zenoh.CongestionControl.BLOCK
+        for dst in bundle.RECEIVERS:
+            sections = per.get(dst)
+            if sections:
+                put(bundle.key(self.name, dst), bundle.pack(sections), congestion_control=block)
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
-            # A transport callback never raises (zenoh would only log it, and a dead
-            # callback loses everything after): the nodes refuse bad input themselves,
-            # this is the last guard, counted and reported once per topic.
-            topic = str(sample.key_expr)
-            try:
-                callback(topic, sample.payload.to_bytes())
-            except Exception as exc:  # noqa: BLE001
-                n = self.callback_errors.get(topic, 0) + 1
-                self.callback_errors[topic] = n
-                if n == 1:
-                    print(f"epg {self.name}: a message on {topic} raised {type(exc).__name__}: {exc} "
-                          f"(dropped; further ones on this topic are counted)", file=sys.stderr, flush=True)
+            self._deliver(callback, str(sample.key_expr), sample.payload.to_bytes())
+            for done in self._after_plain:
+                done()
 
+        if self.bundles is not None:
+            self._local.append((key_expr, callback))
+            self._route = {}
+            if self._bundle_sub is None:
+                self._bundle_sub = self._session.declare_subscriber(bundle.key("*", self.bundles), self._on_bundle)
+            if "*" in key_expr:
+                return
+            # A topic's own key too (no run process puts there: nothing arrives in a run), for
+            # what publishes on plain keys: ``epg replay`` feeding a live participant.
         self._subs.append(self._session.declare_subscriber(key_expr, on_sample))
+
+    def _deliver(self, callback: Callback, topic: str, payload: bytes) -> None:
+        # A transport callback never raises (zenoh would only log it, and a dead
+        # callback loses everything after): the nodes refuse bad input themselves,
+        # this is the last guard, counted and reported once per topic.
+        try:
+            callback(topic, payload)
+        except Exception as exc:  # noqa: BLE001
+            n = self.callback_errors.get(topic, 0) + 1
+            self.callback_errors[topic] = n
+            if n == 1:
+                print(f"epg {self.name}: a message on {topic} raised {type(exc).__name__}: {exc} "
+                      f"(dropped; further ones on this topic are counted)", file=sys.stderr, flush=True)
+
+    def _sections(self, sample) -> list[tuple[str, bytes]]:
+        """A received bundle's sections whose topics its sender owns (the rest refused)."""
+        where = str(sample.key_expr)
+        src = (bundle.sender_of(where) or ("?", "?"))[0]
+        data = sample.payload.to_bytes()
+        try:
+            sections = bundle.unpack(data)
+        except bundle.BundleError as exc:
+            self._refuse("input_bad_bundle", f"bundle on {where} refused: {exc}", where, data)
+            return []
+        good = []
+        for topic, frame in sections:
+            if owner_of(topic) != src:
+                self._refuse("input_forged_section", f"a bundle from {src} ({where}) carries {topic!r}, "
+                                                     f"a topic {src} does not own (refused)", topic, frame)
+                continue
+            good.append((topic, frame))
+        return good
+
+    def _on_bundle(self, sample) -> None:
+        try:
+            sections = self._sections(sample)
+        except Exception as exc:  # noqa: BLE001 - a transport callback never raises
+            self._refuse("input_bad_bundle", f"bundle on {sample.key_expr} refused ({type(exc).__name__}: {exc})",
+                         str(sample.key_expr), b"")
+            return
+        for topic, frame in sections:
+            route = self._route.get(topic)
+            if route is None:
+                route = self._route[topic] = [cb for k, cb in self._local if key_matches(k, topic)]
+            for cb in route:
+                self._deliver(cb, topic, frame)
+        for done in self._after_bundle:
+            done()
+
+    def after_bundle(self, fn: Callable[[], None], plain: Callable[[], None] | None = None) -> None:
+        """Call ``fn()`` on the receiving thread after each bundle's sections were delivered (a
+        node then runs what they made ready, there, with no hand-over to another thread), and
+        ``plain()`` after each sample on a plain key (those come on one thread per key, so the
+        order across keys is lost: ``plain`` should only wake whoever runs the node)."""
+        self._after_bundle.append(fn)
+        if plain is not None:
+            self._after_plain.append(plain)
+
+    def on_refused(self, sink: Callable[[str, str, str, bytes], None]) -> None:
+        """Also give each refusal to ``sink(kind, text, topic, payload)`` (the recorder logs it
+        as a rejected record). The nodes are not told: what they deliver, and so the run's
+        messages, stay those of the same run without the forgery."""
+        self._refusal_sinks.append(sink)
+
+    def _refuse(self, kind: str, text: str, topic: str, payload: bytes) -> None:
+        n = self.refused.get(kind, 0) + 1
+        self.refused[kind] = n
+        if n == 1:
+            print(f"epg {self.name}: {text} (further ones are counted)", file=sys.stderr, flush=True)
+        for sink in self._refusal_sinks:
+            sink(kind, text, topic, payload)
 
     def latest(self, key_expr: str) -> Callable[[], tuple[str, bytes] | None]:
         """A poll for the newest sample on ``key_expr``: ``poll()`` returns (topic, payload) of
@@ -179,15 +312,23 @@ class ZenohBus:
         No Python thread per sample (zenoh's receiving thread only swaps the ring's slot): a
         callback costs the observer ~80 us of CPU per grant (7,816 on the default run), at the
         moment flight, ground and the recorder wake for the same grant."""
-        sub = self._session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(1))
+        bundled = self.bundles is not None
+        sub = self._session.declare_subscriber(bundle.key("*", self.bundles) if bundled else key_expr,
+                                               zenoh.handlers.RingChannel(1))
         self._subs.append(sub)
 
         def poll() -> tuple[str, bytes] | None:
             newest = None
             sample = sub.try_recv()
             while sample is not None:
-                newest, sample = sample, sub.try_recv()
-            return None if newest is None else (str(newest.key_expr), newest.payload.to_bytes())
+                if not bundled:
+                    newest = (str(sample.key_expr), sample.payload.to_bytes())
+                else:  # the newest section on key_expr of the bundles drained
+                    for topic, frame in self._sections(sample):
+                        if key_matches(key_expr, topic):
+                            newest = (topic, frame)
+                sample = sub.try_recv()
+            return newest
         return poll
 
     # ---------------------------------------------------------------- queries
@@ -248,6 +389,8 @@ class ZenohBus:
             return
         for s in self._subs:
             s.undeclare()
+        if self._bundle_sub is not None:
+            self._bundle_sub.undeclare()
         if self._alive_sub is not None:
             self._alive_sub.undeclare()
         if self._token is not None:

@@ -1,0 +1,92 @@
+"""ZenohBus with bundles: one publication per receiver and step, routed by the components' inputs,
+and a sender's sections refused when it does not own their topics (interfaces.bundle)."""
+import threading
+import time
+
+from interfaces import bundle, topics
+from tools.cli.runargs import free_port
+from tools.runtime.zenoh_bus import ZenohBus
+
+STEP = [(topics.GNSS["target"], b"target fixes"), (topics.GNSS["chaser"], b"chaser fixes"),
+        (topics.TRUTH["chaser"], b"truth"), (topics.ILLUMINATION, b"light"), (topics.CLOCK, b"grant 0")]
+
+
+class _Listener:
+    def __init__(self, bus):
+        self.got, self.bundles, self.refused = [], [], []
+        self.lock = threading.Lock()
+        bus.subscribe(topics.ROOT, self.on)
+        bus.after_bundle(lambda: self.bundles.append(len(self.got)))
+        bus.on_refused(lambda kind, text, topic, payload: self.refused.append((kind, topic, payload)))
+
+    def on(self, topic, payload):
+        with self.lock:
+            self.got.append((topic, payload))
+
+
+def _wait(pred, timeout_s=20.0):
+    deadline = time.monotonic() + timeout_s
+    while not pred() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return pred()
+
+
+def test_each_receiver_gets_one_bundle_a_step_with_exactly_the_topics_it_takes():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim:
+        buses = {n: ZenohBus(n, "client", port, bundles=n) for n in ("flight", "ground", "recorder")}
+        try:
+            ears = {n: _Listener(b) for n, b in buses.items()}
+            time.sleep(0.5)  # the subscriptions reach the router
+            sim.publish_many(STEP)
+            assert _wait(lambda: all(e.bundles for e in ears.values()))
+            time.sleep(0.3)
+            # flight never sees the target's fixes nor the truth; ground takes both spacecraft's fixes
+            assert ears["flight"].got == [STEP[1], STEP[3], STEP[4]]
+            assert ears["ground"].got == [STEP[0], STEP[1], STEP[4]]
+            assert ears["recorder"].got == STEP
+            assert all(e.bundles == [len(e.got)] for e in ears.values())  # one bundle each, after its sections
+        finally:
+            for b in buses.values():
+                b.close()
+
+
+def test_a_section_on_a_topic_the_sender_does_not_own_is_refused_and_the_rest_delivered():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim, \
+            ZenohBus("flight", "client", port, bundles="flight") as flight:
+        ear = _Listener(flight)
+        time.sleep(0.5)
+        # under ground's key: the clock and flight's telemetry are not ground's, its time request is
+        forged = bundle.pack([(topics.CLOCK, b"forged grant"), (topics.TIME_REQUEST["ground"], b"x"),
+                              (topics.TELEMETRY, b"flight's")])
+        sim._session.put(bundle.key("ground", "flight"), forged)
+        sim._session.put(bundle.key("ground", "flight"), b'[["a",9]]\nshort')  # lengths that do not add up
+        sim.publish(topics.CLOCK, b"grant 0")
+        assert _wait(lambda: len(ear.got) == 2 and len(ear.refused) == 3)
+        time.sleep(0.2)
+        assert ear.got == [(topics.TIME_REQUEST["ground"], b"x"), (topics.CLOCK, b"grant 0")]
+        assert [(k, t) for k, t, _ in ear.refused] == [
+            ("input_forged_section", topics.CLOCK), ("input_forged_section", topics.TELEMETRY),
+            ("input_bad_bundle", bundle.key("ground", "flight"))]
+        assert ear.refused[0][2] == b"forged grant"  # the refused bytes, for the recorder's rejected record
+        assert flight.refused == {"input_forged_section": 2, "input_bad_bundle": 1}
+
+
+def test_latest_with_bundles_gives_the_newest_section_of_the_key_only():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim, \
+            ZenohBus("monitor", "client", port, bundles="watch") as mon:
+        poll = mon.latest(topics.CLOCK)
+        deadline = time.monotonic() + 20.0
+        while poll() is None and time.monotonic() < deadline:
+            sim.publish(topics.CLOCK, b"probe")
+            time.sleep(0.05)
+        time.sleep(0.3)
+        while poll() is not None:
+            time.sleep(0.05)
+        for k in range(20):
+            sim.publish_many([(topics.GNSS["chaser"], b"fixes"), (topics.CLOCK, f"grant {k}".encode())])
+        time.sleep(0.5)
+        assert poll() == (topics.CLOCK, b"grant 19")
+        assert poll() is None
