@@ -224,6 +224,8 @@ def insider_run(tmp_path_factory):
             assert started.wait(180), "the run never started"
             for topic, payload in bad:
                 rogue.publish(topic, payload)
+            for dst in ("sim", "recorder"):  # bundles that do not parse: refused whole
+                rogue._session.put(bundle.key("flight", dst), b"\x00\xff not a bundle")
             errs = _finished(procs)
     finally:
         _kill_left(procs)
@@ -240,6 +242,9 @@ def test_the_simulator_refuses_an_insiders_bad_messages_with_events_and_the_coun
     assert "flight published" in r["err"]["recorder"] and "epg/flight/thrust" in r["err"]["recorder"]
     events = [json.loads(p)["event_id"] for t, p, _, _ in iter_raw(str(r["log"])) if t == "epg/sim/event"]
     assert {"input_undecodable", "input_seq_far_ahead", "request_refused"} <= set(events)
+    rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(r["log"])) if t == REJECTED_TOPIC]
+    assert [x["topic"] for x in rejected if x["reason"].startswith("input_bad_bundle")] == ["epg/flight/to/recorder"]
+    assert "epg sim: bundle on epg/flight/to/sim refused: no header line" in r["err"]["sim"]
     run_in_process(r["scenario"], tmp_path)
     firings = [[p for t, p, _, _ in iter_raw(str(path)) if t == topics.THRUSTER] for path in (r["log"],
                                                                                               tmp_path / "log.mcap")]
