@@ -23,8 +23,10 @@ from tools.runtime.mcap_io import REJECTED_TOPIC, iter_raw, read_metadata
 
 EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
 #: An insider: a client holding ground's bus credentials (the router refuses anyone without
-#: credentials, and drops what a role may not put: tests/integration/test_bus_security.py), so
-#: only its junk on ground's own topic reaches the recorder; the rest the router drops.
+#: credentials, and drops what a role may not put: tests/integration/test_bus_security.py). Its
+#: put on the clock's own key the router drops; in its bundles the junk on ground's own topic
+#: reaches the recorder (rejected: it does not decode), the sections on topics ground does not
+#: own are refused by every receiver (the recorder logs them as rejected records).
 ROGUE = r"""
 import pathlib, sys, threading, time
 from tools.runtime import credentials
@@ -37,7 +39,7 @@ time.sleep(0.2)  # written by a hard link: complete once it exists
 seen, n = threading.Event(), [0]
 def on_clock(topic, payload):
     n[0] += 1
-    if n[0] >= 20:
+    if n[0] >= 2:
         seen.set()
 with ZenohBus("ground", "client", int(sys.argv[1]), credentials.load(sys.argv[2]), bundles="ground") as bus:
     bus.subscribe("epg/sim/clock", on_clock)
@@ -48,6 +50,7 @@ with ZenohBus("ground", "client", int(sys.argv[1]), credentials.load(sys.argv[2]
         bus.publish("epg/sim/clock", b"\x00\xffjunk")      # in ground's bundle: not ground's topic, refused
         bus.publish("epg/ground/uplink", b"\x00\xffjunk")  # ground's own topic: reaches the recorder
         bus.publish("epg/evil/topic", valid)               # no one's topic: refused
+    time.sleep(1.0)  # (a session closed at once may drop what is still queued to send)
 print("sent", flush=True)
 """
 
@@ -100,7 +103,7 @@ def _check(path):
 
 def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
     port = free_port()
-    run = _start_run(tmp_path, 3, port)
+    run = _start_run(tmp_path, 20, port)  # the rogue (its start-up ~1-3 s) sends at its 2nd grant: before the end, even loaded
     rogue = subprocess.run([sys.executable, "-c", ROGUE, str(port), str(tmp_path / "r" / "credentials")],
                            capture_output=True, text=True, timeout=300)
     _, err = run.communicate(timeout=600)

@@ -213,7 +213,7 @@ def _watch(driven: _Driven, check, stop: StopSignal, stuck: Callable[[], tuple[o
             return
         now = time.monotonic()
         got = stuck()
-        if got is None or getattr(check, "holding", lambda: False)() or last is None or got[0] is not last:
+        if got is None or getattr(check, "holding", lambda: False)() or last is None or got[0] != last:
             since, last = now, (got[0] if got is not None else None)
         elif now - since > timeout_s:
             raise ProtocolError(f"timed out after {timeout_s:.0f} s waiting for {got[1]}")
