@@ -19,7 +19,8 @@ Encoded form (bundle format 1), readable in a zenoh command-line subscriber::
 a JSON header line of sections ``[topic, bytes]``, then each section's frame, in order (a
 topic may come more than once: a frame cut by the codec's bounds). A receiver refuses a
 bundle whole (:class:`BundleError`) that is malformed, larger than :data:`MAX_BUNDLE_BYTES`,
-holds more than :data:`MAX_SECTIONS` sections, or whose lengths do not add up; and, one
+holds more than :data:`MAX_SECTIONS` sections or a topic longer than :data:`MAX_TOPIC_CHARS`,
+or whose lengths do not add up; and, one
 section at a time, a section on a topic its sender does not own (``owner`` below): the
 router's access control lets a process put only on ``epg/<itself>/**``, and this check
 carries that rule to the topics inside.
@@ -36,10 +37,12 @@ RECEIVERS = ("sim", "flight", "ground", "recorder", "watch")
 MAX_BUNDLE_BYTES = 64 << 20
 #: A bundle with more sections than this is refused whole.
 MAX_SECTIONS = 10_000
+#: A bundle naming a topic longer than this is refused whole (topics here are ~30 characters).
+MAX_TOPIC_CHARS = 256
 FORMAT_VERSION = 1
 
-__all__ = ["BundleError", "FORMAT_VERSION", "KEY", "MAX_BUNDLE_BYTES", "MAX_SECTIONS", "RECEIVERS", "key",
-           "pack", "sender_of", "unpack"]
+__all__ = ["BundleError", "FORMAT_VERSION", "KEY", "MAX_BUNDLE_BYTES", "MAX_SECTIONS", "MAX_TOPIC_CHARS", "RECEIVERS",
+           "key", "pack", "sender_of", "unpack"]
 
 
 class BundleError(ValueError):
@@ -84,6 +87,8 @@ def unpack(bundle: bytes) -> list[tuple[str, bytes]]:
     at = end + 1
     out = []
     for topic, n in sections:
+        if len(topic) > MAX_TOPIC_CHARS:
+            raise BundleError(f"a topic of {len(topic)} characters, more than {MAX_TOPIC_CHARS}")
         if n < 0:
             raise BundleError(f"section {topic!r} of {n} bytes")
         out.append((topic, bundle[at:at + n]))

@@ -42,6 +42,12 @@ def test_bounds_refuse_a_bundle_too_large_or_with_too_many_sections(monkeypatch)
         bundle.unpack(bundle.pack([("t", b"")] * 4))
 
 
+
+def test_a_topic_too_long_refuses_the_bundle_whole():  # (it would go whole into a stderr line and the log)
+    with pytest.raises(bundle.BundleError, match="a topic of 257 characters"):
+        bundle.unpack(bundle.pack([("epg/flight/" + "x" * 246, b"")]))
+
+
 def test_keys_name_sender_and_receiver():
     assert bundle.key("sim", "flight") == "epg/sim/to/flight"
     assert bundle.sender_of("epg/ground/to/recorder") == ("ground", "recorder")

@@ -158,7 +158,7 @@ class ZenohBus:
         self._receivers: dict[str, tuple[str, ...]] = {}
         self._bundle_sub = None
         self.refused: dict[str, int] = {}
-        self._refusal_sinks: list[Callable[[str, str], None]] = []
+        self._refusal_sinks: list[Callable[[str, str, str, bytes], None]] = []
         self._after_bundle: list[Callable[[], None]] = []
         self._after_plain: list[Callable[[], None]] = []
 
@@ -275,7 +275,9 @@ class ZenohBus:
         for topic, frame in sections:
             route = self._route.get(topic)
             if route is None:
-                route = self._route[topic] = [cb for k, cb in self._local if key_matches(k, topic)]
+                route = [cb for k, cb in self._local if key_matches(k, topic)]
+                if len(self._route) < 4096:  # (a bound: a sender may name many topics of its own)
+                    self._route[topic] = route
             for cb in route:
                 self._deliver(cb, topic, frame)
         for done in self._after_bundle:
