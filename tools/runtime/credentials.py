@@ -28,6 +28,7 @@ use). A file that group or others can read is refused, like ssh does.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 import secrets
@@ -180,14 +181,9 @@ def bundle_receivers(topic: str) -> tuple[str, ...]:
     return out
 
 
-_consumed_cache: dict[str, list[str]] = {}
-
-
-def _consumed(role: str) -> list[str]:
-    got = _consumed_cache.get(role)
-    if got is None:
-        got = _consumed_cache[role] = consumed_topics(role)
-    return got
+@functools.cache
+def _consumed(role: str) -> tuple[str, ...]:
+    return tuple(consumed_topics(role))
 
 
 def access_control() -> dict:

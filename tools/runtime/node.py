@@ -71,6 +71,7 @@ class _Counter:
 
     def __init__(self, bus) -> None:
         self.bus = bus
+        self._publish_many = getattr(bus, "publish_many", None)
         self.sent_total: dict[str, int] = {}
         #: Per topic, how many messages an earlier run of this process already published
         #: (a restarted participant re-lives its steps: those are counted, not sent again).
@@ -94,9 +95,8 @@ class _Counter:
     def flush(self) -> None:
         """Send the held frames (topics in first-published order)."""
         held, self._held = self._held, {}
-        many = getattr(self.bus, "publish_many", None)
-        if many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
-            many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)])
+        if self._publish_many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
+            self._publish_many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)])
             return
         publish = self.bus.publish
         for topic, payloads in held.items():
@@ -568,10 +568,13 @@ class SimNode:
     def _requests_in(self, step: int) -> bool:
         return all(p in self._pending_requests and self._pending_requests[p].step == step for p in self.participants)
 
-    def _published(self) -> dict[str, int]:
+    def _published(self, totals: dict[str, dict[str, int]] | None = None) -> dict[str, int]:
+        """Every publisher's totals: ours, and each participant's (``totals``: other than those
+        collected so far, e.g. the answers waiting to be collected)."""
+        totals = self.totals if totals is None else totals
         total = dict(self.out.sent_total)
         for p in self.participants:
-            total.update(self.totals[p])
+            total.update(totals[p])
         return total
 
     def _own_next(self) -> int:
@@ -588,9 +591,7 @@ class SimNode:
         with self.inbox.lock:
             if not self._requests_in(self.step_no - 1):
                 return False
-            counts = dict(self.out.sent_total)
-            for p in self.participants:
-                counts.update(self._pending_requests[p].sent_total)
+            counts = self._published({p: self._pending_requests[p].sent_total for p in self.participants})
         return self.inbox.complete(counts, self.input_topics)
 
     def run_ready(self) -> bool:
