@@ -179,6 +179,9 @@ class GroundSegment:
     name = "ground"
     inputs = (GnssFixMsg,)
     outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
+    #: Granted only when due (``interfaces.component``): the fixes are stored until a contact,
+    #: and ``update`` acts only at the times ``next_wakeup_ns`` names (a contact, an uplink).
+    wakes_on = ()
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rng: np.random.Generator,
                  key: bytes, plan=None) -> None:

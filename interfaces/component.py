@@ -31,6 +31,15 @@ of its topics (flight takes the chaser's GNSS fixes, not the target's) names tho
 :func:`input_topics` is the one place every node, the access control and replay read them
 from (its own messages then never reach it: 145,441 target fixes a run, for flight).
 
+Optional grant policy (``wakes_on``): a participant is granted every step by default. One
+that names ``wakes_on`` (message types, possibly none) is granted only at the times it
+asked for (``next_wakeup_ns``), when a message of those types arrives, at the run's first
+grant and at its first grant at the end; its other inputs are delivered at that grant.
+It promises that ``update`` at any other time would publish nothing and change nothing
+(the ground: GNSS fixes are only stored until a contact), so the run's messages are those
+of granting it every step, without ~6,000 empty steps (and their round trips) a run.
+:func:`wake_topics` is the one place the nodes read it from.
+
 What a component needs (configuration, uplink key bytes, random generator, environment
 data) is handed to its constructor by the composition root (``tools/runtime/composition.py``);
 a component never reads the process environment or a key file itself.
@@ -72,6 +81,21 @@ def input_topics(component) -> list[str]:
     if stray:
         raise ValueError(f"{component.name}: input_topics {stray} are not topics of its inputs")
     return chosen
+
+
+def wake_topics(component) -> frozenset[str] | None:
+    """The input topics whose messages call for a grant of a participant that wakes only when
+    due (its ``wakes_on`` types, within :func:`input_topics`), or None: granted every step."""
+    from interfaces import registry
+
+    wakes = getattr(component, "wakes_on", None)
+    if wakes is None:
+        return None
+    stray = [cls.__name__ for cls in wakes if cls not in component.inputs]
+    if stray:
+        raise ValueError(f"{component.name}: wakes_on {stray} are not among its inputs")
+    mine = set(input_topics(component))
+    return frozenset(t for cls in wakes for t in registry.topics_of(cls) if t in mine)
 
 
 @runtime_checkable

@@ -110,6 +110,8 @@ def _json_type(tp) -> dict:
         return {"type": "object", "additionalProperties": {"type": "integer"}}
     if tp is tuple:
         return {"type": "array", "items": {"type": "number"}}
+    if origin is list:
+        return {"type": "array", "items": _json_type(typing.get_args(tp)[0])}
     if origin is tuple:
         args = typing.get_args(tp)
         return {"type": "array", "items": _json_type(args[0]), "minItems": len(args), "maxItems": len(args)}

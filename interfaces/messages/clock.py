@@ -2,8 +2,10 @@
 
 Conservative time advance (HLA time management / FMI co-simulation master): each
 participant tells the simulator the next simulated time at which it must act; the
-simulator grants the earliest, delivers everything stamped up to it, and waits for every
-participant's request before advancing again. The cumulative per-topic publish counts
+simulator grants the earliest, delivers everything stamped up to it, and waits for the
+request of every participant the grant names before advancing again (a participant that
+wakes only when due, ``interfaces.component.wake_topics``, is named at its own times and
+when input that wakes it arrives; its other input waits for that grant). The cumulative per-topic publish counts
 carried by grants and requests make "everything stamped up to it was delivered" a check,
 not a hope, and prove at the end that nothing was lost.
 """
@@ -12,15 +14,19 @@ from __future__ import annotations
 from interfaces.messages.base import field, message
 
 
-@message("epg/sim/clock", version=1)
+@message("epg/sim/clock", version=2)
 class ClockGrantMsg:
-    """Time grant: participants may process every input stamped <= t_ns and act at t_ns."""
+    """Time grant: the participants it names may process every input stamped <= t_ns and act
+    at t_ns, and must answer it; every participant receives every grant, in step order."""
 
     t_ns: int = field("granted simulated time, UTC ns since 1970")
     step: int = field("grant number, from 0")
     epoch_ns: int = field("scenario epoch, UTC ns since 1970")
     end_ns: int = field("scenario end, UTC ns since 1970")
     published: dict = field("cumulative messages published per topic by all nodes, this grant included")
+    participants: list[str] = field("the participants that act on this grant and answer it (a participant that "
+                               "wakes only when due is left out when it is neither its time nor has input "
+                               "that wakes it)")
 
 
 @message("epg/time/request/{participant}", version=1)

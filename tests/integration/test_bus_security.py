@@ -39,7 +39,7 @@ def _forgeries(t_ns: int, end_ns: int) -> dict[str, bytes]:
                               thrust_n=0.006, block="u_cor")
     fix = GnssFixMsg(t_ns=t_ns, spacecraft="chaser", r_gcrf_m=(7.0e6, 1.0, 2.0), v_gcrf_m_s=(0.0, 7.5e3, 1.0),
                      sigma_pos_m=float(MARK), sigma_vel_m_s=0.05)
-    grant = ClockGrantMsg(t_ns=end_ns, step=MARK, epoch_ns=t_ns, end_ns=end_ns, published={})
+    grant = ClockGrantMsg(t_ns=end_ns, step=MARK, epoch_ns=t_ns, end_ns=end_ns, published={}, participants=["flight", "ground"])
     end = RunEndMsg(t_ns=t_ns, status="completed", reason=f"forged {MARK}", published={}, steps=MARK)
     # withdraw the run's first firing (burn ids count from 1): a denial of the thruster
     cancel = ThrustCancelMsg(t_ns=t_ns, burn_id=1, reason=f"forged {MARK}")
@@ -243,7 +243,9 @@ def test_the_simulator_refuses_an_insiders_bad_messages_with_events_and_the_coun
     events = [json.loads(p)["event_id"] for t, p, _, _ in iter_raw(str(r["log"])) if t == "epg/sim/event"]
     assert {"input_undecodable", "input_seq_far_ahead", "request_refused"} <= set(events)
     rejected = [json.loads(p) for t, p, _, _ in iter_raw(str(r["log"])) if t == REJECTED_TOPIC]
-    assert [x["topic"] for x in rejected if x["reason"].startswith("input_bad_bundle")] == ["epg/flight/to/recorder"]
+    # (the one sent to the simulator too: it relays every participant bundle to the recorder as it came)
+    assert sorted(x["topic"] for x in rejected if x["reason"].startswith("input_bad_bundle")) == [
+        "epg/flight/to/recorder", "epg/flight/to/sim"]
     assert "epg sim: bundle on epg/flight/to/sim refused: no header line" in r["err"]["sim"]
     run_in_process(r["scenario"], tmp_path)
     firings = [[p for t, p, _, _ in iter_raw(str(path)) if t == topics.THRUSTER] for path in (r["log"],

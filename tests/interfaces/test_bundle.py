@@ -14,7 +14,7 @@ def test_unpack_gives_back_every_section_in_order(sections):
 
 
 def test_a_bundle_is_a_json_header_line_then_the_frames_unchanged():
-    grant = codec.encode(ClockGrantMsg(t_ns=5, step=0, epoch_ns=5, end_ns=9, published={}), 0, 5)
+    grant = codec.encode(ClockGrantMsg(t_ns=5, step=0, epoch_ns=5, end_ns=9, published={}, participants=["flight", "ground"]), 0, 5)
     frame = codec.join_frame([grant, grant])  # a frame keeps its own newlines
     b = bundle.pack([("epg/sim/clock", grant), ("epg/sim/x", frame)])
     head, _, rest = b.partition(b"\n")

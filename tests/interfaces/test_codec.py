@@ -65,12 +65,12 @@ def test_numpy_scalars_encode_as_plain_numbers_and_nonfinite_values_are_refused(
 
 
 def test_a_payload_is_decoded_once_and_its_message_shared_per_topic():
-    g = ClockGrantMsg(5, 1, 0, 10, {"epg/sim/clock": 2})
+    g = ClockGrantMsg(5, 1, 0, 10, {"epg/sim/clock": 2}, ["flight", "ground"])
     payload = codec.encode(g, 1, 5)
     first = codec.decode("epg/sim/clock", payload)
     again = codec.decode("epg/sim/clock", bytes(bytearray(payload)))  # equal bytes, another object
     assert again[0] is first[0] and again[1:] == (1, 5)
-    other = codec.encode(ClockGrantMsg(6, 2, 0, 10, {"epg/sim/clock": 3}), 2, 6)
+    other = codec.encode(ClockGrantMsg(6, 2, 0, 10, {"epg/sim/clock": 3}, ["flight", "ground"]), 2, 6)
     assert codec.decode("epg/sim/clock", other)[0].t_ns == 6
 
 

@@ -181,6 +181,8 @@ def _sample(cls):
             kw[name] = "x"
         elif tp is dict:
             kw[name] = {"k": 1}
+        elif tp == list[str]:
+            kw[name] = ["flight"]
         else:
             kw[name] = (0.1, 0.2, 0.3)
     return cls(**kw)

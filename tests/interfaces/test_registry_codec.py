@@ -29,6 +29,8 @@ def _example(cls):
             vals[f.name] = True
         elif "Vec3" in str(tp):
             vals[f.name] = (1.0, -2.5e-300, 3e300)
+        elif str(tp).startswith("list"):
+            vals[f.name] = ["flight", "ground"]
         elif tp in ("tuple", tuple):
             vals[f.name] = (1.0, 2.0)
         elif tp in ("dict", dict):
@@ -68,7 +70,8 @@ def test_field_names_carry_units_or_are_dimensionless():
                      "kind", "burn_id", "axis", "sign", "block", "station", "theory", "ex", "ey", "sigma",
                      "n_fixes", "frame_seq", "accepted", "phase", "soc", "delta_e", "delta_ex", "delta_ey",
                      "have_uplink", "from_phase", "to_phase", "n_burns", "detail", "source", "severity",
-                     "event_id", "text", "sunlit_fraction", "steps", "firing_inhibited", "thruster_suspect"}
+                     "event_id", "text", "sunlit_fraction", "steps", "firing_inhibited", "thruster_suspect",
+                     "participants"}
     for cls in registry.all_types().values():
         for f in dataclasses.fields(cls):
             counter = f.name.startswith("n_")  # counts are dimensionless by construction

@@ -84,9 +84,9 @@ def test_delivery_is_sorted_and_bounded_by_the_grant_counts_whatever_the_arrival
         for k in order:
             bus.publish(*encoded[k])
         counts = {"epg/sim/gnss/target": 1, "epg/sim/gnss/chaser": 1}
-        node.handle_grant(ClockGrantMsg(E + 5, 0, E, E + 10, counts))
+        node.handle_grant(ClockGrantMsg(E + 5, 0, E, E + 10, counts, ["flight", "ground"]))
         first = list(comp.seen)
-        node.handle_grant(ClockGrantMsg(E + 5, 1, E, E + 10, {"epg/sim/gnss/target": 2, "epg/sim/gnss/chaser": 2}))
+        node.handle_grant(ClockGrantMsg(E + 5, 1, E, E + 10, {"epg/sim/gnss/target": 2, "epg/sim/gnss/chaser": 2}, ["flight", "ground"]))
         results.append((first, list(comp.seen)))
     assert all(r == results[0] for r in results)
     first, everything = results[0]
@@ -97,7 +97,7 @@ def test_delivery_is_sorted_and_bounded_by_the_grant_counts_whatever_the_arrival
 def test_a_counted_message_that_never_arrived_is_an_error():
     node = ParticipantNode(Echo(), InMemoryBus())
     with pytest.raises(ProtocolError, match="gnss/chaser: 0/1"):
-        node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {"epg/sim/gnss/chaser": 1}))
+        node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {"epg/sim/gnss/chaser": 1}, ["flight", "ground"]))
 
 
 class Chatty(Echo):
@@ -119,10 +119,10 @@ class Chatty(Echo):
 def test_a_delta_cycle_without_new_input_does_not_run_the_component_again():
     comp = Chatty()
     node = ParticipantNode(comp, InMemoryBus())
-    node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {}))
-    node.handle_grant(ClockGrantMsg(E, 1, E, E + 10, {}))  # same time, nothing new
+    node.handle_grant(ClockGrantMsg(E, 0, E, E + 10, {}, ["flight", "ground"]))
+    node.handle_grant(ClockGrantMsg(E, 1, E, E + 10, {}, ["flight", "ground"]))  # same time, nothing new
     assert comp.updates == 1
-    node.handle_grant(ClockGrantMsg(E + 5, 2, E, E + 10, {}))
+    node.handle_grant(ClockGrantMsg(E + 5, 2, E, E + 10, {}, ["flight", "ground"]))
     assert comp.updates == 2
 
 
@@ -153,7 +153,7 @@ def _logged_bus():
 
 
 def _grant(node, bus, step, t, counts):
-    bus.publish("epg/sim/clock", codec.encode(ClockGrantMsg(t, step, E, E + 100, counts), step, t))
+    bus.publish("epg/sim/clock", codec.encode(ClockGrantMsg(t, step, E, E + 100, counts, ["flight", "ground"]), step, t))
     node.handle_grant(node.grants.popleft())
 
 
@@ -181,10 +181,10 @@ def test_a_seq_far_ahead_is_refused_and_cannot_stand_in_for_a_missing_one():
     node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E, "chaser"), 10**6, E))
     node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E, "chaser"), 3, E))  # ahead, kept for later
     with pytest.raises(ProtocolError, match="gnss/chaser: 0/1"):
-        node.handle_grant(ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": 1}))
+        node.handle_grant(ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": 1}, ["flight", "ground"]))
     for seq in range(3):
         node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E + seq, "chaser"), seq, E))
-    node.handle_grant(ClockGrantMsg(E + 10, 0, E, E + 100, {"epg/sim/gnss/chaser": 4}))
+    node.handle_grant(ClockGrantMsg(E + 10, 0, E, E + 100, {"epg/sim/gnss/chaser": 4}, ["flight", "ground"]))
     assert [t for t, _ in comp.seen] == [E, E, E + 1, E + 2]
     assert node.inbox.anomalies.counts == {"input_seq_far_ahead": 1}
 
@@ -193,15 +193,15 @@ def test_grants_out_of_sequence_and_messages_from_after_the_grant_are_refused():
     bus, seen = _logged_bus()
     comp = Echo()
     node = ParticipantNode(comp, bus)
-    forged = [ClockGrantMsg(E + 100, 0, E, E + 100, {}),  # first grant not at the epoch ("end time before the run")
-              ClockGrantMsg(E, 7, E, E + 100, {}),  # a step that was not granted
-              ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": "x"})]
+    forged = [ClockGrantMsg(E + 100, 0, E, E + 100, {}, ["flight", "ground"]),  # first grant not at the epoch ("end time before the run")
+              ClockGrantMsg(E, 7, E, E + 100, {}, ["flight", "ground"]),  # a step that was not granted
+              ClockGrantMsg(E, 0, E, E + 100, {"epg/sim/gnss/chaser": "x"}, ["flight", "ground"])]
     for g in forged:
         node._on_clock("epg/sim/clock", codec.encode(g, 0, E))
     assert not node.grants
     node.inbox.put("epg/sim/gnss/chaser", codec.encode(_fix(E + 50, "chaser"), 0, E))  # stamped after the grant
     _grant(node, bus, 0, E, {"epg/sim/gnss/chaser": 1})
-    node._on_clock("epg/sim/clock", codec.encode(ClockGrantMsg(E, 0, E, E + 100, {}), 1, E))  # step 0 again
+    node._on_clock("epg/sim/clock", codec.encode(ClockGrantMsg(E, 0, E, E + 100, {}, ["flight", "ground"]), 1, E))  # step 0 again
     assert comp.seen == [] and not node.grants
     _grant(node, bus, 1, E + 10, {"epg/sim/gnss/chaser": 1})
     assert node.inbox.anomalies.counts == {"grant_refused": 4, "input_from_the_future": 1}
@@ -345,7 +345,7 @@ def test_forged_frames_mixing_seqs_or_oversized_are_refused_whole_loudly_and_nev
 def test_a_frame_on_a_control_topic_is_refused_the_grants_are_single_messages():
     bus, seen = _logged_bus()
     node = ParticipantNode(Echo(), bus)
-    g = [codec.encode(ClockGrantMsg(E, k, E, E + 100, {}), k, E) for k in range(2)]
+    g = [codec.encode(ClockGrantMsg(E, k, E, E + 100, {}, ["flight", "ground"]), k, E) for k in range(2)]
     bus.publish("epg/sim/clock", _frame(*g))
     assert not node.grants and node.inbox.anomalies.counts == {"input_undecodable": 1}
 

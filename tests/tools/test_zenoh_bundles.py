@@ -5,7 +5,7 @@ import time
 
 from interfaces import bundle, topics
 from tools.cli.runargs import free_port
-from tools.runtime.zenoh_bus import ZenohBus
+from tools.runtime.zenoh_bus import WATCH_EVERY, ZenohBus
 
 STEP = [(topics.GNSS["target"], b"target fixes"), (topics.GNSS["chaser"], b"chaser fixes"),
         (topics.TRUTH["chaser"], b"truth"), (topics.ILLUMINATION, b"light"), (topics.CLOCK, b"grant 0")]
@@ -85,8 +85,18 @@ def test_latest_with_bundles_gives_the_newest_section_of_the_key_only():
         time.sleep(0.3)
         while poll() is not None:
             time.sleep(0.05)
-        for k in range(20):
+        # The display is sent one step's clock in WATCH_EVERY (it shows the newest), and the run end.
+        start = sim._watch_steps
+        n = 2 * WATCH_EVERY + 5
+        for k in range(n):
             sim.publish_many([(topics.GNSS["chaser"], b"fixes"), (topics.CLOCK, f"grant {k}".encode())])
         time.sleep(0.5)
-        assert poll() == (topics.CLOCK, b"grant 19")
+        newest = max(k for k in range(n) if (start + k + 1) % WATCH_EVERY == 0)
+        assert poll() == (topics.CLOCK, f"grant {newest}".encode())
         assert poll() is None
+        ends = mon.latest(topics.RUN_END)
+        sim.publish_many([(topics.CLOCK, b"last grant"), (topics.RUN_END, b"the end")])
+        deadline = time.monotonic() + 10.0
+        while (got := ends()) is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert got == (topics.RUN_END, b"the end")

@@ -97,3 +97,11 @@ def consumed_topics() -> set[str]:
 
     classes = [TruthSimulator, *(participant_class(n) for n in PARTICIPANTS)]
     return {t for cls in classes for t in input_topics(cls)}
+
+
+def wake_topics() -> dict[str, frozenset[str] | None]:
+    """Per participant, the input topics that call for its grant, or None: granted every step
+    (``interfaces.component.wake_topics``; class attributes only, nothing is built)."""
+    from interfaces.component import wake_topics as of
+
+    return {n: of(participant_class(n)) for n in PARTICIPANTS}

@@ -54,14 +54,14 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
     try:
         simnode = SimNode(ahead or sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                           scenario.end_ns, composition.HEARTBEAT_NS,
-                          consumed_topics=composition.consumed_topics())
+                          consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics())
         while True:
             grant = simnode.grant()
             if grant is None:
                 break
             for p in parts:
-                p.grants.popleft()
-                p.handle_grant(grant)
+                while p.grants:  # (the grants that name it: every participant receives each)
+                    p.handle_grant(p.grants.popleft())
             if progress:
                 progress(grant.t_ns - scenario.epoch_ns, scenario.end_ns - scenario.epoch_ns, grant.step)
     except BaseException as exc:

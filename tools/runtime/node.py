@@ -77,6 +77,9 @@ class _Counter:
         #: (a restarted participant re-lives its steps: those are counted, not sent again).
         self.already_sent: dict[str, int] = {}
         self._held: dict[str, list[bytes]] = {}
+        #: Receivers whose frames of this step may wait for their next bundle (the simulator
+        #: sets the participants its grant leaves out; a bus without ``publish_many`` ignores it).
+        self.defer: tuple[str, ...] | list[str] = ()
 
     def publish(self, msg, pub_ns: int) -> str:
         topic = registry.topic_of(msg)
@@ -96,7 +99,11 @@ class _Counter:
         """Send the held frames (topics in first-published order)."""
         held, self._held = self._held, {}
         if self._publish_many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
-            self._publish_many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)])
+            items = [(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)]
+            if self.defer:
+                self._publish_many(items, defer=self.defer)
+            else:
+                self._publish_many(items)
             return
         publish = self.bus.publish
         for topic, payloads in held.items():
@@ -231,6 +238,10 @@ class _Inbox:
         self.pending: dict[str, dict[int, object]] = {}
         self.contiguous: dict[str, int] = {}
         self.delivered: dict[str, int] = {}
+        #: Per topic, the seqs restored from a run's history (``ParticipantNode.restore``): the
+        #: simulator may still send them (frames it held for this participant's next grant),
+        #: so a second copy of one of those is dropped without an event.
+        self.restored: dict[str, int] = {}
         self.anomalies = Anomalies()
 
     def put(self, topic: str, payload: bytes, quiet_duplicates: bool = False) -> None:
@@ -245,7 +256,7 @@ class _Inbox:
             done = self.delivered.get(topic, 0)
             for msg, seq in got:
                 if seq in box or seq < done or seq < nxt:
-                    if not quiet_duplicates:
+                    if not quiet_duplicates and seq >= self.restored.get(topic, 0):
                         self.anomalies.add("input_duplicate", f"{topic} seq {seq} received twice (refused)")
                     continue
                 if seq >= nxt + MAX_SEQ_AHEAD:
@@ -312,22 +323,28 @@ class ParticipantNode:
         self._last_grant: ClockGrantMsg | None = None
         self._request_topic = registry.topic_of(TimeRequestMsg(0, self.name, 0, 0, 0, {}))
         self._rejoin: tuple[int, str] | None = None
+        self._handled = 0   # grants naming this participant handled so far (its answers)
+        self._restored_grants = 0   # grants taken from a run's history (restore)
         self._early_ends: list[RunEndMsg] = []
 
     def _on_clock(self, topic: str, payload: bytes) -> None:
-        """Queue a grant; one out of sequence (a step or a time already granted) is refused."""
+        """Take a grant (queued when it names this participant); one out of sequence (a step or
+        a time already granted) is refused. Every grant is received, in step order."""
         got = _decode(topic, payload, self.inbox.anomalies, ClockGrantMsg)
         if got is None:
             return
         g = got[0]
         with self.inbox.lock:
+            if type(g.step) is int and g.step < self._restored_grants:
+                return  # restored from the history; the simulator held it for this participant's next grant
             why = self._grant_refusal(g)
             if why:
                 self.inbox.anomalies.add("grant_refused", f"grant step {g.step} at {g.t_ns}: {why} (refused)")
                 return
             self._grants_in += 1
             self._last_grant = g
-            self.grants.append(g)
+            if self.name in g.participants:
+                self.grants.append(g)
             for early in [e for e in self._early_ends if e.steps == self._grants_in]:
                 self._early_ends.remove(early)
                 self._judge_run_end(early)
@@ -336,6 +353,8 @@ class ParticipantNode:
     def _grant_refusal(self, g: ClockGrantMsg) -> str:
         if not _counts_ok(g.published):
             return "its counts are not topic: integer"
+        if type(g.participants) is not list or not all(type(p) is str for p in g.participants):
+            return "its participants are not a list of names"
         if g.step != self._grants_in:
             return f"expected step {self._grants_in}"
         last = self._last_grant
@@ -399,12 +418,15 @@ class ParticipantNode:
             elif topic.startswith(f"epg/{self.name}/") or topic == self._request_topic:
                 own[topic] = own.get(topic, 0) + codec.frame_len(payload)
         self.out.already_sent = own
+        self.inbox.restored = dict(self.inbox.contiguous)
         for payload in grants:
             self._on_clock(topics.CLOCK, payload)
+        self._restored_grants = self._grants_in
         answered = own.get(self._request_topic, 0)
         if grants:
+            at = self.grants[answered].step if answered < len(self.grants) else self._grants_in
             self._rejoin = (answered, f"{self.name} restarted: re-lived {answered} answered grants from "
-                                      f"{n_inputs} recorded inputs; rejoined at grant {answered}")
+                                      f"{n_inputs} recorded inputs; rejoined at grant {at}")
         return {"grants": len(grants), "answered": answered, "inputs": n_inputs, "own": sum(own.values())}
 
     def run_ready(self) -> bool:
@@ -443,7 +465,7 @@ class ParticipantNode:
             if msg.t_ns > grant.t_ns:
                 raise ProtocolError(f"{self.name} stamped a {type(msg).__name__} at {msg.t_ns} > grant {grant.t_ns}")
             self.out.publish(msg, grant.t_ns)
-        if self._rejoin is not None and grant.step >= self._rejoin[0]:
+        if self._rejoin is not None and self._handled >= self._rejoin[0]:
             # Told once, at the first step this process answers itself.
             self.out.publish(EventMsg(t_ns=grant.t_ns, source=self.name, severity="info", event_id="restarted",
                                       text=self._rejoin[1]), grant.t_ns)
@@ -457,6 +479,7 @@ class ParticipantNode:
         total[topic] = total.get(topic, 0) + 1
         req = TimeRequestMsg(t_ns=grant.t_ns, participant=self.name, step=grant.step,
                              next_t_ns=-1 if nxt is None else int(nxt), sent=len(outputs), sent_total=total)
+        self._handled += 1
         self.out.publish(req, grant.t_ns)
 
 
@@ -511,10 +534,19 @@ class SimNode:
     """The simulator on a bus: master of simulated time, publisher of the truth."""
 
     def __init__(self, simulator, bus, participants: list[str], epoch_ns: int, end_ns: int,
-                 heartbeat_ns: int, waiter: Waiter = immediate_waiter, consumed_topics: set[str] | None = None) -> None:
+                 heartbeat_ns: int, waiter: Waiter = immediate_waiter, consumed_topics: set[str] | None = None,
+                 wake_topics: dict[str, frozenset[str] | None] | None = None) -> None:
         """``consumed_topics``: every topic some component takes as input (None: every topic).
-        Only new messages on these topics call for a delta cycle."""
+        Only new messages on these topics call for a delta cycle. ``wake_topics``: per
+        participant, the topics that call for its grant when it wakes only when due
+        (``interfaces.component.wake_topics``); a participant it lacks or maps to None is
+        named in every grant."""
         self.sim = simulator
+        self.wake_topics = {p: (wake_topics or {}).get(p) for p in participants}
+        #: The participants the current grant names (who must answer it).
+        self.addressed: tuple[str, ...] = tuple(participants)
+        self._counts_at_grant: dict[str, dict[str, int]] = {p: {} for p in participants}
+        self._end_granted = False
         self.consumed_topics = consumed_topics
         self.bus = bus
         self.participants = list(participants)
@@ -552,6 +584,8 @@ class SimNode:
                 why = f"on {topic}, not {r.participant}'s request topic"
             elif r.step != step:
                 why = f"for grant {r.step}, the current grant is {step}"
+            elif r.participant not in self.addressed:
+                why = f"grant {step} does not name {r.participant}"
             elif r.participant in self._pending_requests and self._pending_requests[r.participant].step == step:
                 why = "a second answer to the same grant"
             elif not (_counts_ok(r.sent_total) and all(self._owns(r.participant, t) for t in r.sent_total)):
@@ -566,7 +600,28 @@ class SimNode:
         return topic.startswith(f"epg/{participant}/") or self.request_topics.get(topic) == participant
 
     def _requests_in(self, step: int) -> bool:
-        return all(p in self._pending_requests and self._pending_requests[p].step == step for p in self.participants)
+        return all(p in self._pending_requests and self._pending_requests[p].step == step for p in self.addressed)
+
+    def _addressed_at(self, t: int, published: dict[str, int]) -> tuple[str, ...]:
+        """Who the grant at ``t`` names: every participant at the first grant and at the first
+        grant at the end; else each one granted every step, and each one that wakes only when
+        due whose requested time ``t`` is or that has new messages on its wake topics."""
+        if self.step_no == 0 or (t >= self.end_ns and not self._end_granted):
+            return tuple(self.participants)
+        out = []
+        for p in self.participants:
+            wake = self.wake_topics[p]
+            if wake is None:
+                out.append(p)
+                continue
+            r = self.requests.get(p)
+            if r is not None and 0 <= r.next_t_ns <= t:
+                out.append(p)
+                continue
+            last = self._counts_at_grant[p]
+            if any(published.get(k, 0) > last.get(k, 0) for k in wake):
+                out.append(p)
+        return tuple(out)
 
     def _published(self, totals: dict[str, dict[str, int]] | None = None) -> dict[str, int]:
         """Every publisher's totals: ours, and each participant's (``totals``: other than those
@@ -591,7 +646,8 @@ class SimNode:
         with self.inbox.lock:
             if not self._requests_in(self.step_no - 1):
                 return False
-            counts = self._published({p: self._pending_requests[p].sent_total for p in self.participants})
+            answers = {p: self._pending_requests[p].sent_total for p in self.addressed}
+            counts = self._published({**self.totals, **answers})
         return self.inbox.complete(counts, self.input_topics)
 
     def run_ready(self) -> bool:
@@ -609,11 +665,12 @@ class SimNode:
         """Wait for every participant's answer to the last grant and its messages."""
         step = self.step_no - 1
         self.wait(lambda: self._requests_in(step),
-                  lambda: f"time requests for grant {step} from {', '.join(self.participants)}")
+                  lambda: f"time requests for grant {step} from {', '.join(self.addressed) or 'nobody'}")
         with self.inbox.lock:
-            self.requests = {p: self._pending_requests[p] for p in self.participants}
+            answers = {p: self._pending_requests[p] for p in self.addressed}
+        self.requests.update(answers)   # (the others' latest requests stand)
         self.delta = False
-        for p, r in self.requests.items():
+        for p, r in answers.items():
             before = self.totals[p]
             self.delta |= any(n > before.get(t, 0) for t, n in r.sent_total.items()
                               if (self.consumed_topics is None or t in self.consumed_topics))
@@ -639,10 +696,21 @@ class SimNode:
         clock_topic = topics.CLOCK
         published = self._published()
         published[clock_topic] = published.get(clock_topic, 0) + 1
-        g = ClockGrantMsg(t_ns=t, step=self.step_no, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published)
+        to = self._addressed_at(t, published)
+        if t >= self.end_ns:
+            self._end_granted = True
+        for p in to:
+            self._counts_at_grant[p] = published
+        g = ClockGrantMsg(t_ns=t, step=self.step_no, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published,
+                          participants=list(to))
         with self.inbox.lock:
             self.step_no += 1  # before the grant goes out: its answers may come back at once
+            self.addressed = to
+        # Those the grant leaves out need none of this step's frames yet: a bus that can
+        # (tools.runtime.zenoh_bus) sends theirs with their next grant, saving a wake-up.
+        self.out.defer = [p for p in self.participants if p not in to]
         self.out.publish(g, t)
+        self.out.defer = ()
         # Integrate ahead while the participants work on this grant (the same in every
         # transport, so the truth is too): the protocol's optional work-ahead hook.
         if isinstance(self.sim, WorksAhead):
@@ -655,6 +723,7 @@ class SimNode:
             self.out.publish(ev, t_events)
         published = self._published()
         published[topics.RUN_END] = published.get(topics.RUN_END, 0) + 1
+        self.out.defer = ()
         t = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
         end = RunEndMsg(t_ns=t, status=status, reason=reason, published=published, steps=self.step_no)
         self.out.publish(end, t)

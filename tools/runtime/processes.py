@@ -294,7 +294,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         sim = work_ahead_on_thread(composition.build_sim(scenario))
         node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
-                       consumed_topics=composition.consumed_topics())
+                       consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)
         missing = _wait_alive(bus, set(REQUIRED), STARTUP_TIMEOUT_S, stop)

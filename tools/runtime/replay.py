@@ -364,6 +364,8 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
                     n_inputs += 1
                 released[t] = max(released[t], stop)
             bus.publish(topics.CLOCK, payload)
+            if not node.grants:
+                continue  # a grant that does not name this participant (it wakes only when due)
             node.grants.popleft()
             try:
                 node.handle_grant(grant)

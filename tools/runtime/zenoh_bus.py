@@ -60,7 +60,7 @@ import zenoh
 
 from interfaces import bundle
 from interfaces.bus import Callback, key_matches
-from interfaces.topics import ALIVE
+from interfaces.topics import ALIVE, RUN_END
 from tools.runtime.credentials import owner_of
 
 #: A client waits this long for its router (started in any order), or for the router to
@@ -76,6 +76,9 @@ BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
 #: and doubles, so a router up 1.3 s after its clients was found at 3 s; this finds it at ~1.4 s).
 CONNECT_RETRY = {"period_init_ms": 50, "period_max_ms": 250, "period_increase_factor": 1.5}
 BLOCK_BOUND_ENV = "EPG_ZENOH_BLOCK_BOUND_S"
+#: The progress display (receiver ``watch``) is sent one step's clock in this many (and the
+#: run end): ~250 a 101-day run instead of 7,800, each a wake-up of ``epg run``'s process.
+WATCH_EVERY = 32
 
 
 def make_config(mode: str, port: int, credentials=None, role: str | None = None,
@@ -126,6 +129,10 @@ def block_wait_before_close_us() -> int:
     return int(value * 1e6)
 
 
+#: Whose bundles the simulator relays to the recorder (see :meth:`ZenohBus.publish_many`).
+RELAYED_FROM = ("flight", "ground")
+
+
 class ZenohBus:
     """Bus over one zenoh session. Use as a context manager: sessions must be closed.
 
@@ -156,6 +163,16 @@ class ZenohBus:
         self._local: list[tuple[str, Callback]] = []
         self._route: dict[str, list[Callback]] = {}
         self._receivers: dict[str, tuple[str, ...]] = {}
+        self._held: dict[str, list[tuple[str, bytes]]] = {}   # per receiver, deferred sections
+        self._watch_steps = -1
+        #: The recorder's copy of a participant's sections goes through the simulator (one
+        #: bundle a grant to the recorder, not three): participants send them to ``sim``,
+        #: which relays each bundle it received, unchanged, as a section of its next bundle to
+        #: the recorder (whose checks see it as if it had come directly).
+        self._relay_out = bundles in ("flight", "ground")
+        self._relay_in = bundles == "sim"
+        self._relay: list[tuple[str, bytes]] = []
+        self._out_lock = threading.Lock()
         self._bundle_sub = None
         self.refused: dict[str, int] = {}
         self._refusal_sinks: list[Callable[[str, str, str, bytes], None]] = []
@@ -188,27 +205,53 @@ class ZenohBus:
             return
         self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
-    def publish_many(self, items: list[tuple[str, bytes]]) -> None:
+    def publish_many(self, items: list[tuple[str, bytes]], defer=()) -> None:
         """Send (topic, frame) pairs in order: with bundles, one bundle per receiver (receivers
-        in :data:`interfaces.bundle.RECEIVERS` order, each bundle's sections in ``items`` order)."""
+        in :data:`interfaces.bundle.RECEIVERS` order, each bundle's sections in ``items`` order).
+
+        ``defer``: receivers whose sections wait for the next bundle sent to them (the
+        simulator's participants its grant leaves out: they need them at their next grant;
+        a receiver's held sections go first, in order). The progress display (``watch``) gets
+        the clock of one step in :data:`WATCH_EVERY` (and the run end): it shows the newest."""
         if self.bundles is None:
             for topic, payload in items:
                 self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
             return
+        with self._out_lock:
+            self._publish_bundles(items, defer)
+
+    def _publish_bundles(self, items: list[tuple[str, bytes]], defer) -> None:
         per: dict[str, list[tuple[str, bytes]]] = {}
+        if self._relay:   # (the simulator) what the participants sent it, for the recorder, first
+            per["recorder"], self._relay = self._relay, []
+        held = self._held
+        for dst in [d for d in held if d not in defer]:
+            per[dst] = held.pop(dst)
         receivers = self._receivers
         for item in items:
             to = receivers.get(item[0])
             if to is None:
                 from tools.runtime.credentials import bundle_receivers
 
-                to = receivers[item[0]] = bundle_receivers(item[0])
+                to = bundle_receivers(item[0])
+                if self._relay_out:   # the recorder's copy goes through the simulator
+                    to = tuple(dict.fromkeys("sim" if d == "recorder" else d for d in to))
+                receivers[item[0]] = to
             for dst in to:
                 got = per.get(dst)
                 if got is None:
                     per[dst] = [item]
                 else:
                     got.append(item)
+        for dst in defer:
+            sections = per.pop(dst, None)
+            if sections:
+                held.setdefault(dst, []).extend(sections)
+        watch = per.get("watch")
+        if watch is not None:
+            self._watch_steps += 1
+            if self._watch_steps % WATCH_EVERY and all(t != RUN_END for t, _ in watch):
+                del per["watch"]
         put = self._session.put
         block = zenoh.CongestionControl.BLOCK
         for dst in bundle.RECEIVERS:
@@ -248,16 +291,25 @@ class ZenohBus:
 
     def _sections(self, sample) -> list[tuple[str, bytes]]:
         """A received bundle's sections whose topics its sender owns (the rest refused)."""
-        where = str(sample.key_expr)
+        return self._sections_of(str(sample.key_expr), sample.payload.to_bytes())
+
+    def _sections_of(self, where: str, data: bytes, relayed: bool = False) -> list[tuple[str, bytes]]:
         src = (bundle.sender_of(where) or ("?", "?"))[0]
-        data = sample.payload.to_bytes()
+        if self._relay_in and not relayed and src in RELAYED_FROM:
+            with self._out_lock:
+                self._relay.append((where, data))   # for the recorder, as it came
         try:
             sections = bundle.unpack(data)
         except bundle.BundleError as exc:
             self._refuse("input_bad_bundle", f"bundle on {where} refused: {exc}", where, data)
             return []
         good = []
+        unwrap = src == "sim" and self.bundles == "recorder" and not relayed
         for topic, frame in sections:
+            if unwrap and (bundle.sender_of(topic) or ("?",))[0] in RELAYED_FROM:
+                # A participant's bundle the simulator relays, unchanged: checked as if it came here.
+                good += self._sections_of(topic, frame, relayed=True)
+                continue
             if owner_of(topic) != src:
                 self._refuse("input_forged_section", f"a bundle from {src} ({where}) carries {topic!r}, "
                                                      f"a topic {src} does not own (refused)", topic, frame)
@@ -282,6 +334,14 @@ class ZenohBus:
                 self._deliver(cb, topic, frame)
         for done in self._after_bundle:
             done()
+        if self._relay:
+            # Not taken by a bundle of ours (the step waits for another answer): the recorder
+            # gets it now, so its history (a restarted participant's) never lags what we hold.
+            with self._out_lock:
+                relay, self._relay = self._relay, []
+                if relay:
+                    self._session.put(bundle.key(self.name, "recorder"), bundle.pack(relay),
+                                      congestion_control=zenoh.CongestionControl.BLOCK)
 
     def after_bundle(self, fn: Callable[[], None], plain: Callable[[], None] | None = None) -> None:
         """Call ``fn()`` on the receiving thread after each bundle's sections were delivered (a
