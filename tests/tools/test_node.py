@@ -365,3 +365,108 @@ def test_a_node_sends_one_frame_per_topic_and_step_then_the_message_that_ends_th
     assert [[codec.decode(t, p)[1] for p in ps] for t, ps in mine] == [[0, 1], [0], [0]]
     req = codec.decode("epg/time/request/flight", mine[2][1][0])[0]
     assert req.sent_total == {"epg/sim/gnss/chaser": 2, "epg/sim/gnss/target": 1, "epg/time/request/flight": 1}
+
+
+# ---------------------------------------------------------------------------- grants that name participants
+class Waker(Echo):
+    """A participant granted only when due: at its own times and when a chaser fix arrives."""
+    name = "ground"
+    wakes_on = ()
+
+    def __init__(self, wake_every_ns):
+        super().__init__()
+        self.every = wake_every_ns
+        self.updates = []
+
+    def update(self, t):
+        self.updates.append(t)
+        return []
+
+    def next_wakeup_ns(self):
+        return (self.updates[-1] // self.every + 1) * self.every if self.updates else None
+
+
+class Ticker(Echo):
+    def __init__(self):
+        super().__init__()
+        self.t = None
+
+    def update(self, t):
+        self.t = t
+        return []
+
+    def next_wakeup_ns(self):
+        return self.t + 10
+
+
+def test_a_participant_that_wakes_only_when_due_is_named_at_its_own_times_and_answers_only_those():
+    from interfaces.component import wake_topics
+    from tools.runtime.node import SimNode
+
+    bus, seen = _logged_bus()
+    flight, ground = Ticker(), Waker(30)
+    nodes = [ParticipantNode(flight, bus), ParticipantNode(ground, bus)]
+    sim = SimNode(Quiet(), bus, ["flight", "ground"], E, E + 100, 10**12, consumed_topics=set(),
+                  wake_topics={"flight": None, "ground": wake_topics(ground)})
+    named = []
+    while (g := sim.grant()) is not None:
+        named.append((g.t_ns - E, tuple(g.participants)))
+        for n in nodes:
+            while n.grants:
+                n.handle_grant(n.grants.popleft())
+    # ground: the first grant, its own times (the multiples of 30) and the first grant at the end
+    assert named[0] == (0, ("flight", "ground"))
+    own = [t for t, who in named[1:] if "ground" in who]
+    assert all((E + t) % 30 == 0 for t in own[:-1]) and own[-1] == 100 and len(own) == 4
+    assert all(who == ("flight",) for t, who in named[1:] if t not in own)
+    assert ground.updates == [E] + [E + t for t in own]
+    # every participant received every grant, in order; each answered exactly the grants naming it
+    assert nodes[0]._grants_in == nodes[1]._grants_in == len(named)
+    requests = [codec.decode(t, p)[0] for t, p in seen if t == "epg/time/request/ground"]
+    assert [r.step for r in requests] == [k for k, (_, who) in enumerate(named) if "ground" in who]
+    assert sim.inbox.anomalies.counts == {}
+    assert nodes[0].run_end is not None and nodes[1].run_end is not None
+
+
+def test_a_wake_input_names_the_participant_at_once_and_a_request_from_one_not_named_is_refused():
+    from tools.runtime.node import SimNode
+
+    bus, seen = _logged_bus()
+    sim = SimNode(Quiet(), bus, ["flight", "ground"], E, E + 100, 10**12, consumed_topics={"epg/flight/thrust"},
+                  wake_topics={"flight": None, "ground": frozenset({"epg/flight/thrust"})})
+    assert sim.grant().participants == ["flight", "ground"]
+    for p in ("flight", "ground"):
+        bus.publish(f"epg/time/request/{p}", codec.encode(TimeRequestMsg(E, p, 0, E + 50 if p == "flight" else -1, 0,
+                                                                         {f"epg/time/request/{p}": 1}), 0, E))
+    g = sim.grant()
+    assert (g.t_ns, g.participants) == (E + 50, ["flight"])
+    forged = TimeRequestMsg(E + 50, "ground", 1, -1, 0, {"epg/time/request/ground": 2})
+    bus.publish("epg/time/request/ground", codec.encode(forged, 1, E + 50))
+    assert sim.inbox.anomalies.counts == {"request_refused": 1}
+    from interfaces.messages import ThrustCommandMsg
+
+    cmd = ThrustCommandMsg(E + 50, 1, E + 60, E + 70, "S", 1, 0.006, "u_cor")
+    bus.publish("epg/flight/thrust", codec.encode(cmd, 0, E + 50))
+    bus.publish("epg/time/request/flight", codec.encode(
+        TimeRequestMsg(E + 50, "flight", 1, E + 90, 1, {"epg/flight/thrust": 1, "epg/time/request/flight": 2}), 1, E + 50))
+    g = sim.grant()  # a delta cycle: ground takes the thrust topic, so it is named
+    assert (g.t_ns, g.participants) == (E + 50, ["flight", "ground"])
+
+
+def test_a_restarted_participant_drops_quietly_the_copies_of_what_it_restored():
+    bus = InMemoryBus()
+    grants = [codec.encode(ClockGrantMsg(E + 10 * k, k, E, E + 100, {"epg/sim/gnss/chaser": k + 1}, ["flight"]), k, E)
+              for k in range(3)]
+    fixes = [codec.encode(_fix(E + 10 * k, "chaser"), k, E) for k in range(3)]
+    history = [("epg/sim/gnss/chaser", fixes[0]), ("epg/sim/clock", grants[0]), ("epg/sim/gnss/chaser", fixes[1]),
+               ("epg/sim/clock", grants[1])]
+    node = ParticipantNode(Echo(), bus)
+    done = node.restore(history)
+    assert done["grants"] == 2
+    # the simulator held them for this participant's next grant: they come again, then the new ones
+    for topic, payload in history + [("epg/sim/gnss/chaser", fixes[2]), ("epg/sim/clock", grants[2])]:
+        (node._on_clock if topic == "epg/sim/clock" else node.inbox.put)(topic, payload)
+    assert node.inbox.anomalies.counts == {}
+    assert [g.step for g in node.grants] == [0, 1, 2]
+    node.inbox.put("epg/sim/gnss/chaser", fixes[2])  # a copy of one it did not restore: still told
+    assert node.inbox.anomalies.counts == {"input_duplicate": 1}

@@ -196,3 +196,18 @@ def test_a_live_flight_process_follows_a_replayed_run_to_its_end(log, tmp_path):
             flight.kill()
     assert rep.returncode == 0, rep.stderr
     assert flight.returncode == 0, err  # it answered every grant and saw the completed run end
+
+
+def test_a_log_of_other_message_versions_is_refused_in_one_line_naming_them(log, tmp_path, monkeypatch, capsys):
+    from interfaces.messages import ClockGrantMsg
+
+    with monkeypatch.context() as mp:   # a log from before the grants named their participants
+        mp.setattr(ClockGrantMsg, "SCHEMA_VERSION", 1)
+        old = _altered_copy(log, tmp_path / "old.mcap", "none", 0)
+    with pytest.raises(replay.LogError, match=r"epg/sim/clock: v1 in the log, v2 here"):
+        replay.verify(old, "flight")
+    for args in (["replay", "--verify", old], ["replay", old, "--fast", "--port", "1"]):
+        assert main(args) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "recorded with other message versions (epg/sim/clock: v1 in the log, v2 here)" in err[0]
+    assert replay.check_schemas(log, None) is None   # this checkout's own log

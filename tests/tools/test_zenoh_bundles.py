@@ -100,3 +100,50 @@ def test_latest_with_bundles_gives_the_newest_section_of_the_key_only():
         while (got := ends()) is None and time.monotonic() < deadline:
             time.sleep(0.05)
         assert got == (topics.RUN_END, b"the end")
+
+
+def test_a_deferred_receiver_gets_its_sections_with_its_next_bundle_in_order():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim:
+        buses = {n: ZenohBus(n, "client", port, bundles=n) for n in ("flight", "ground")}
+        try:
+            ears = {n: _Listener(b) for n, b in buses.items()}
+            time.sleep(0.5)
+            step1 = [(topics.GNSS["target"], b"fixes 1"), (topics.CLOCK, b"grant 1")]
+            step2 = [(topics.GNSS["target"], b"fixes 2"), (topics.CLOCK, b"grant 2")]
+            sim.publish_many(step1, defer=("ground",))   # the grant leaves ground out
+            assert _wait(lambda: ears["flight"].bundles)
+            time.sleep(0.3)
+            assert ears["ground"].got == [] and ears["flight"].got == [step1[1]]
+            sim.publish_many(step2)
+            assert _wait(lambda: ears["ground"].bundles)
+            time.sleep(0.2)
+            assert ears["ground"].got == step1 + step2 and ears["ground"].bundles == [4]  # one bundle, held ones first
+        finally:
+            for b in buses.values():
+                b.close()
+
+
+def test_the_recorder_gets_the_participants_sections_through_the_simulator_checked_as_if_sent_to_it():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim, \
+            ZenohBus("flight", "client", port, bundles="flight") as flight, \
+            ZenohBus("recorder", "client", port, bundles="recorder") as recorder:
+        at_sim, at_rec = _Listener(sim), _Listener(recorder)
+        steps = []
+        # the node's next step, issued where the answer arrives: it carries the relay
+        sim.after_bundle(lambda: steps.append(1) or (sim.publish_many([(topics.CLOCK, b"grant 1")])
+                                                     if len(steps) == 1 else None))
+        time.sleep(0.5)
+        mine = [(topics.TELEMETRY, b"telemetry"), (topics.TIME_REQUEST["flight"], b"request")]
+        flight.publish_many(mine)   # one bundle, to the simulator only
+        assert _wait(lambda: at_rec.bundles)
+        time.sleep(0.2)
+        assert at_rec.got == mine + [(topics.CLOCK, b"grant 1")] and at_rec.bundles == [3]
+        # a forged section inside a bundle under flight's own key (its credentials in a rogue's hands);
+        # no step of the simulator's takes it: relayed at once, refused by both
+        flight._session.put(bundle.key("flight", "sim"), bundle.pack([(topics.CLOCK, b"forged grant")]))
+        assert _wait(lambda: at_rec.refused and at_sim.refused)
+        assert [(k, t) for k, t, _ in at_rec.refused] == [("input_forged_section", topics.CLOCK)]
+        assert [(k, t) for k, t, _ in at_sim.refused] == [("input_forged_section", topics.CLOCK)]
+        assert at_rec.got == mine + [(topics.CLOCK, b"grant 1")] and at_sim.got == mine

@@ -587,6 +587,29 @@ def is_message_topic(topic: str) -> bool:
         return False
 
 
+def schema_mismatches(path: str, key_exprs: list[str] | None = None) -> list[str]:
+    """The message channels of a log (those matching ``key_exprs``; None: all) recorded with
+    another schema version than this checkout's, as ``"topic: vN in the log, vM here"``; empty
+    for a log without summary (its payloads then fail to decode one by one)."""
+    from interfaces.bus import key_matches
+
+    s = log_summary(path)
+    if s is None:
+        return []
+    out = []
+    for ch in s.channels.values():
+        if key_exprs is not None and not any(key_matches(k, ch.topic) for k in key_exprs):
+            continue
+        try:
+            cls = registry.type_for_topic(ch.topic)
+        except KeyError:
+            continue  # a log-only channel
+        logged = ch.metadata.get("schema_version")
+        if logged is not None and logged != str(cls.SCHEMA_VERSION):
+            out.append(f"{ch.topic}: v{logged} in the log, v{cls.SCHEMA_VERSION} here")
+    return sorted(out)
+
+
 def read_metadata(path: str) -> dict[str, dict[str, str]]:
     out = {}
     with open(path, "rb") as fh:

@@ -98,6 +98,19 @@ class ReplayStats:
     per_topic: dict = dataclasses.field(default_factory=dict)
 
 
+def check_schemas(path: str, key_exprs: list[str] | None) -> None:
+    """LogError naming every channel (of those matching ``key_exprs``) the log has in another
+    schema version than this checkout (e.g. ``epg/sim/clock`` v1: logs before the grants named
+    their participants): its payloads would not decode."""
+    from tools.runtime.mcap_io import schema_mismatches
+
+    bad = schema_mismatches(path, key_exprs)
+    if bad:
+        raise LogError(f"recorded with other message versions ({'; '.join(bad[:4])}"
+                       f"{f'; {len(bad) - 4} more' if len(bad) > 4 else ''}): replay it with the checkout that "
+                       f"recorded it (its manifest names the commit)")
+
+
 def selected(path: str, key_exprs: list[str] | None = None, start_ns: int | None = None,
              end_ns: int | None = None) -> Iterator[tuple[str, bytes, int]]:
     """(topic, payload, log_time_ns) of the log in log-time order (the simulated time each message
@@ -105,6 +118,7 @@ def selected(path: str, key_exprs: list[str] | None = None, start_ns: int | None
     restricted to topics matching any of ``key_exprs`` and to ``start_ns <= log time <= end_ns``."""
     from tools.runtime.mcap_io import is_message_topic, iter_raw
 
+    check_schemas(path, key_exprs or None)
     # Time bounds are applied here, not passed to iter_raw (mcap 1.6 deprecates its
     # start_time/end_time arguments, and warnings are errors); the order makes "stop" cheap.
     cache: dict[str, bool] = {}
@@ -329,6 +343,7 @@ def verify(log_path: str, name: str, build: Callable | None = None) -> VerifyRes
         raise
     ins = input_topics(component)
     outs = output_topics(component)
+    check_schemas(log_path, [topics.CLOCK, *ins, *outs])
     overlap = set(ins) & set(outs)
     if overlap:
         raise LogError(f"{name} both takes and gives {sorted(overlap)}: cannot separate recorded inputs")

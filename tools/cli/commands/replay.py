@@ -100,6 +100,12 @@ def _replay(args, path: pathlib.Path) -> int:
         end = parse_time(args.end, epoch)
     except ValueError as exc:
         raise InputError(str(exc)) from None
+    from tools.runtime.replay import LogError, check_schemas
+
+    try:
+        check_schemas(str(path), args.topics or None)
+    except LogError as exc:
+        raise InputError(f"{path}: {exc}") from None
     lo = start if start is not None else epoch
     hi = end if end is not None else int(man.get("end_ns", lo))
     days = max(hi - lo, 1) / 86400e9
