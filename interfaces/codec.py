@@ -90,14 +90,48 @@ def _finite(value) -> bool:
     return True
 
 
-def encode(msg, seq: int, pub_ns: int) -> bytes:
-    """Message -> JSON bytes (raises ValueError on NaN/inf)."""
+def _body(msg) -> bytes:
     body = _encode_body(msg)
     if b"null" in body:  # msgspec writes NaN and infinities as null; no field is ever None
         for f in dataclasses.fields(msg):
             if not _finite(getattr(msg, f.name)):
                 raise ValueError(f"{type(msg).__name__}.{f.name} is not finite: not encodable")
+    return body
+
+
+def encode(msg, seq: int, pub_ns: int) -> bytes:
+    """Message -> JSON bytes (raises ValueError on NaN/inf). A message given to :func:`prepare`
+    is not encoded again: its prepared body gets the envelope (the same bytes)."""
+    hit = _prepared.pop(id(msg), None) if _prepared else None
+    body = hit[1] if hit is not None and hit[0] is msg else _body(msg)
     return b'{"seq":%d,"pub_ns":%d,%s' % (seq, pub_ns, body[1:])
+
+
+#: Bodies encoded ahead, by message identity (the message is kept, so its id is not reused).
+_prepared: dict[int, tuple[object, bytes]] = {}
+#: Bound on the bodies held (a producer that never publishes what it prepared): then cleared.
+MAX_PREPARED = 200_000
+
+
+def prepare(msgs) -> None:
+    """Encode the bodies of messages that will be published later, now (the truth's worker
+    thread does, in the zenoh simulator process, while the node's thread is on the grant
+    chain); :func:`encode` then adds only the envelope. One that does not encode is left to
+    :func:`encode` (which raises). Give the ones that will never be published to :func:`forget`."""
+    if len(_prepared) > MAX_PREPARED:
+        _prepared.clear()
+    for m in msgs:
+        try:
+            _prepared[id(m)] = (m, _body(m))
+        except (ValueError, TypeError):
+            pass
+
+
+def forget(msgs) -> None:
+    """Drop the prepared bodies of messages that will not be published (a rolled-back segment)."""
+    if _prepared:
+        for m in msgs:
+            _prepared.pop(id(m), None)
 
 
 @lru_cache(maxsize=None)

@@ -5,7 +5,8 @@ or draws from a global random generator. The node runner (``tools/runtime/node.p
 inputs in a deterministic order and calls it at the simulated times it asked for:
 
 1. ``reset(t_ns)`` once, at the scenario epoch;
-2. at every grant ``t_ns``: ``on_message(msg)`` for each new input (sorted by
+2. at every grant ``t_ns`` that names it (all of them, unless it wakes only when due, below):
+   ``on_message(msg)`` for each new input (sorted by
    ``(msg.t_ns, topic, seq)``), then ``update(t_ns)`` which returns the messages to
    publish now (each stamped ``t_ns``, or earlier for buffered data, never later);
 3. ``next_wakeup_ns()``: the next simulated time it must act, or ``None``.

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from interfaces import codec
 from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import cross_rows as _rows_cross
 from interfaces.astro.frames import rsw_matrix
@@ -103,6 +104,10 @@ class TruthSimulator:
     #: never changes the messages (segments are the truth's own; a thrust command for a time
     #: already integrated rolls back), only how much a rollback re-integrates.
     work_ahead_ns = SEGMENT_NS
+    #: Encode each segment's message bodies where it is integrated (``interfaces.codec.prepare``):
+    #: set in the zenoh simulator process, whose node thread is on the grant chain while the
+    #: worker thread integrates; in one process the worker is the slower, so not there.
+    prepare_bodies = False
     inputs = (ThrustCommandMsg, ThrustCancelMsg)
     outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, TruthFiringMsg,
                EventMsg)
@@ -209,7 +214,7 @@ class TruthSimulator:
         while self._staged:
             sn, msgs = self._staged.popleft()
             self._snapshots.append(sn)
-            self._pending += [m for m in msgs if m.t_ns > self.now_ns]
+            self._keep_pending(msgs)
 
     # ------------------------------------------------------------------ thrust
     def _propellant_kg(self) -> float:
@@ -278,6 +283,9 @@ class TruthSimulator:
             self._roll_back(cmd.start_ns - 1)
         self.burns = [b for b in self.burns if b.cmd.burn_id != msg.burn_id]
         # its 'started' is stamped at the rollback point itself (kept by the rollback): not sent
+        dropped = [m for m in self._pending if isinstance(m, (ThrusterEventMsg, TruthFiringMsg)) and m.burn_id == msg.burn_id]
+        if self.prepare_bodies:
+            codec.forget(dropped)
         self._pending = [m for m in self._pending
                          if not (isinstance(m, (ThrusterEventMsg, TruthFiringMsg)) and m.burn_id == msg.burn_id)]
         self._events.append(ThrusterEventMsg(t, msg.burn_id, "cancelled", msg.reason, 0.0, self._propellant_kg(),
@@ -305,12 +313,21 @@ class TruthSimulator:
                        self.gnss.rng_states())
         t1 = self._next_break(t0)
         msgs = self._segment(t0, t1)
+        if self.prepare_bodies:
+            codec.prepare(msgs)
         self.t_end = t1
         if staged:   # precompute_step: taken in by the caller's next call (_take_staged)
             self._staged.append((sn, msgs))
             return
         self._snapshots.append(sn)
-        self._pending += [m for m in msgs if m.t_ns > self.now_ns]  # a re-integration never repeats one
+        self._keep_pending(msgs)
+
+    def _keep_pending(self, msgs: list) -> None:
+        """Hold a segment's messages stamped after now (a re-integration never repeats one)."""
+        now = self.now_ns
+        self._pending += [m for m in msgs if m.t_ns > now]
+        if self.prepare_bodies:
+            codec.forget([m for m in msgs if m.t_ns <= now])
 
     def _roll_back(self, t_ns: int) -> None:
         """Forget what was integrated after the segment start at or before ``t_ns``."""
@@ -321,6 +338,8 @@ class TruthSimulator:
         self.y = {n: v.copy() for n, v in sn.y.items()}
         self.burns = [dataclasses.replace(b) for b in sn.burns]
         self.gnss.restore_rng_states(sn.rng_states)
+        if self.prepare_bodies:
+            codec.forget([m for m in self._pending if m.t_ns > sn.t_ns])
         self._pending = [m for m in self._pending if m.t_ns <= sn.t_ns]
 
     def _active_burn(self, t0: int, t1: int) -> _Burn | None:

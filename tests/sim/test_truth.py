@@ -14,8 +14,8 @@ def sc():
     return scenario.load(SHORT)
 
 
-def _fly(sc, grants, command=None, command_at=None, precompute=True):
-    sim = composition.build_sim(sc)
+def _fly(sc, grants, command=None, command_at=None, precompute=True, sim=None):
+    sim = composition.build_sim(sc) if sim is None else sim
     out = []
     for t in grants:
         if command is not None and t == command_at:
@@ -206,3 +206,22 @@ def test_row_rsw_matrices_equal_rsw_matrix_bit_for_bit():
         # rows of a rotation: orthonormal to rounding (a real frame, not only the same numbers)
         np.testing.assert_allclose(np.matmul(m, m.transpose(0, 2, 1)), np.broadcast_to(np.eye(3), (n, 3, 3)),
                                    rtol=0, atol=1e-14)
+
+
+def test_bodies_prepared_where_the_truth_is_integrated_give_the_same_bytes_and_none_is_left(sc):
+    """The zenoh simulator encodes the message bodies on its worker thread (codec.prepare): the
+    bytes are those of encoding at publication, through a rollback, and what a rollback drops
+    is forgotten (only the messages still held keep a body)."""
+    from interfaces import codec
+
+    e = sc.epoch_ns
+    m30, end = e + 30 * 60 * 10**9, e + 4 * HOUR
+    plain = _fly(sc, [e, m30, end], _burn(sc, m30, e + 100 * 60 * 10**9), m30)
+    codec._prepared.clear()
+    sim = composition.build_sim(sc)
+    sim.prepare_bodies = True
+    prepared = _fly(sc, [e, m30, end], _burn(sc, m30, e + 100 * 60 * 10**9), m30, sim=sim)
+    assert [codec.encode(m, 3, end) for m in prepared] == [codec.encode(m, 3, end) for m in plain]
+    assert len(prepared) > 500
+    assert set(codec._prepared) == {id(m) for m in sim._pending}
+    codec._prepared.clear()

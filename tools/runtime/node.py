@@ -4,6 +4,11 @@ This is the only place that knows how messages, counts and grants fit together; 
 used unchanged over the in-memory bus (one process) and over zenoh (three processes),
 which is why both give the same messages.
 
+Who answers: every grant names the participants that act on it (``ClockGrantMsg.participants``:
+all of them but one that wakes only when due and has neither its time nor input that wakes
+it, ``interfaces.component.wake_topics``); every participant receives every grant, in order,
+and answers those that name it; the simulator waits for those answers only.
+
 Delivery rule (what makes runs deterministic): at grant ``k`` a node delivers exactly the
 messages counted in that grant's ``published`` totals (so messages sent by others during
 step ``k`` wait for grant ``k + 1``, whatever the transport's timing), sorted by

@@ -291,7 +291,9 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         # Its work-ahead runs on a worker thread (as in-process): the main thread answers the
         # participants' requests at once instead of after a segment's integration (101-day
         # default run, 2 idle cores, no report: 36.1-36.9 s -> 29.8-32.5 s; the same messages).
-        sim = work_ahead_on_thread(composition.build_sim(scenario))
+        truth = composition.build_sim(scenario)
+        truth.prepare_bodies = True   # the bodies encoded on the worker, off the grant chain
+        sim = work_ahead_on_thread(truth)
         node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics())
