@@ -9,7 +9,9 @@ every subscriber (a 101-day run: ~55,000 receptions instead of ~134,000).
 Receivers (:data:`RECEIVERS`): ``sim``, ``flight`` and ``ground`` get the topics their
 components take as input (``interfaces.component.input_topics``, plus the clock and the run
 end for the participants), ``recorder`` gets everything, ``watch`` (a progress display) the
-clock and the run end. The in-process bus has no bundles: they are a transport's framing,
+clock and the run end. In a run the participants send the recorder's copy to ``sim``, which
+relays each of their bundles, unchanged, as a section named by the bundle's own key in its
+next bundle to the recorder; the recorder unpacks such a section as that sender's bundle. The in-process bus has no bundles: they are a transport's framing,
 below the frames and messages (:mod:`interfaces.codec`), which they carry unchanged.
 
 Encoded form (bundle format 1), readable in a zenoh command-line subscriber::
