@@ -103,7 +103,7 @@ def _check(path):
 
 def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
     port = free_port()
-    run = _start_run(tmp_path, 20, port)  # the rogue (its start-up ~1-3 s) sends at its 2nd grant: before the end, even loaded
+    run = _start_run(tmp_path, 60, port)  # the rogue (its start-up ~1-3 s, more loaded) sends at its 2nd grant: 60 days (~10 s) leave it time
     rogue = subprocess.run([sys.executable, "-c", ROGUE, str(port), str(tmp_path / "r" / "credentials")],
                            capture_output=True, text=True, timeout=300)
     _, err = run.communicate(timeout=600)
@@ -138,7 +138,7 @@ def test_a_signal_to_epg_run_stops_every_child_and_finishes_the_log(tmp_path, si
 @pytest.mark.parametrize("victim", ["flight", "sim"])
 def test_sigkill_of_another_child_leaves_a_finished_log(tmp_path, victim):
     code, err, port, _ = _signal_mid_run(tmp_path, signal.SIGKILL, victim)
-    assert code == 1 and f"{victim} process failed (killed by SIGKILL)" in err
+    assert code == 1 and f"{victim} process failed (killed by SIGKILL)" in err, err
     assert _child_pids(port) == []
     check = _check(tmp_path / "r" / "log.mcap")
     if victim == "flight":  # the simulator ends the run and says why

@@ -245,7 +245,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 codes = {n: p.poll() for n, p in procs.items()}
                 bad = [n for n, c in codes.items() if c not in (None, 0)]
                 if bad:
-                    first = min(bad, key=lambda n: ORDER.index(n))
+                    # The cause first: a process killed by a signal, before those that exited with
+                    # an error because it was gone (they can end within one poll of it, under load).
+                    first = min(bad, key=lambda n: (codes[n] >= 0, ORDER.index(n)))
                     failure = f"the {first} process failed ({_describe_exit(codes[first])})"
                     break
                 if all(c == 0 for c in codes.values()):
