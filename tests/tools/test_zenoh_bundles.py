@@ -147,3 +147,23 @@ def test_the_recorder_gets_the_participants_sections_through_the_simulator_check
         assert [(k, t) for k, t, _ in at_rec.refused] == [("input_forged_section", topics.CLOCK)]
         assert [(k, t) for k, t, _ in at_sim.refused] == [("input_forged_section", topics.CLOCK)]
         assert at_rec.got == mine + [(topics.CLOCK, b"grant 1")] and at_sim.got == mine
+
+
+def test_deferred_sections_are_sent_anyway_before_they_would_make_a_huge_bundle(monkeypatch):
+    from tools.runtime import zenoh_bus
+
+    monkeypatch.setattr(zenoh_bus, "MAX_HELD_BYTES", 25)
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim, \
+            ZenohBus("ground", "client", port, bundles="ground") as ground:
+        ear = _Listener(ground)
+        time.sleep(0.5)
+        steps = [[(topics.GNSS["target"], b"fixes %d" % k), (topics.CLOCK, b"grant %d" % k)] for k in range(3)]
+        for step in steps:   # 14 bytes a step: the second would pass 25
+            sim.publish_many(step, defer=("ground",))
+        assert _wait(lambda: ear.bundles)
+        time.sleep(0.3)
+        assert ear.got == steps[0] + steps[1] and ear.bundles == [4]   # the third is held
+        sim.publish_many([(topics.CLOCK, b"grant 3")])
+        assert _wait(lambda: len(ear.bundles) == 2)
+        assert ear.got == steps[0] + steps[1] + steps[2] + [(topics.CLOCK, b"grant 3")]

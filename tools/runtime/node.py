@@ -667,7 +667,7 @@ class SimNode:
         return True
 
     def collect(self) -> None:
-        """Wait for every participant's answer to the last grant and its messages."""
+        """Wait for the answers of the participants the last grant named, and their messages."""
         step = self.step_no - 1
         self.wait(lambda: self._requests_in(step),
                   lambda: f"time requests for grant {step} from {', '.join(self.addressed) or 'nobody'}")

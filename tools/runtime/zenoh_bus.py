@@ -82,6 +82,9 @@ BLOCK_BOUND_ENV = "EPG_ZENOH_BLOCK_BOUND_S"
 #: The progress display (receiver ``watch``) is sent one step's clock in this many (and the
 #: run end): ~250 a 101-day run instead of 7,800, each a wake-up of ``epg run``'s process.
 WATCH_EVERY = 32
+#: A receiver's deferred sections are sent anyway once they would pass this size (a ground
+#: with no contact for weeks), far below what a receiver takes (``bundle.MAX_BUNDLE_BYTES``).
+MAX_HELD_BYTES = 8 << 20
 
 
 def make_config(mode: str, port: int, credentials=None, role: str | None = None,
@@ -167,6 +170,7 @@ class ZenohBus:
         self._route: dict[str, list[Callback]] = {}
         self._receivers: dict[str, tuple[str, ...]] = {}
         self._held: dict[str, list[tuple[str, bytes]]] = {}   # per receiver, deferred sections
+        self._held_bytes: dict[str, int] = {}
         self._watch_steps = -1
         #: The recorder's copy of a participant's sections goes through the simulator (one
         #: bundle a grant to the recorder, not three): participants send them to ``sim``,
@@ -247,9 +251,17 @@ class ZenohBus:
                 else:
                     got.append(item)
         for dst in defer:
-            sections = per.pop(dst, None)
-            if sections:
-                held.setdefault(dst, []).extend(sections)
+            sections = per.get(dst)
+            if not sections:
+                continue
+            size = self._held_bytes.get(dst, 0) + sum(len(f) for _, f in sections)
+            if size <= MAX_HELD_BYTES:
+                held.setdefault(dst, []).extend(per.pop(dst))
+                self._held_bytes[dst] = size
+            elif dst in held:   # sent now, the held ones first (early input is harmless, a huge bundle is not)
+                per[dst] = held.pop(dst) + sections
+        for dst in per:
+            self._held_bytes.pop(dst, None)
         watch = per.get("watch")
         if watch is not None:
             self._watch_steps += 1
