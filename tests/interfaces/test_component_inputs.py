@@ -30,3 +30,16 @@ def test_a_narrowing_to_a_topic_of_no_input_is_refused_by_name():
     c = types.SimpleNamespace(name="x", inputs=(GnssFixMsg,), input_topics=(topics.UPLINK,))
     with pytest.raises(ValueError, match="x: input_topics .*epg/ground/uplink.* not topics of its inputs"):
         input_topics(c)
+
+
+def test_wake_topics_say_who_is_granted_every_step_and_what_wakes_the_others():
+    from interfaces.component import wake_topics
+    from interfaces.messages import UplinkFrameMsg
+
+    assert composition.wake_topics() == {"flight": None, "ground": frozenset()}   # ground: only its own times
+    c = types.SimpleNamespace(name="x", inputs=(GnssFixMsg,), input_topics=(topics.GNSS["chaser"],),
+                              wakes_on=(GnssFixMsg,))
+    assert wake_topics(c) == {topics.GNSS["chaser"]}          # within what it takes
+    c.wakes_on = (UplinkFrameMsg,)
+    with pytest.raises(ValueError, match="x: wakes_on .*UplinkFrameMsg.* not among its inputs"):
+        wake_topics(c)
