@@ -16,8 +16,9 @@ Callback = Callable[[str, bytes], None]
 
 
 class Bus(Protocol):
-    """A bus may also offer ``publish_many([(topic, payload), ...])`` (the same publications,
-    in order, handed over at once: the zenoh bus bundles them per receiver)."""
+    """A bus may also offer ``publish_many([(topic, payload), ...], defer=())`` (the same
+    publications, in order, handed over at once: the zenoh bus bundles them per receiver;
+    ``defer``: receivers whose part may wait for their next bundle)."""
 
     def publish(self, topic: str, payload: bytes) -> None: ...
 

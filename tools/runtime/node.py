@@ -104,11 +104,8 @@ class _Counter:
         """Send the held frames (topics in first-published order)."""
         held, self._held = self._held, {}
         if self._publish_many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
-            items = [(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)]
-            if self.defer:
-                self._publish_many(items, defer=self.defer)
-            else:
-                self._publish_many(items)
+            self._publish_many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)],
+                               defer=self.defer)
             return
         publish = self.bus.publish
         for topic, payloads in held.items():
@@ -714,8 +711,10 @@ class SimNode:
         # Those the grant leaves out need none of this step's frames yet: a bus that can
         # (tools.runtime.zenoh_bus) sends theirs with their next grant, saving a wake-up.
         self.out.defer = [p for p in self.participants if p not in to]
-        self.out.publish(g, t)
-        self.out.defer = ()
+        try:
+            self.out.publish(g, t)
+        finally:
+            self.out.defer = ()
         # Integrate ahead while the participants work on this grant (the same in every
         # transport, so the truth is too): the protocol's optional work-ahead hook.
         if isinstance(self.sim, WorksAhead):
@@ -728,7 +727,6 @@ class SimNode:
             self.out.publish(ev, t_events)
         published = self._published()
         published[topics.RUN_END] = published.get(topics.RUN_END, 0) + 1
-        self.out.defer = ()
         t = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
         end = RunEndMsg(t_ns=t, status=status, reason=reason, published=published, steps=self.step_no)
         self.out.publish(end, t)

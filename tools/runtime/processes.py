@@ -314,7 +314,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
 
         def waiting_for():
             step = node.step_no - 1
-            return (step, f"time requests for grant {step} from {', '.join(node.participants)} and what they count")
+            return (step, f"time requests for grant {step} from {', '.join(node.addressed) or 'nobody'} and what they count")
         try:
             driven.start()   # the first grant; the others are issued as the answers arrive
             _watch(driven, check, stop, waiting_for, STEP_TIMEOUT_S)
