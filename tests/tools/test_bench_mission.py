@@ -20,6 +20,15 @@ def test_bench_mission_reports_each_process_and_the_split_in_both_modes(tmp_path
     for part in ("truth", "flight", "ground", "codec", "transport", "recorder"):
         assert f"in-process: split CPU s, {part}" in flat and f"zenoh: split CPU s, {part}" in flat, part
     assert "zenoh / in-process loop ratio" in flat
+    assert "zenoh / in-process loop ratio, median of the pairs" in flat
     # walls from plain runs, the split from a timed run of its own (its loop printed beside)
     assert "in-process: timed run (for the split): loop wall s / CPU s" in flat
     assert "zenoh: timed run (for the split): loop wall s / CPU s" in flat
+
+
+def test_pair_ratios_pair_run_k_of_each_mode():
+    """The ratio of each back-to-back pair, not of the two fastest runs (which may come from
+    minutes of different machine speed)."""
+    from tools.bench.mission import pair_ratios
+    assert pair_ratios([10.0, 20.0], [12.0, 22.0]) == [1.2, 1.1]
+    assert pair_ratios([0.0, 10.0], [5.0, 15.0]) == [1.5]   # a zero loop (no grant) is no pair

@@ -15,8 +15,10 @@ The walls, messages/s and CPU per process come from plain runs (``EPG_TIMING_SPL
 the first-grant and run-end marks, no timer on the hot paths): the figures a user's
 ``epg run`` gives. The CPU split, the timers' overhead and the overlap come from one more run
 of each mode with the timers, whose loop (printed too) is slower by their cost. On a shared
-machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode and
-keeps the fastest; the load average is printed beside the figures.
+machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode,
+interleaved (in-process, zenoh, in-process, ...), and keeps the fastest of each; the ratio is
+given both ways, of the two fastest and per back-to-back pair (with the pairs' median), and
+the load average is printed beside the figures.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ import os
 import pathlib
 import subprocess
 import sys
+import statistics
 import tempfile
 import time
 
@@ -32,6 +35,8 @@ NAME = "mission"
 HELP = ("default scenario over zenoh and in-process: loop and whole-command wall, ratio, messages/s, "
         "CPU per process and its split (truth, flight, ground, codec, transport, recorder, post-run)")
 
+#: Run order within a repeat: each in-process run is followed at once by its zenoh run.
+MODES = ("in-process", "zenoh")
 CATEGORIES = ("truth", "flight", "ground", "codec", "transport", "recorder", "node", "post-run")
 #: The post-run's parts (``tools.runtime.timing.POST_RUN_STAGES``); ``safety`` with ``--safety`` only.
 POST_RUN_PARTS = ("summary", "report", "safety")
@@ -74,6 +79,14 @@ def _messages(mode: str, r: dict) -> int:
     if mode == "in-process":
         return int(r["procs"]["in-process"]["facts"].get("messages", 0))
     return int(r["procs"].get("recorder", {}).get("facts", {}).get("recorded_messages", 0))  # the frames' lines
+
+
+def pair_ratios(in_process_s: list[float], zenoh_s: list[float]) -> list[float]:
+    """zenoh ÷ in-process loop of each back-to-back pair (run k of each mode).
+
+    This machine's speed drifts by 10-40 % within an hour, so the ratio of the two best loops
+    can pair a fast minute with a slow one; a pair's two runs share their minute."""
+    return [z / i for i, z in zip(in_process_s, zenoh_s) if i > 0]
 
 
 def _clock_read_s() -> float:
@@ -154,10 +167,13 @@ def run(args) -> dict:
     safety = bool(getattr(args, "safety", False))
     results: dict[str, dict] = {}
     timed: dict[str, dict] = {}
+    runs: dict[str, list[dict]] = {mode: [] for mode in MODES}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
-        for mode in ("in-process", "zenoh"):
-            runs = [_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False) for k in range(repeat)]
-            results[mode] = min(runs, key=lambda r: _loop_s(mode, r))
+        for k in range(repeat):   # interleaved: a pair is measured at the same machine speed
+            for mode in MODES:
+                runs[mode].append(_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False))
+        for mode in MODES:
+            results[mode] = min(runs[mode], key=lambda r: _loop_s(mode, r))
             timed[mode] = _run_once(mode, days, pathlib.Path(tmp), repeat, safety, split=True)
     fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
                        f"{', with the thrust-loss analysis' if safety else ''}",
@@ -167,5 +183,10 @@ def run(args) -> dict:
             fig[f"{mode}: {k}"] = v
     li, lz = _loop_s("in-process", results["in-process"]), _loop_s("zenoh", results["zenoh"])
     fig["zenoh / in-process loop ratio"] = round(lz / li, 2) if li > 0 else None
+    pairs = pair_ratios([_loop_s("in-process", r) for r in runs["in-process"]],
+                        [_loop_s("zenoh", r) for r in runs["zenoh"]])
+    fig["zenoh / in-process loop ratio of each pair (run k of each mode, back to back)"] = (
+        ", ".join(f"{x:.2f}" for x in pairs))
+    fig["zenoh / in-process loop ratio, median of the pairs"] = round(statistics.median(pairs), 2) if pairs else None
     fig["zenoh / in-process whole-command ratio"] = round(results["zenoh"]["whole_s"] / results["in-process"]["whole_s"], 2)
     return fig
