@@ -32,3 +32,31 @@ def test_pair_ratios_pair_run_k_of_each_mode():
     from tools.bench.mission import pair_ratios
     assert pair_ratios([10.0, 20.0], [12.0, 22.0]) == [1.2, 1.1]
     assert pair_ratios([0.0, 10.0], [5.0, 15.0]) == [1.5]   # a zero loop (no grant) is no pair
+
+
+def test_bad_bench_arguments_fail_in_one_line():
+    """Bad --days/--repeat/--runs/--hogs are refused before any run starts (a negative
+    --days used to start the in-process run and end in a RuntimeError traceback)."""
+    for bad, what in ((["--days", "-1"], "--days"), (["--repeat", "0"], "--repeat"),
+                      (["--repeat", "x"], "--repeat"), (["--runs", "0"], "--runs"), (["--hogs", "-2"], "--hogs")):
+        p = subprocess.run([sys.executable, "-m", "tools.cli", "bench", "mission", *bad],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, (bad, p.stderr)
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and what in lines[0] and "Traceback" not in p.stderr, (bad, p.stderr)
+
+
+def test_a_failed_child_run_is_one_line_naming_it(monkeypatch, capsys):
+    """A child `epg run` that fails: the benchmark stops with exit code 1 and one line that
+    names the mode and quotes the child's own last line, not a traceback."""
+    from tools.bench import mission
+    from tools.cli import main
+
+    def failing_run(cmd, **kw):
+        return subprocess.CompletedProcess(cmd, 3, "", "Traceback (most recent call last):\n  ...\n"
+                                                       "epg run: the disk is full")
+    monkeypatch.setattr(mission.subprocess, "run", failing_run)
+    assert main(["bench", "mission", "--days", "0.3"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert "in-process run" in err[0] and "exit code 3" in err[0] and "the disk is full" in err[0], err

@@ -20,3 +20,7 @@ def in_process_run(days: float, subdir: str = "", command_line: list[str] | None
     with tempfile.TemporaryDirectory() as tmp:
         facts = run_in_process(sc, pathlib.Path(tmp) / subdir, command_line)
         yield sc, pathlib.Path(tmp), facts
+
+
+class BenchFailed(RuntimeError):
+    """A benchmark could not measure (a child run failed): ``epg bench`` prints it in one line."""

@@ -25,12 +25,13 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import statistics
 import subprocess
 import sys
-import statistics
 import tempfile
 import time
 
+from tools.bench import BenchFailed
 NAME = "mission"
 HELP = ("default scenario over zenoh and in-process: loop and whole-command wall, ratio, messages/s, "
         "CPU per process and its split (truth, flight, ground, codec, transport, recorder, post-run)")
@@ -64,8 +65,9 @@ def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: 
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     whole = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-800:]}")
+    if proc.returncode != 0:   # its own one-line error (the last line it printed) names what failed
+        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise BenchFailed(f"the {mode} run ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
     procs = {p.stem: json.loads(p.read_text()) for p in sorted(timing_dir.glob("*.json"))}
     return {"whole_s": whole, "procs": procs, "load": (load0 + os.getloadavg()[0]) / 2}
 
