@@ -41,6 +41,15 @@ class ProgressBar:
             self.stream.write(line + "\n")
         self.stream.flush()
 
+    def note(self, text: str) -> None:
+        """A line of its own above the bar (which is drawn again under it)."""
+        if self.tty:
+            self.stream.write("\r\033[K" + text + "\n")
+            self.update(self.done_days, self.steps, force=True)
+        else:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
     def close(self) -> None:
         self.update(self.done_days, self.steps, force=True)
         if self.tty:

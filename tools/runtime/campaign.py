@@ -113,9 +113,11 @@ def fly_one(job: dict) -> dict:
         # memory (same count check; the summary of what the file would hold, see MemoryLogWriter).
         # No work-ahead thread (same messages): the campaign already runs one mission per core,
         # a second thread per run would only add GIL hand-offs (~4 % more CPU, stalls when the
-        # thread holding the GIL waits for a core).
+        # thread holding the GIL waits for a core). Nor a child compiling the ground's kernels
+        # on a cold numba cache, for the same reason.
         facts = run_in_process(sc, run_dir, command_line=job["reproduce"].split(),
-                               memory_topics=None if job["keep_log"] else logdata.TOPICS, overlap=False)
+                               memory_topics=None if job["keep_log"] else logdata.TOPICS, overlap=False,
+                               warm_kernels=False)
         if not facts["count_check"]["ok"]:
             raise RuntimeError("messages lost between the bus and the recorder")
         if job["keep_log"]:

@@ -105,3 +105,22 @@ def wake_topics() -> dict[str, frozenset[str] | None]:
     from interfaces.component import wake_topics as of
 
     return {n: of(participant_class(n)) for n in PARTICIPANTS}
+
+
+def cold_kernels(name: str) -> bool:
+    """True when participant ``name`` has numba kernels with no cache yet (the first run of a
+    checkout), worth compiling before they are first called (``ground.warm``); only the
+    ground's are: the flight has none, and the truth's are the first called anyway."""
+    if name != "ground":
+        return False
+    from ground.warm import kernels_cached
+
+    return not kernels_cached()
+
+
+def warm_kernels(name: str) -> None:
+    """Compile participant ``name``'s numba kernels now (see :func:`cold_kernels`)."""
+    if name == "ground":
+        from ground.warm import warm
+
+        warm()

@@ -9,6 +9,8 @@ the grant (:mod:`tools.runtime.work_ahead`), as the zenoh simulator process does
 from __future__ import annotations
 
 import pathlib
+import subprocess
+import sys
 import time
 from typing import Callable, Iterable
 
@@ -25,7 +27,8 @@ from tools.runtime.work_ahead import work_ahead_on_thread
 
 def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line: list[str] | None = None,
                    progress: Callable[[int, int, int], None] | None = None, record: bool = True,
-                   memory_topics: Iterable[str] | None = None, overlap: bool | None = None) -> dict:
+                   memory_topics: Iterable[str] | None = None, overlap: bool | None = None,
+                   warm_kernels: bool = True) -> dict:
     """Run a scenario in this process; write OUT/log.mcap. Returns run facts (counts, steps, wall time).
 
     ``memory_topics``: write no file; the recorder (the same count check) keeps only these
@@ -35,10 +38,34 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
     (:class:`AheadOnThread`; the same messages either way); False: in this thread; None (the
     default): on the thread unless the environment sets ``EPG_WORK_AHEAD_THREAD=0`` (to compare
     both on one machine: it pays only with a core to spare).
+    ``warm_kernels``: on a cold numba cache (the first run of a checkout), compile the ground's
+    kernels in a child process while this one compiles the truth's (:func:`_warm_beside`;
+    a campaign passes False: one mission per core already fills the machine).
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     wall0 = time.perf_counter()
+    warming = _warm_beside() if warm_kernels else None
+    try:
+        return _run(scenario, out, command_line, progress, record, memory_topics, overlap, wall0)
+    finally:
+        if warming is not None and warming.poll() is None:   # a short run: leave nothing behind
+            warming.kill()
+            warming.wait()
+
+
+def _warm_beside() -> subprocess.Popen | None:
+    """On a cold numba cache, ``python -m ground.warm`` in a child process (its output
+    discarded: the kernel's own first call reports as before), else None. Compiling in the
+    child caches the kernels on disk; this process's first call of each loads them from
+    there, or, if it comes first, compiles it itself (no result changes either way)."""
+    if not any(composition.cold_kernels(n) for n in composition.PARTICIPANTS):
+        return None
+    return subprocess.Popen([sys.executable, "-m", "ground.warm"], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _run(scenario, out, command_line, progress, record, memory_topics, overlap, wall0) -> dict:
     bus = InMemoryBus()
     recorder = None
     if record:

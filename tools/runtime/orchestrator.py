@@ -84,6 +84,33 @@ def _describe_exit(code: int) -> str:
     return f"exit code {code}"
 
 
+class _StallNotes:
+    """The simulator's stall reports (``stalled:`` lines of ``sim.stderr.log``), shown as they
+    come (above the progress bar, or as plain lines): a run stalled by a cold numba cache or
+    a slow subscriber says so while the user waits, not only once it is over."""
+
+    def __init__(self, path: pathlib.Path, bar: ProgressBar | None) -> None:
+        self.path, self.bar = path, bar
+        self.offset, self.partial = 0, ""
+
+    def poll(self) -> None:
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self.offset)
+                chunk = f.read()
+        except OSError:
+            return
+        self.offset += len(chunk)
+        *lines, self.partial = (self.partial + chunk.decode(errors="replace")).split("\n")
+        for line in lines:
+            if "stalled:" in line:
+                text = f"epg run: note: {line.strip()}"
+                if self.bar:
+                    self.bar.note(text)
+                else:
+                    print(text, file=sys.stderr, flush=True)
+
+
 class _Monitor:
     """The progress monitor's zenoh client, opened in a thread of its own.
 
@@ -189,6 +216,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     total_days = (scenario.end_ns - scenario.epoch_ns) / 86400e9
     bar = ProgressBar(total_days, "epg run") if show_progress else None
     state = {"t_ns": scenario.epoch_ns, "steps": 0}
+    notes = _StallNotes(out_dir / "sim.stderr.log", bar)
 
     from tools.runtime.zenoh_bus import ZenohBus
 
@@ -279,6 +307,7 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 if bar:
                     with lock:
                         bar.update((state["t_ns"] - scenario.epoch_ns) / 86400e9, state["steps"])
+                notes.poll()
                 # Look often until the run starts (the first grant's wall time), then 20 times a second.
                 time.sleep(POLL_S if "first_grant_wall" in state else FIRST_GRANT_POLL_S)
     finally:
@@ -305,9 +334,8 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
         if got:
             raise Interrupted(text, got[0])
         raise RuntimeError(text)
-    for line in tails.get("sim", []):  # stalls the simulator reported (a slow subscriber)
-        if "stalled:" in line:
-            print(f"epg run: note: {line}", file=sys.stderr)
+    notes.bar = None
+    notes.poll()   # stalls the simulator reported after the last look (the others were shown as they came)
     loop = state.get("last_grant_wall", 0.0) - state.get("first_grant_wall", 0.0)
     return {"wall_s": wall, "loop_wall_s": loop, "steps": state["steps"],
             "exit_codes": {n: p.returncode for n, p in procs.items()}}

@@ -78,8 +78,8 @@ def _watch_stalls(node, stop_watch: threading.Event) -> None:
             last_step, since, reported = node.step_no, now, False
         elif not reported and now - since > report_s:
             bound = f"zenoh closes a link blocked for {block_wait_before_close_us() / 1e6:.0f} s"
-            why = (f"the first run of a checkout compiles the numba kernels once (the ground's at its first "
-                   f"contact), or a subscriber not keeping up; {bound}" if last_step < EARLY_GRANTS
+            why = (f"the first run of a checkout compiles the numba kernels once, 15-30 s; "
+                   f"or a subscriber not keeping up; {bound}" if last_step < EARLY_GRANTS
                    else f"a subscriber not keeping up? {bound}")
             _say("sim", f"stalled: no grant for {report_s:.1f} s of wall time after grant {last_step} ({why})")
             reported = True
@@ -344,6 +344,23 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         return 1 if stop else 0
 
 
+def _warm_kernels_beside(name: str) -> None:
+    """On a cold numba cache, compile this participant's kernels on a daemon thread while the
+    simulator compiles the truth's (``ground.warm``): the first run of a checkout then pays
+    for the two compiles side by side, not one after the other (a call that comes first
+    waits on numba's compiler lock and finds the kernel compiled; no result changes)."""
+    if not composition.cold_kernels(name):
+        return
+
+    def warm() -> None:
+        try:
+            composition.warm_kernels(name)
+        except Exception as exc:   # the kernel's own first call compiles it (and reports) as before
+            _say(name, f"note: compiling the numba kernels ahead failed ({type(exc).__name__}: {exc})")
+
+    threading.Thread(target=warm, name=f"{name}-warm-kernels", daemon=True).start()
+
+
 @_refused_is_one_line(lambda a: a[0])
 def run_participant(name: str, scenario: Scenario, port: int, credentials=None) -> int:
     stop = StopSignal()
@@ -364,6 +381,7 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
                 _say(name, f"rejoining a run in progress: {done['grants']} grants, {done['inputs']} inputs and "
                            f"{done['own']} own messages from the recorder; answering from grant {done['answered']}")
         bus.announce()
+        _warm_kernels_beside(name)
         if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
             _say(name, f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
             return 1
