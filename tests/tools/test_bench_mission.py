@@ -20,6 +20,7 @@ def test_bench_mission_reports_each_process_and_the_split_in_both_modes(tmp_path
     for part in ("truth", "flight", "ground", "codec", "transport", "recorder"):
         assert f"in-process: split CPU s, {part}" in flat and f"zenoh: split CPU s, {part}" in flat, part
     assert "zenoh / in-process loop ratio" in flat
+    assert "warm-up run" in flat            # (a fresh clone compiles its kernels there, not in a measured run)
     assert "zenoh / in-process loop ratio, median of the pairs" in flat
     # walls from plain runs, the split from a timed run of its own (its loop printed beside)
     assert "in-process: timed run (for the split): loop wall s / CPU s" in flat
@@ -47,16 +48,21 @@ def test_bad_bench_arguments_fail_in_one_line():
 
 
 def test_a_failed_child_run_is_one_line_naming_it(monkeypatch, capsys):
-    """A child `epg run` that fails: the benchmark stops with exit code 1 and one line that
-    names the mode and quotes the child's own last line, not a traceback."""
+    """A child `epg run` that fails (the warm-up or a measured run): the benchmark stops with
+    exit code 1 and one line that names the run and quotes the child's own last line, not a
+    traceback."""
     from tools.bench import mission
     from tools.cli import main
 
-    def failing_run(cmd, **kw):
-        return subprocess.CompletedProcess(cmd, 3, "", "Traceback (most recent call last):\n  ...\n"
-                                                       "epg run: the disk is full")
-    monkeypatch.setattr(mission.subprocess, "run", failing_run)
-    assert main(["bench", "mission", "--days", "0.3"]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1, err
-    assert "in-process run" in err[0] and "exit code 3" in err[0] and "the disk is full" in err[0], err
+    real_run = subprocess.run
+    for failing, named in (("warm-up", "warm-up run"), ("in-process-0", "in-process run")):
+        def run(cmd, failing=failing, **kw):
+            if not any(failing in str(c) for c in cmd):
+                return real_run(cmd, **kw)
+            return subprocess.CompletedProcess(cmd, 3, "", "Traceback (most recent call last):\n  ...\n"
+                                                           "epg run: the disk is full")
+        monkeypatch.setattr(mission.subprocess, "run", run)
+        assert main(["bench", "mission", "--days", "0.3"]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1, err
+        assert named in err[0] and "exit code 3" in err[0] and "the disk is full" in err[0], err

@@ -14,7 +14,8 @@ while flight and ground work, and how long the simulator waits for them).
 The walls, messages/s and CPU per process come from plain runs (``EPG_TIMING_SPLIT=0``: only
 the first-grant and run-end marks, no timer on the hot paths): the figures a user's
 ``epg run`` gives. The CPU split, the timers' overhead and the overlap come from one more run
-of each mode with the timers, whose loop (printed too) is slower by their cost. On a shared
+of each mode with the timers, whose loop (printed too) is slower by their cost. A short warm-up run comes first
+(numba caches, font cache: what only a checkout's first run pays). On a shared
 machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode,
 interleaved (in-process, zenoh, in-process, ...), and keeps the fastest of each; the ratio is
 given both ways, of the two fastest and per back-to-back pair (with the pairs' median), and
@@ -70,6 +71,21 @@ def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: 
         raise BenchFailed(f"the {mode} run ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
     procs = {p.stem: json.loads(p.read_text()) for p in sorted(timing_dir.glob("*.json"))}
     return {"whole_s": whole, "procs": procs, "load": (load0 + os.getloadavg()[0]) / 2}
+
+
+def _warm_up(tmp: pathlib.Path) -> float:
+    """One short in-process run with its report before the measured ones, so that none of
+    them pays for what only the first run of a checkout does (numba compiling its kernels,
+    ~18 s; matplotlib building its font cache): on a fresh clone the first pair's ratio was
+    0.53. A few seconds when everything is cached. Returns its wall (s)."""
+    cmd = [sys.executable, "-m", "tools.cli", "run", "--in-process", "--days", "1", "--quiet",
+           "--out", str(tmp / "warm-up")]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise BenchFailed(f"the warm-up run ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
+    return time.perf_counter() - t0
 
 
 def _loop_s(mode: str, r: dict) -> float:
@@ -171,6 +187,7 @@ def run(args) -> dict:
     timed: dict[str, dict] = {}
     runs: dict[str, list[dict]] = {mode: [] for mode in MODES}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
+        warm_s = _warm_up(pathlib.Path(tmp))
         for k in range(repeat):   # interleaved: a pair is measured at the same machine speed
             for mode in MODES:
                 runs[mode].append(_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False))
@@ -179,7 +196,9 @@ def run(args) -> dict:
             timed[mode] = _run_once(mode, days, pathlib.Path(tmp), repeat, safety, split=True)
     fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
                        f"{', with the thrust-loss analysis' if safety else ''}",
-           "cores": os.cpu_count()}
+           "cores": os.cpu_count(),
+           "warm-up run (1 day in-process with its report: numba caches, fonts; not measured) wall s":
+               round(warm_s, 2)}
     for mode, r in results.items():
         for k, v in _figures(mode, r, timed[mode]).items():
             fig[f"{mode}: {k}"] = v
