@@ -80,6 +80,57 @@ def exit_past_zenoh(rc: int) -> int:
     os._exit(rc)
 
 
+class _SlowStop:
+    """Ctrl-C raises KeyboardInterrupt as usual; if the command has not stopped a second later
+    (a step that ends first: the truth's worker thread compiling its kernels on a checkout's
+    first run takes up to ~20 s), one line says why it is still running."""
+
+    DELAY_S = 1.0
+
+    def __init__(self, command: str) -> None:
+        self.command, self.timer, self.installed = command, None, False
+
+    def __call__(self, signum, frame) -> None:
+        import threading
+
+        if self.timer is None:
+            self.timer = threading.Timer(self.DELAY_S, self._say)
+            self.timer.daemon = True
+            self.timer.start()
+        raise KeyboardInterrupt
+
+    def _say(self) -> None:
+        print(f"epg {self.command}: interrupted; stopping once the step in progress ends (on a checkout's "
+              f"first run its numba kernels may be compiling: up to ~20 s)", file=sys.stderr, flush=True)
+
+    def cancel(self) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+
+    def uninstall(self) -> None:
+        """Put Python's own SIGINT handler back (a command run by ``main`` inside another
+        program, e.g. a test, leaves it as it found it)."""
+        import signal
+
+        if self.installed:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            self.installed = False
+
+
+def _say_when_stopping_is_slow(command: str) -> _SlowStop:
+    """Install :class:`_SlowStop` for SIGINT where Python's own handler is in place (not where
+    SIGINT is ignored, e.g. a background job of a non-interactive shell, nor off the main thread)."""
+    import signal
+    import threading
+
+    stop = _SlowStop(command)
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, stop)
+        stop.installed = True
+    return stop
+
+
 def _run(argv: list[str] | None) -> int:
     parser = build_parser(only=_command_of(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
@@ -90,16 +141,20 @@ def _run(argv: list[str] | None) -> int:
         from tools.runtime import timing
 
         timing.install(args.command, in_process=bool(getattr(args, "in_process", False)))
+    slow_stop = _say_when_stopping_is_slow(args.command)
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"epg {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        slow_stop.cancel()
         print(f"epg {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # output piped into head & co.: not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        slow_stop.uninstall()
 
 
