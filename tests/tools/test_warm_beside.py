@@ -65,3 +65,30 @@ def test_a_note_goes_above_the_bar():
     bar = ProgressBar(2.0, "epg run", stream=out)
     bar.note("epg run: note: hello")
     assert out.getvalue() == "epg run: note: hello\n"                # not a terminal: a plain line
+
+
+def test_the_zenoh_participant_warms_on_a_daemon_thread_and_a_failure_is_one_note(monkeypatch, capsys):
+    import threading
+
+    from tools.runtime import processes
+
+    ran = []
+    monkeypatch.setattr(composition, "cold_kernels", lambda name: True)
+    monkeypatch.setattr(composition, "warm_kernels",
+                        lambda name: ran.append((name, threading.current_thread().daemon)))
+    processes._warm_kernels_beside("ground")
+    for t in [t for t in threading.enumerate() if t.name == "ground-warm-kernels"]:
+        t.join(5)
+    assert ran == [("ground", True)]                    # off the receiving and main threads
+
+    def broken(name):
+        raise RuntimeError("no compiler")
+    monkeypatch.setattr(composition, "warm_kernels", broken)
+    processes._warm_kernels_beside("ground")
+    for t in [t for t in threading.enumerate() if t.name == "ground-warm-kernels"]:
+        t.join(5)
+    assert capsys.readouterr().err.strip() == ("epg ground: note: compiling the numba kernels ahead failed "
+                                               "(RuntimeError: no compiler)")
+    monkeypatch.setattr(composition, "cold_kernels", lambda name: False)
+    processes._warm_kernels_beside("ground")
+    assert not [t for t in threading.enumerate() if t.name == "ground-warm-kernels"]
