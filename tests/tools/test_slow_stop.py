@@ -47,8 +47,7 @@ def test_a_command_leaves_the_handler_as_it_found_it():
     def uninstall(self):
         seen.append(signal.getsignal(signal.SIGINT))   # installed while the command ran
         real(self)
-    import pytest as _pytest
-    with _pytest.MonkeyPatch.context() as mp:
+    with pytest.MonkeyPatch.context() as mp:
         mp.setattr(cli._SlowStop, "uninstall", uninstall)
         assert cli.main(["bench", "--list"]) == 0
     assert isinstance(seen[0], cli._SlowStop)

@@ -14,9 +14,9 @@ while flight and ground work, and how long the simulator waits for them).
 The walls, messages/s and CPU per process come from plain runs (``EPG_TIMING_SPLIT=0``: only
 the first-grant and run-end marks, no timer on the hot paths): the figures a user's
 ``epg run`` gives. The CPU split, the timers' overhead and the overlap come from one more run
-of each mode with the timers, whose loop (printed too) is slower by their cost. A short warm-up run comes first
-(numba caches, font cache: what only a checkout's first run pays). On a shared
-machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode,
+of each mode with the timers, whose loop (printed too) is slower by their cost. A short
+warm-up run comes first (numba caches, font cache: what only a checkout's first run pays).
+On a shared machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode,
 interleaved (in-process, zenoh, in-process, ...), and keeps the fastest of each; the ratio is
 given both ways, of the two fastest and per back-to-back pair (with the pairs' median), and
 the load average is printed beside the figures.
@@ -33,6 +33,7 @@ import tempfile
 import time
 
 from tools.bench import BenchFailed
+
 NAME = "mission"
 HELP = ("default scenario over zenoh and in-process: loop and whole-command wall, ratio, messages/s, "
         "CPU per process and its split (truth, flight, ground, codec, transport, recorder, post-run)")
@@ -63,12 +64,7 @@ def _run_once(mode: str, days: float | None, tmp: pathlib.Path, k: int, safety: 
         cmd += ["--port", str(free_port())]
     env = dict(os.environ, **{timing.ENV: str(timing_dir), timing.SPLIT_ENV: "1" if split else "0"})
     load0 = os.getloadavg()[0]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    whole = time.perf_counter() - t0
-    if proc.returncode != 0:   # its own one-line error (the last line it printed) names what failed
-        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
-        raise BenchFailed(f"the {mode} run ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
+    whole = _child(cmd, f"the {mode} run", env)
     procs = {p.stem: json.loads(p.read_text()) for p in sorted(timing_dir.glob("*.json"))}
     return {"whole_s": whole, "procs": procs, "load": (load0 + os.getloadavg()[0]) / 2}
 
@@ -80,12 +76,19 @@ def _warm_up(tmp: pathlib.Path) -> float:
     0.53. A few seconds when everything is cached. Returns its wall (s)."""
     cmd = [sys.executable, "-m", "tools.cli", "run", "--in-process", "--days", "1", "--quiet",
            "--out", str(tmp / "warm-up")]
+    return _child(cmd, "the warm-up run")
+
+
+def _child(cmd: list[str], what: str, env: dict | None = None) -> float:
+    """Run the child command ``cmd``; its wall (s). A failure raises :class:`BenchFailed` in one
+    line naming ``what`` and quoting the child's own last line (its one-line error)."""
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
     if proc.returncode != 0:
         last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
-        raise BenchFailed(f"the warm-up run ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
-    return time.perf_counter() - t0
+        raise BenchFailed(f"{what} ({' '.join(cmd[2:])}) failed with exit code {proc.returncode}: {last}")
+    return wall
 
 
 def _loop_s(mode: str, r: dict) -> float:

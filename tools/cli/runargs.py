@@ -39,6 +39,19 @@ def days_arg(text: str) -> float:
     return days
 
 
+def count_arg(minimum: int):
+    """An argparse type: a whole number >= ``minimum`` (counts of runs, repeats, hogs)."""
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+        if n < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {n}")
+        return n
+    return parse
+
+
 def seed_arg(text: str) -> int:
     try:
         seed = int(text)

@@ -107,20 +107,26 @@ def wake_topics() -> dict[str, frozenset[str] | None]:
     return {n: of(participant_class(n)) for n in PARTICIPANTS}
 
 
+
+#: Per participant, the module that compiles its numba kernels ahead (``kernels_cached()``,
+#: ``warm()``, runnable as ``python -m``); only the ground has one: the flight has no kernels,
+#: and the truth's are the first called anyway.
+KERNEL_WARMERS = {"ground": "ground.warm"}
+
+
 def cold_kernels(name: str) -> bool:
     """True when participant ``name`` has numba kernels with no cache yet (the first run of a
-    checkout), worth compiling before they are first called (``ground.warm``); only the
-    ground's are: the flight has none, and the truth's are the first called anyway."""
-    if name != "ground":
+    checkout), worth compiling before they are first called (:data:`KERNEL_WARMERS`)."""
+    module = KERNEL_WARMERS.get(name)
+    if module is None:
         return False
-    from ground.warm import kernels_cached
+    import importlib
 
-    return not kernels_cached()
+    return not importlib.import_module(module).kernels_cached()
 
 
 def warm_kernels(name: str) -> None:
     """Compile participant ``name``'s numba kernels now (see :func:`cold_kernels`)."""
-    if name == "ground":
-        from ground.warm import warm
+    import importlib
 
-        warm()
+    importlib.import_module(KERNEL_WARMERS[name]).warm()

@@ -55,13 +55,15 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
 
 
 def _warm_beside() -> subprocess.Popen | None:
-    """On a cold numba cache, ``python -m ground.warm`` in a child process (its output
+    """On a cold numba cache, the cold participant's warmer (``python -m ground.warm``,
+    :data:`composition.KERNEL_WARMERS`: only the ground has one) in a child process (its output
     discarded: the kernel's own first call reports as before), else None. Compiling in the
     child caches the kernels on disk; this process's first call of each loads them from
     there, or, if it comes first, compiles it itself (no result changes either way)."""
-    if not any(composition.cold_kernels(n) for n in composition.PARTICIPANTS):
+    cold = [n for n in composition.PARTICIPANTS if composition.cold_kernels(n)]
+    if not cold:
         return None
-    return subprocess.Popen([sys.executable, "-m", "ground.warm"], stdin=subprocess.DEVNULL,
+    return subprocess.Popen([sys.executable, "-m", composition.KERNEL_WARMERS[cold[0]]], stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

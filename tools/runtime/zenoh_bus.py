@@ -48,8 +48,8 @@ by the node's main thread while it waits (slower); ``express`` for the step-endi
 (a bare Python ping-pong's round trip 280 -> 110 us, but whole runs ~10 % slower); a 0.5-1 ms
 GIL switch interval (no change); zenoh's ``lowlatency`` transport (``qos`` off: no transmission
 pipeline, the caller writes to the socket; 2026-12-24, 30-day runs, 3 pairs: best loop 11.25 vs
-11.31 s, and one of its three runs stalled at grant ~2,020 for want of a message); a lower priority (nice 10) for the truth's work-ahead
-thread or for the recorder (no change: the run is short of CPU, not of scheduling). A
+11.31 s, and one of its three runs stalled at grant ~2,020 for want of a message); a lower
+priority (nice 10) for the truth's work-ahead thread or for the recorder (no change: the run is short of CPU, not of scheduling). A
 declared publisher saves ~0.1-0.4 us of the caller's CPU per put against the first-sample
 risk above. Only the progress display polls (:meth:`ZenohBus.latest`: no thread per grant).
 """

@@ -1,28 +1,14 @@
 """`epg bench [NAME ...]`: run named benchmarks and print their figures."""
 from __future__ import annotations
 
-import argparse
 import importlib
 import json
 import pkgutil
 import sys
 
 import tools.bench as _bench
-from tools.cli.runargs import days_arg
+from tools.cli.runargs import count_arg, days_arg
 from tools.errors import InputError
-
-
-def _whole_arg(minimum: int):
-    """An argparse type: a whole number >= ``minimum`` (counts of runs, repeats, hogs)."""
-    def parse(text: str) -> int:
-        try:
-            n = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-        if n < minimum:
-            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {n}")
-        return n
-    return parse
 
 
 def available() -> dict:
@@ -39,11 +25,11 @@ def register(sub) -> None:
     p.add_argument("names", nargs="*", help="benchmarks to run (default: all); see --list")
     p.add_argument("--list", action="store_true", help="list the benchmarks")
     p.add_argument("--json", action="store_true", help="print figures as JSON")
-    p.add_argument("--runs", type=_whole_arg(1), default=None, help="stress: number of runs (default 5)")
-    p.add_argument("--hogs", type=_whole_arg(0), default=None, help="stress: CPU hog processes (default one per core)")
+    p.add_argument("--runs", type=count_arg(1), default=None, help="stress: number of runs (default 5)")
+    p.add_argument("--hogs", type=count_arg(0), default=None, help="stress: CPU hog processes (default one per core)")
     p.add_argument("--days", type=days_arg, default=None,
                    help="stress: simulated days per run (default 2); mission: stop after N simulated days (default: all)")
-    p.add_argument("--repeat", type=_whole_arg(1), default=1, help="mission: runs per mode, the fastest kept (default 1)")
+    p.add_argument("--repeat", type=count_arg(1), default=1, help="mission: runs per mode, the fastest kept (default 1)")
     p.add_argument("--safety", action="store_true",
                    help="mission: the runs also do the thrust-loss analysis (epg run --safety), timed on its own")
     p.set_defaults(func=_run)
