@@ -20,6 +20,9 @@ def test_bench_mission_reports_each_process_and_the_split_in_both_modes(tmp_path
     for part in ("truth", "flight", "ground", "codec", "transport", "recorder"):
         assert f"in-process: split CPU s, {part}" in flat and f"zenoh: split CPU s, {part}" in flat, part
     assert "zenoh / in-process loop ratio" in flat
+    mission = figures["mission"]
+    assert mission["in-process: grants"] == mission["zenoh: grants"] > 0   # the same lockstep in both modes
+    assert "zenoh loop wall beyond the in-process loop, per grant ms" in flat
     assert "warm-up run" in flat            # (a fresh clone compiles its kernels there, not in a measured run)
     assert "zenoh / in-process loop ratio, median of the pairs" in flat
     # walls from plain runs, the split from a timed run of its own (its loop printed beside)
@@ -33,6 +36,12 @@ def test_pair_ratios_pair_run_k_of_each_mode():
     from tools.bench.mission import pair_ratios
     assert pair_ratios([10.0, 20.0], [12.0, 22.0]) == [1.2, 1.1]
     assert pair_ratios([0.0, 10.0], [5.0, 15.0]) == [1.5]   # a zero loop (no grant) is no pair
+
+
+def test_per_grant_cost_is_the_loops_difference_over_the_grants():
+    from tools.bench.mission import per_grant_beyond_ms
+    assert per_grant_beyond_ms(14.0, 20.0, 6000) == 1.0
+    assert per_grant_beyond_ms(14.0, 20.0, 0) is None
 
 
 def test_bad_bench_arguments_fail_in_one_line():

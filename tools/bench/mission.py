@@ -96,6 +96,18 @@ def _loop_s(mode: str, r: dict) -> float:
     return r["procs"]["in-process" if mode == "in-process" else "sim"]["loop_wall_s"]
 
 
+def _grants(mode: str, r: dict) -> int:
+    """The run's grants (lockstep steps), as the process that ran the loop counted them."""
+    return int(r["procs"].get("in-process" if mode == "in-process" else "run", {}).get("facts", {}).get("steps", 0))
+
+
+def per_grant_beyond_ms(in_process_loop_s: float, zenoh_loop_s: float, grants: int) -> float | None:
+    """The zenoh loop's wall beyond the in-process loop, per grant (ms): what one round of the
+    lockstep (the simulator's grant to each participant it names, their answers back) costs over
+    zenoh on top of the same work in one process. None without grants."""
+    return round(1e3 * (zenoh_loop_s - in_process_loop_s) / grants, 3) if grants > 0 else None
+
+
 def _messages(mode: str, r: dict) -> int:
     if mode == "in-process":
         return int(r["procs"]["in-process"]["facts"].get("messages", 0))
@@ -146,6 +158,7 @@ def _figures(mode: str, r: dict, timed: dict) -> dict:
         "whole command wall s": round(r["whole_s"], 2),
         "messages": msgs,
         "messages per loop wall s": round(msgs / loop) if loop > 0 else None,
+        "grants": _grants(mode, r),
         "load average during the run": round(r["load"], 1),
     }
     for name, p in r["procs"].items():
@@ -212,5 +225,7 @@ def run(args) -> dict:
     fig["zenoh / in-process loop ratio of each pair (run k of each mode, back to back)"] = (
         ", ".join(f"{x:.2f}" for x in pairs))
     fig["zenoh / in-process loop ratio, median of the pairs"] = round(statistics.median(pairs), 2) if pairs else None
+    fig["zenoh loop wall beyond the in-process loop, per grant ms"] = per_grant_beyond_ms(
+        li, lz, _grants("zenoh", results["zenoh"]))
     fig["zenoh / in-process whole-command ratio"] = round(results["zenoh"]["whole_s"] / results["in-process"]["whole_s"], 2)
     return fig
