@@ -4,7 +4,7 @@ Runs ``epg run --in-process`` and ``epg run`` (four processes over zenoh) as chi
 commands with ``EPG_TIMING_DIR`` set (``tools/runtime/timing.py``), so every process
 writes its CPU time per category at exit. Prints per mode: the loop's wall (first grant
 to last), the whole command's wall (start-up, loop, summary and report), messages per
-wall second of the loop, CPU seconds per process and the split (truth, flight, ground,
+wall second of the loop, the grants (the same in both modes), CPU seconds per process and the split (truth, flight, ground,
 codec, transport, recorder, node, post-run and its forked workers, the rest), the post-run's
 parts (summary, report and, with ``--safety``, the thrust-loss analysis: wall and CPU, forked
 workers included), the first-grant latency of each
@@ -19,7 +19,8 @@ warm-up run comes first (numba caches, font cache: what only a checkout's first 
 On a shared machine the walls vary with the load: ``--repeat N`` makes N plain runs of each mode,
 interleaved (in-process, zenoh, in-process, ...), and keeps the fastest of each; the ratio is
 given both ways, of the two fastest and per back-to-back pair (with the pairs' median), and
-the load average is printed beside the figures.
+the load average is printed beside the figures. The zenoh loop's wall beyond the in-process
+loop per grant is what a lockstep round over zenoh costs on top of the same work.
 """
 from __future__ import annotations
 
