@@ -42,13 +42,19 @@ def test_not_installed_where_sigint_is_ignored():
 
 
 def test_a_command_leaves_the_handler_as_it_found_it():
+    """(Python's own handler set first: pytest started as a background job of a non-interactive
+    shell inherits SIGINT ignored, where the handler is rightly not installed.)"""
     seen = []
     real = cli._SlowStop.uninstall
     def uninstall(self):
         seen.append(signal.getsignal(signal.SIGINT))   # installed while the command ran
         real(self)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli._SlowStop, "uninstall", uninstall)
-        assert cli.main(["bench", "--list"]) == 0
-    assert isinstance(seen[0], cli._SlowStop)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(cli._SlowStop, "uninstall", uninstall)
+            assert cli.main(["bench", "--list"]) == 0
+        assert isinstance(seen[0], cli._SlowStop)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, old)

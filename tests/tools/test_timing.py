@@ -68,16 +68,36 @@ def test_an_in_process_run_reports_its_cpu_split_and_the_split_fits_in_the_proce
     assert rep["loop_wall_s"] > 0 and rep["first_grant_s"] > 0
 
 
+_STAGE_WITH_A_WORKER = """
+import json, multiprocessing as mp, time
+from tools.runtime import timing
+
+def burn(seconds):
+    t0 = time.thread_time()
+    while time.thread_time() - t0 < seconds:
+        pass
+
+def work():
+    burn(0.03)
+    with mp.get_context("fork").Pool(1) as pool:
+        pool.apply(burn, (0.15,))  # CPU in a worker: invisible to the thread clock and to os.times().user
+
+timing.stage_timed("t-stage", work)()
+print(json.dumps(timing.report()["stages"]["t-stage"]))
+"""
+
+
 def test_a_stage_counts_the_cpu_of_its_forked_workers_apart_from_its_own():
-    import multiprocessing as mp
+    """In a fresh interpreter: a stage counts its process's CPU (``os.times``), so in the test
+    process any other thread's work, or a collection of its large heap, would be counted too (seen
+    on a fresh clone's CI: 0.32 s for a 0.03 s part)."""
+    import json
+    import subprocess
+    import sys
 
-    def work():
-        _burn(0.03)
-        with mp.get_context("fork").Pool(1) as pool:
-            pool.apply(_burn, (0.15,))  # CPU in a worker: invisible to the thread clock and to os.times().user
-
-    timing.stage_timed("t-stage", work)()
-    st = timing.report()["stages"]["t-stage"]
+    done = subprocess.run([sys.executable, "-c", _STAGE_WITH_A_WORKER], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    st = json.loads(done.stdout.strip().splitlines()[-1])
     assert st["calls"] == 1
     assert 0.15 - 0.02 <= st["children_cpu_s"] < 0.15 + 0.15   # os.times() counts in 10 ms clock ticks
     assert 0.03 <= st["cpu_s"] < 0.15   # the parent's own part, without the worker's
