@@ -52,6 +52,9 @@ class GuidanceConfig:
     e_tol: float = 4.0e-5               # |e-vector error| tolerance
     centre_tol_km: float = 1.5          # ellipse centre along-track tolerance
     planning_lead_s: float = 300.0      # plan a firing this long before it may start
+    #: Telemetry cadence; also when the controller is stepped between its own wake-ups, so the
+    #: guidance is asked for its next firing (and stale inputs noticed) at least this often. Each
+    #: is a lockstep grant: 3,466 of the default run's 7,807 (README, Speed).
     telemetry_interval_s: float = 1800.0
 
     @classmethod
