@@ -4,12 +4,12 @@ Runs ``epg run --in-process`` and ``epg run`` (four processes over zenoh) as chi
 commands with ``EPG_TIMING_DIR`` set (``tools/runtime/timing.py``), so every process
 writes its CPU time per category at exit. Prints per mode: the loop's wall (first grant
 to last), the whole command's wall (start-up, loop, summary and report), messages per
-wall second of the loop, the grants (the same in both modes), CPU seconds per process and the split (truth, flight, ground,
-codec, transport, recorder, node, post-run and its forked workers, the rest), the post-run's
-parts (summary, report and, with ``--safety``, the thrust-loss analysis: wall and CPU, forked
-workers included), the first-grant latency of each
-process, and the lockstep overlap (how much of the truth's integration runs ahead,
-while flight and ground work, and how long the simulator waits for them).
+wall second of the loop, the grants (the same in both modes), CPU seconds per process and
+the split (truth, flight, ground, codec, transport, recorder, node, post-run and its forked
+workers, the rest), the post-run's parts (summary, report and, with ``--safety``, the
+thrust-loss analysis: wall and CPU, forked workers included), the first-grant latency of each
+process, and the lockstep overlap (how much of the truth's integration runs ahead, while
+flight and ground work, and how long the simulator waits for them).
 
 The walls, messages/s and CPU per process come from plain runs (``EPG_TIMING_SPLIT=0``: only
 the first-grant and run-end marks, no timer on the hot paths): the figures a user's

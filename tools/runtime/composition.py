@@ -107,7 +107,6 @@ def wake_topics() -> dict[str, frozenset[str] | None]:
     return {n: of(participant_class(n)) for n in PARTICIPANTS}
 
 
-
 #: Per participant, the module that compiles its numba kernels ahead (``kernels_cached()``,
 #: ``warm()``, runnable as ``python -m``); only the ground has one: the flight has no kernels,
 #: and the truth's are the first called anyway.

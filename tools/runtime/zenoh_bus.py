@@ -49,8 +49,10 @@ by the node's main thread while it waits (slower); ``express`` for the step-endi
 GIL switch interval (no change); zenoh's ``lowlatency`` transport (``qos`` off: no transmission
 pipeline, the caller writes to the socket; 2026-12-24, 30-day runs, 3 pairs: best loop 11.25 vs
 11.31 s, and one of its three runs stalled at grant ~2,020 for want of a message); a lower
-priority (nice 10) for the truth's work-ahead thread or for the recorder (no change: the run is short of CPU, not of scheduling). A
-declared publisher saves ~0.1-0.4 us of the caller's CPU per put against the first-sample
+priority (nice 10) for the truth's work-ahead thread or for the recorder (no change: the run
+is short of CPU, not of scheduling); 2026-12-25, ``express`` and ``indirect=False`` again, and
+more (README, Speed: none measurably better; a grant costs ~0.8 ms more over zenoh, most of it
+threads waiting for a core after their wake-ups). A declared publisher saves ~0.1-0.4 us of the caller's CPU per put against the first-sample
 risk above. Only the progress display polls (:meth:`ZenohBus.latest`: no thread per grant).
 """
 from __future__ import annotations
