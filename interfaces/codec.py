@@ -99,10 +99,12 @@ def _body(msg) -> bytes:
     return body
 
 
-def encode(msg, seq: int, pub_ns: int) -> bytes:
+def encode(msg, seq: int, pub_ns: int, keep: bool = False) -> bytes:
     """Message -> JSON bytes (raises ValueError on NaN/inf). A message given to :func:`prepare`
-    is not encoded again: its prepared body gets the envelope (the same bytes)."""
-    hit = _prepared.pop(id(msg), None) if _prepared else None
+    is not encoded again: its prepared body gets the envelope (the same bytes), and is dropped
+    unless ``keep`` (an encoding that may not be the one published: give it to :func:`forget`
+    once it is)."""
+    hit = (_prepared.get if keep else _prepared.pop)(id(msg), None) if _prepared else None
     body = hit[1] if hit is not None and hit[0] is msg else _body(msg)
     return b'{"seq":%d,"pub_ns":%d,%s' % (seq, pub_ns, body[1:])
 

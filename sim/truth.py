@@ -174,6 +174,21 @@ class TruthSimulator:
         out.sort(key=lambda m: m.t_ns)  # stable: same-time messages keep their construction order
         return out
 
+    def preview(self, t_ns: int) -> list | None:
+        """What :meth:`update` ``(t_ns)`` would return if nothing arrives before it, without
+        releasing anything, or None when that takes more than held messages (events to send,
+        the first grant, a truth not yet integrated past ``t_ns``). Previews change no state
+        but the taking-in of finished work-ahead steps (what every call does), so the messages
+        of the run are the same with them (the time protocol's provisional grants,
+        :mod:`tools.runtime.node`). The list is the one ``update(t_ns)`` then returns, element
+        for element (the same objects)."""
+        self._take_staged()
+        if self._events or not self._started or self.t_end <= t_ns or t_ns < self.now_ns:
+            return None
+        out = [m for m in self._pending if m.t_ns <= t_ns]
+        out.sort(key=lambda m: m.t_ns)
+        return out
+
     def precompute(self, limit_ns: int) -> None:
         """Integrate ahead (at most to ``limit_ns``) so that a full segment lies beyond now."""
         self._take_staged()

@@ -225,3 +225,34 @@ def test_bodies_prepared_where_the_truth_is_integrated_give_the_same_bytes_and_n
     assert len(prepared) > 500
     assert set(codec._prepared) == {id(m) for m in sim._pending}
     codec._prepared.clear()
+
+
+def test_a_preview_is_what_the_next_update_gives_and_releases_nothing(sc):
+    """Provisional grants (tools.runtime.node.SimNode) preview held messages: the very objects
+    ``update`` then gives, with nothing released or changed; no preview past the integrated
+    truth, before the first grant or while events wait to be sent."""
+    from tools.runtime.work_ahead import AheadOnThread
+
+    e = sc.epoch_ns
+    sim = composition.build_sim(sc)
+    sim.work_ahead_ns = 4 * HOUR
+    assert sim.preview(e) is None                   # the first grant (its epoch states) is not held
+    sim.update(e)
+    sim.precompute(e + 4 * HOUR)
+    assert sim.preview(sim.integrated_ns()) is None  # not integrated past it
+    t1, t2 = e + 30 * 60 * 10**9, e + 90 * 60 * 10**9
+    first, both = sim.preview(t1), sim.preview(t2)
+    assert len(first) > 30 and both[:len(first)] == first and all(m.t_ns <= t2 for m in both)
+    got = sim.update(t1)
+    assert len(got) == len(first) and all(a is b for a, b in zip(got, first))
+    assert [m for m in sim.update(t2)] == both[len(first):]
+    sim.on_message(_burn(sc, t2, t2 + 600 * 10**9))  # an event to send (accepted): update gives it first
+    assert sim.preview(t2 + HOUR) is None
+    ahead = AheadOnThread(composition.build_sim(sc))
+    try:
+        ahead.update(e)
+        ahead.precompute(e + 4 * HOUR)
+        ahead.join()
+        assert len(ahead.preview(t1)) == len(first)   # (a preview never waits for the worker)
+    finally:
+        ahead.close()

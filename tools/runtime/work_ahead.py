@@ -150,6 +150,16 @@ class AheadOnThread:
             self.join()
         return self._sim.update(t_ns)
 
+    def preview(self, t_ns: int) -> list | None:
+        """The simulator's ``preview(t_ns)`` if the worker has integrated past ``t_ns`` (or has
+        nothing queued), else None at once: a preview never waits for the worker."""
+        if not self._steps or not hasattr(self._sim, "preview"):
+            return None
+        with self._cond:
+            if self._futures and self._ready_ns <= t_ns:
+                return None
+        return self._sim.preview(t_ns)
+
     def next_wakeup_ns(self) -> int | None:
         if not self._steps:
             self.join()
