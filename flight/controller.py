@@ -87,6 +87,13 @@ class FlightController:
     input_topics = (topics.GNSS["chaser"], topics.ILLUMINATION, topics.UPLINK, topics.THRUSTER)
     outputs = (ThrustCommandMsg, ThrustCancelMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
 
+    @staticmethod
+    def poll_period_ns(scenario_data) -> int:
+        """How long this component waits between grants when nothing happens (ns): its
+        telemetry interval, where most of its grants fall. A hint for the time protocol's
+        provisional grants (``tools.runtime.node.SimNode``), which it changes no message of."""
+        return GuidanceConfig.from_section(scenario_data["flight"].get("guidance")).telemetry_interval_ns
+
     def __init__(self, scenario_data: dict, rng: np.random.Generator, *, verifier) -> None:
         self.data = scenario_data
         self.rng = rng

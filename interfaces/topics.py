@@ -22,5 +22,8 @@ UPLINK = m.UplinkFrameMsg.TOPIC
 TC_RESPONSE = m.TelecommandResponseMsg.TOPIC
 TELEMETRY = m.FlightTelemetryMsg.TOPIC
 PHASE = m.PhaseChangeMsg.TOPIC
+#: A participant's provisional grants (the time protocol's, ``tools.runtime.node``): sent by the
+#: simulator to that participant alone, inside its bundle; never a logged message.
+PROVISIONAL = "epg/sim/provisional/{participant}"
 #: Liveliness tokens: epg/alive/<process> (sim, flight, ground, recorder).
 ALIVE = "epg/alive/{name}"

@@ -21,15 +21,18 @@ DAYS = "1.5"
 EPOCH_NS = scenario.load(scenario.default_path()).epoch_ns
 
 
-def _epg(*args, cwd, timeout=600):
+def _epg(*args, cwd, timeout=600, env=None):
     return subprocess.run([sys.executable, "-m", "tools.cli", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=timeout)
+                          timeout=timeout, env=env)
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("sil")
-    z = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "zenoh"), "--no-report", "--quiet", cwd=base)
+    # (the processes' facts, no timers: tools/runtime/timing.py; they change no message)
+    facts = {**os.environ, "EPG_TIMING_DIR": str(base / "timing"), "EPG_TIMING_SPLIT": "0"}
+    z = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "zenoh"), "--no-report", "--quiet", cwd=base,
+             env=facts)
     assert z.returncode == 0, z.stderr
     i = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "inproc"), "--in-process", "--no-report",
              "--quiet", cwd=base)
@@ -48,6 +51,14 @@ def test_zenoh_and_in_process_runs_give_identical_payloads_in_the_same_order(run
     assert len(z) == len(i) > 1000
     for a, b in zip(z, i):
         assert a == b
+
+
+def test_the_zenoh_run_took_most_poll_grants_provisionally(runs):
+    """The identical logs above were made with provisional grants (tools.runtime.node.SimNode):
+    in commissioning nearly every grant is a flight poll, so most go out provisionally."""
+    sim = json.loads((runs[0].parent.parent / "timing" / "sim.json").read_text())["facts"]
+    grants = sum(1 for topic, _, _, _ in iter_raw(str(runs[0])) if topic == "epg/sim/clock")
+    assert sim["provisional_sent"] >= sim["provisional_taken"] > grants // 3
 
 
 def _file_order(path):

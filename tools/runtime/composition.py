@@ -107,6 +107,25 @@ def wake_topics() -> dict[str, frozenset[str] | None]:
     return {n: of(participant_class(n)) for n in PARTICIPANTS}
 
 
+def provisional_periods(scenario: Scenario) -> dict[str, int]:
+    """Per participant that declares one (``poll_period_ns``), the period of the simulator's
+    provisional grants to it (``tools.runtime.node.SimNode``): a guess of its next time, which
+    changes how many round trips a run takes, never a message."""
+    out = {}
+    for n in PARTICIPANTS:
+        period = getattr(participant_class(n), "poll_period_ns", None)
+        if period is not None:
+            out[n] = int(period(scenario.config))
+    return out
+
+
+def inputs_of() -> dict[str, set[str]]:
+    """Per participant, the topics it takes (``interfaces.component.input_topics``)."""
+    from interfaces.component import input_topics
+
+    return {n: set(input_topics(participant_class(n))) for n in PARTICIPANTS}
+
+
 #: Per participant, the module that compiles its numba kernels ahead (``kernels_cached()``,
 #: ``warm()``, runnable as ``python -m``); only the ground has one: the flight has no kernels,
 #: and the truth's are the first called anyway.

@@ -156,7 +156,8 @@ def consumed_topics(role: str) -> list[str]:
         from interfaces.component import input_topics
         from tools.runtime.composition import participant_class
 
-        return sorted(set(input_topics(participant_class(role))) | {topics.CLOCK, topics.RUN_END})
+        return sorted(set(input_topics(participant_class(role))) | {topics.CLOCK, topics.RUN_END,
+                                                                     topics.PROVISIONAL.format(participant=role)})
     if role == "sim":
         from interfaces.component import input_topics
         from interfaces.messages import TimeRequestMsg

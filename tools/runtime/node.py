@@ -38,11 +38,14 @@ published as events (``epg/<node>/event``) at the node's next step, in simulated
 """
 from __future__ import annotations
 
+import dataclasses
 import threading
 from collections import deque
 from typing import Callable
 
-from interfaces import codec, registry, topics
+import msgspec
+
+from interfaces import bundle, codec, registry, topics
 from interfaces.component import WorksAhead, input_topics
 from interfaces.messages import ClockGrantMsg, EventMsg, RunEndMsg, TimeRequestMsg
 
@@ -85,6 +88,14 @@ class _Counter:
         #: Receivers whose frames of this step may wait for their next bundle (the simulator
         #: sets the participants its grant leaves out; a bus without ``publish_many`` ignores it).
         self.defer: tuple[str, ...] | list[str] = ()
+        #: Receivers that get none of this step's frames (they have them: a committed
+        #: provisional grant), and sections sent to one receiver alone (provisional grants).
+        self.skip: tuple[str, ...] = ()
+        self.direct: dict[str, list[tuple[str, bytes]]] = {}
+        #: Set while a participant answers a chain of provisional grants: the steps' frames are
+        #: kept and go out together at :meth:`release` (one bundle for the chain).
+        self.hold = False
+        self._kept: list[tuple[str, bytes]] = []
 
     def publish(self, msg, pub_ns: int) -> str:
         topic = registry.topic_of(msg)
@@ -101,16 +112,31 @@ class _Counter:
         return topic
 
     def flush(self) -> None:
-        """Send the held frames (topics in first-published order)."""
+        """Send the held frames (topics in first-published order), or keep them while :attr:`hold`."""
         held, self._held = self._held, {}
+        items = [(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)]
+        if self.hold:
+            self._kept += items
+            return
+        self._send(items)
+
+    def release(self) -> None:
+        """End :attr:`hold`: send the frames kept meanwhile, in order, as one publication."""
+        self.hold = False
+        items, self._kept = self._kept, []
+        if items:
+            self._send(items)
+
+    def _send(self, items: list[tuple[str, bytes]]) -> None:
         if self._publish_many is not None:  # a transport that bundles a step's frames (tools.runtime.zenoh_bus)
-            self._publish_many([(topic, frame) for topic, payloads in held.items() for frame in codec.frames(payloads)],
-                               defer=self.defer)
+            if self.skip or self.direct:
+                self._publish_many(items, defer=self.defer, skip=self.skip, direct=self.direct)
+            else:
+                self._publish_many(items, defer=self.defer)
             return
         publish = self.bus.publish
-        for topic, payloads in held.items():
-            for frame in codec.frames(payloads):
-                publish(topic, frame)
+        for topic, frame in items:
+            publish(topic, frame)
 
 
 #: A run end counting at most this many grants not yet received waits for them (else refused).
@@ -223,6 +249,36 @@ def _counts_ok(counts) -> bool:
     return type(counts) is dict and all(type(k) is str and type(v) is int and v >= 0 for k, v in counts.items())
 
 
+#: Provisional grants the simulator sends with a grant at most (a chain: each one holds only
+#: if the one before it did); how many a participant keeps waiting at most.
+MAX_PROVISIONAL = 8
+_encode_cond = msgspec.json.Encoder().encode
+_decode_cond = msgspec.json.Decoder(dict).decode
+_COND_FIELDS = ("step", "after", "next_min_ns", "next_max_ns")
+
+
+def provisional_holds(cond: dict, req: TimeRequestMsg) -> bool:
+    """Whether ``req``, a participant's answer to grant ``cond["after"]``, is the answer the
+    provisional grant ``cond["step"]`` assumed, so that grant is the one the simulator issues
+    next: ``req`` asks for exactly ``next_min_ns`` (when ``next_max_ns`` equals it: the
+    participant's own time sets the grant), or for ``next_min_ns`` or later or for no time
+    (``next_max_ns`` -1: another's time or the simulator's sets it), and it published nothing
+    more on the topics another component consumes (``quiet``: its counts there), so no delta
+    cycle follows. The simulator and the participant apply this one function to the same
+    answer, so they agree on it."""
+    if req.step != cond["after"]:
+        return False
+    n, lo, hi = req.next_t_ns, cond["next_min_ns"], cond["next_max_ns"]
+    if not ((n < 0 or n >= lo) if hi < 0 else lo <= n <= hi):
+        return False
+    return all(req.sent_total.get(t, 0) == c for t, c in cond["quiet"].items())
+
+
+def _cond_ok(cond) -> bool:
+    return (type(cond) is dict and all(type(cond.get(k)) is int for k in _COND_FIELDS)
+            and type(cond.get("quiet")) is dict and _counts_ok(cond["quiet"]))
+
+
 class _Inbox:
     """Received messages per topic, delivered in count-bounded, sorted batches.
 
@@ -318,6 +374,11 @@ class ParticipantNode:
             bus.subscribe(t, self.inbox.put)
         bus.subscribe(topics.CLOCK, self._on_clock)
         bus.subscribe(topics.RUN_END, self._on_run_end)
+        self._provisional_topic = topics.PROVISIONAL.format(participant=self.name)
+        bus.subscribe(self._provisional_topic, self._on_provisional)
+        #: Provisional grants received (condition, sections), oldest first; see SimNode.
+        self._provisional: deque = deque()
+        self.provisional_taken = 0   # provisional grants this participant acted on
         self._reset = False
         self._last_update_ns: int | None = None
         self._next_wakeup: int | None = None
@@ -335,22 +396,25 @@ class ParticipantNode:
         got = _decode(topic, payload, self.inbox.anomalies, ClockGrantMsg)
         if got is None:
             return
-        g = got[0]
         with self.inbox.lock:
-            if type(g.step) is int and g.step < self._restored_grants:
-                return  # restored from the history; the simulator held it for this participant's next grant
-            why = self._grant_refusal(g)
-            if why:
-                self.inbox.anomalies.add("grant_refused", f"grant step {g.step} at {g.t_ns}: {why} (refused)")
-                return
-            self._grants_in += 1
-            self._last_grant = g
-            if self.name in g.participants:
-                self.grants.append(g)
-            for early in [e for e in self._early_ends if e.steps == self._grants_in]:
-                self._early_ends.remove(early)
-                self._judge_run_end(early)
-            self.inbox.lock.notify_all()
+            self._take_grant(got[0])
+
+    def _take_grant(self, g: ClockGrantMsg) -> None:
+        """Queue a grant (with ``inbox.lock`` held), or refuse it (see :meth:`_on_clock`)."""
+        if type(g.step) is int and g.step < self._restored_grants:
+            return  # restored from the history; the simulator held it for this participant's next grant
+        why = self._grant_refusal(g)
+        if why:
+            self.inbox.anomalies.add("grant_refused", f"grant step {g.step} at {g.t_ns}: {why} (refused)")
+            return
+        self._grants_in += 1
+        self._last_grant = g
+        if self.name in g.participants:
+            self.grants.append(g)
+        for early in [e for e in self._early_ends if e.steps == self._grants_in]:
+            self._early_ends.remove(early)
+            self._judge_run_end(early)
+        self.inbox.lock.notify_all()
 
     def _grant_refusal(self, g: ClockGrantMsg) -> str:
         if not _counts_ok(g.published):
@@ -482,7 +546,81 @@ class ParticipantNode:
         req = TimeRequestMsg(t_ns=grant.t_ns, participant=self.name, step=grant.step,
                              next_t_ns=-1 if nxt is None else int(nxt), sent=len(outputs), sent_total=total)
         self._handled += 1
+        nxt = self._provisional_after(req)
+        if nxt is not None:
+            self.out.hold = True    # this step's frames wait for the provisional step's: one bundle
         self.out.publish(req, grant.t_ns)
+        if nxt is None or not self._act_on_provisional(*nxt, req):
+            if self.out.hold:
+                self.out.release()
+
+    # ---------------------------------------------------------------- provisional grants
+    def _on_provisional(self, topic: str, payload: bytes) -> None:
+        """Keep a provisional grant the simulator sent this participant (:class:`SimNode`): a
+        nested bundle of its condition, the step's frames this participant takes, and the grant.
+        It is acted on only if this participant's answer to the grant before meets the
+        condition (:func:`provisional_holds`); a malformed one is refused (counted, an event)."""
+        try:
+            sections = bundle.unpack(payload)
+            if len(sections) < 2 or sections[0][0] != self._provisional_topic or sections[-1][0] != topics.CLOCK:
+                raise ValueError("not a condition, frames and a grant")
+            cond = _decode_cond(sections[0][1])
+            if not _cond_ok(cond):
+                raise ValueError("a malformed condition")
+        except (bundle.BundleError, msgspec.DecodeError, ValueError) as exc:
+            self.inbox.anomalies.add("input_bad_provisional", f"provisional grant on {topic} refused: {exc}")
+            return
+        with self.inbox.lock:
+            if len(self._provisional) < MAX_PROVISIONAL:
+                self._provisional.append((cond, sections[1:]))
+
+    def _provisional_after(self, req: TimeRequestMsg):
+        """The provisional grant that follows the grant ``req`` answers, if ``req`` meets its
+        condition, else None (and the provisional grants waiting are dropped: a chain holds
+        only as long as each answer is the assumed one). Never while a restarted participant
+        re-lives its steps."""
+        with self.inbox.lock:
+            q = self._provisional
+            while q and q[0][0]["step"] <= req.step:
+                q.popleft()
+            if not q:
+                return None
+            cond, sections = q[0]
+            if self._rejoin is not None or not provisional_holds(cond, req):
+                q.clear()
+                return None
+            q.popleft()
+            return cond, sections
+
+    def _act_on_provisional(self, cond: dict, sections: list, req: TimeRequestMsg) -> bool:
+        """Take a provisional grant whose condition ``req`` met: its frames into the inbox and
+        its grant, completed with this participant's own counts (``req``'s, what the
+        simulator's grant will carry), into the queue; False if it does not fit (then
+        nothing is taken)."""
+        got = _decode(topics.CLOCK, sections[-1][1], self.inbox.anomalies, ClockGrantMsg)
+        if got is None:
+            return False
+        g = got[0]
+        if (g.step, g.t_ns, g.participants) != (cond["step"], cond["next_min_ns"], [self.name]) \
+                or not _counts_ok(g.published):
+            self.inbox.anomalies.add("input_bad_provisional", f"provisional grant {g.step} does not match its "
+                                                              f"condition (refused)")
+            return False
+        published = dict(g.published)
+        published.update(req.sent_total)
+        g = dataclasses.replace(g, published=published)
+        for topic, frame in sections[:-1]:
+            self.inbox.put(topic, frame)
+        with self.inbox.lock:
+            self._take_grant(g)
+            taken = bool(self.grants) and self.grants[-1] is g
+        if taken and not self.inbox.complete(g.published, self.input_topics):
+            # (a simulator bug: an input it counts is not among the frames) the answers held so far go
+            # now, so the simulator is not kept waiting; the grant is handled once its inputs come
+            self.inbox.anomalies.add("input_bad_provisional", f"provisional grant {g.step} lacks inputs it counts")
+            self.out.release()
+        self.provisional_taken += taken
+        return taken
 
 
 class TimeMaster:
@@ -532,17 +670,58 @@ class TimeMaster:
         return self.now_ns
 
 
+@dataclasses.dataclass
+class _Provisional:
+    """A provisional grant the simulator sent (see :class:`SimNode`): what committing it takes."""
+
+    step: int
+    t_ns: int
+    to: tuple[str, ...]
+    cond: dict
+    msgs: list                        # the simulator's messages of the step (update's, object for object)
+    nested: bytes                     # what was sent: condition, frames, grant (interfaces.bundle)
+
+
 class SimNode:
-    """The simulator on a bus: master of simulated time, publisher of the truth."""
+    """The simulator on a bus: master of simulated time, publisher of the truth.
+
+    Provisional grants (over a transport that can send one receiver sections of its own,
+    ``bus.direct_sections``; given ``provisional_periods``): when a grant names one
+    participant alone, the simulator sends it, in the same bundle, up to
+    :data:`MAX_PROVISIONAL` grants that would follow if that participant's answers were the
+    assumed ones: the first at the time the participant asked for last if it is still
+    ahead, each next one a period after the one before (its telemetry cadence: where most of
+    its grants fall), or at the earlier time someone else is due; each with the step's
+    messages the participant takes (held messages of the truth, ``preview``: nothing is
+    released) and a condition (:func:`provisional_holds`). The participant acts on each in
+    turn while its answer to the grant before meets the condition, and sends all its
+    answers in one bundle; the simulator commits, in order, each provisional grant that was
+    answered (it checks the condition again, then issues that very grant: the truth's
+    ``update`` gives the previewed messages, encoded to the same bytes, and the grant is the
+    one the participant completed with its own counts) and drops the rest. Every logged
+    message is the one of a run without them, bit for bit (the recorder gets a step only
+    when it is committed); each provisional grant taken saves a round trip.
+    """
 
     def __init__(self, simulator, bus, participants: list[str], epoch_ns: int, end_ns: int,
                  heartbeat_ns: int, waiter: Waiter = immediate_waiter, consumed_topics: set[str] | None = None,
-                 wake_topics: dict[str, frozenset[str] | None] | None = None) -> None:
+                 wake_topics: dict[str, frozenset[str] | None] | None = None,
+                 provisional_periods: dict[str, int] | None = None,
+                 inputs_of: dict[str, set[str]] | None = None) -> None:
         """``consumed_topics``: every topic some component takes as input (None: every topic).
         Only new messages on these topics call for a delta cycle. ``wake_topics``: per
         participant, the topics that call for its grant when it wakes only when due
         (``interfaces.component.wake_topics``); a participant it lacks or maps to None is
-        named in every grant."""
+        named in every grant. ``provisional_periods``: per participant, the period (ns) of
+        its provisional grants (a guess of its next time: it changes no message, only how
+        many provisional grants hold), with ``inputs_of`` (per participant, its input
+        topics); None: no provisional grants."""
+        self._periods = dict(provisional_periods or {}) if getattr(bus, "direct_sections", False) else {}
+        self._inputs_of = {p: set(v) for p, v in (inputs_of or {}).items()}
+        self._chain: deque[_Provisional] = deque()
+        self._prov_answers: dict[int, TimeRequestMsg] = {}
+        self.provisional_sent = 0
+        self.provisional_committed = 0
         self.sim = simulator
         self.wake_topics = {p: (wake_topics or {}).get(p) for p in participants}
         #: The participants the current grant names (who must answer it).
@@ -582,18 +761,27 @@ class SimNode:
         with self.inbox.lock:
             step = self.step_no - 1
             why = ""
+            provisional = False
             if self.request_topics.get(topic) != r.participant:
                 why = f"on {topic}, not {r.participant}'s request topic"
+            elif r.step != step and any(c.step == r.step and c.to == (r.participant,) for c in self._chain):
+                provisional = True   # an answer to a provisional grant (kept until it is committed)
+                if r.step in self._prov_answers:
+                    why = "a second answer to the same provisional grant"
             elif r.step != step:
                 why = f"for grant {r.step}, the current grant is {step}"
             elif r.participant not in self.addressed:
                 why = f"grant {step} does not name {r.participant}"
-            elif r.participant in self._pending_requests and self._pending_requests[r.participant].step == step:
+            elif not provisional and r.participant in self._pending_requests \
+                    and self._pending_requests[r.participant].step == step:
                 why = "a second answer to the same grant"
-            elif not (_counts_ok(r.sent_total) and all(self._owns(r.participant, t) for t in r.sent_total)):
+            if not why and not (_counts_ok(r.sent_total) and all(self._owns(r.participant, t) for t in r.sent_total)):
                 why = "its counts name topics the participant does not own"
             if why:
                 self.inbox.anomalies.add("request_refused", f"time request from {r.participant}: {why} (refused)")
+                return
+            if provisional:
+                self._prov_answers[r.step] = r
                 return
             self._pending_requests[r.participant] = r
             self.inbox.lock.notify_all()
@@ -634,8 +822,11 @@ class SimNode:
             total.update(totals[p])
         return total
 
-    def _own_next(self) -> int:
-        now = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
+    def _own_next(self, now: int | None = None) -> int:
+        """The simulator's next time after ``now`` (default: the current grant): its heartbeat
+        or its component's next event."""
+        if now is None:
+            now = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns
         beat = self.epoch_ns + ((now - self.epoch_ns) // self.heartbeat_ns + 1) * self.heartbeat_ns
         ev = self.sim.next_wakeup_ns()
         return beat if ev is None else min(beat, ev)
@@ -690,36 +881,149 @@ class SimNode:
             if self.master.now_ns >= self.end_ns and not self.delta:
                 self.finish("completed", "reached the scenario end")
                 return None
+        prov = self._provisional_answered()
         t = self.master.next_time(list(self.requests.values()), self._own_next(), self.delta)
-        for msg in self.sim.update(t):
-            self.out.publish(msg, t)
-        for ev in self.inbox.anomalies.events(t, "sim"):
-            self.out.publish(ev, t)
+        if prov is None:
+            for msg in self.sim.update(t):
+                self.out.publish(msg, t)
+            for ev in self.inbox.anomalies.events(t, "sim"):
+                self.out.publish(ev, t)
+        else:
+            # Committing: the step the participant already acted on (the same messages, so the
+            # same bytes; the anomaly events wait for the next step that is not provisional).
+            msgs = self.sim.update(t) if t == prov.t_ns else None
+            if msgs is None or len(msgs) != len(prov.msgs) or any(a is not b for a, b in zip(msgs, prov.msgs)):
+                raise ProtocolError(f"provisional grant {prov.step} at {prov.t_ns} was answered, but the grant is at "
+                                    f"{t} or the simulator's messages differ")
+            for msg in msgs:
+                self.out.publish(msg, t)
         clock_topic = topics.CLOCK
         published = self._published()
         published[clock_topic] = published.get(clock_topic, 0) + 1
         to = self._addressed_at(t, published)
+        if prov is not None and to != prov.to:
+            raise ProtocolError(f"provisional grant {prov.step} named {prov.to}, the grant names {to}")
         if t >= self.end_ns:
             self._end_granted = True
         for p in to:
             self._counts_at_grant[p] = published
         g = ClockGrantMsg(t_ns=t, step=self.step_no, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published,
                           participants=list(to))
+        chain = self._build_chain(g) if prov is None else []
         with self.inbox.lock:
             self.step_no += 1  # before the grant goes out: its answers may come back at once
             self.addressed = to
+            if prov is not None:   # its answer came with the one before
+                r = self._prov_answers.pop(prov.step)
+                self._pending_requests[r.participant] = r
+            self._chain.extend(chain)
         # Those the grant leaves out need none of this step's frames yet: a bus that can
         # (tools.runtime.zenoh_bus) sends theirs with their next grant, saving a wake-up.
         self.out.defer = [p for p in self.participants if p not in to]
+        self.out.skip = prov.to if prov is not None else ()
+        if chain:
+            self.out.direct = {chain[0].to[0]: [(topics.PROVISIONAL.format(participant=chain[0].to[0]), c.nested)
+                                                for c in chain]}
+            self.provisional_sent += len(chain)
         try:
             self.out.publish(g, t)
         finally:
-            self.out.defer = ()
+            self.out.defer, self.out.skip, self.out.direct = (), (), {}
         # Integrate ahead while the participants work on this grant (the same in every
         # transport, so the truth is too): the protocol's optional work-ahead hook.
         if isinstance(self.sim, WorksAhead):
             self.sim.precompute(self.end_ns)
         return g
+
+    def _provisional_answered(self) -> _Provisional | None:
+        """The provisional grant to commit now (the next one, answered), or None, dropping the
+        chain: its participant did not act on it. Raises :class:`ProtocolError` when it was
+        answered though the answer before does not meet its condition (the two ends disagree)."""
+        with self.inbox.lock:
+            head = self._chain[0] if self._chain else None
+            if head is None or head.step != self.step_no or head.step not in self._prov_answers:
+                self._chain.clear()
+                self._prov_answers.clear()
+                return None
+            self._chain.popleft()
+        if self.delta or not provisional_holds(head.cond, self.requests[head.to[0]]):
+            raise ProtocolError(f"{head.to[0]} answered provisional grant {head.step}, but its answer to grant "
+                                f"{head.step - 1} does not meet the condition")
+        self.provisional_committed += 1
+        return head
+
+    def _build_chain(self, g: ClockGrantMsg) -> list[_Provisional]:
+        """The provisional grants to send with grant ``g`` (see the class), possibly none: only
+        when ``g`` names one participant with a period, before the end, while the truth can
+        preview the steps (integrated, nothing but held messages) and nobody else is due.
+        Only the messages that participant takes are encoded here (kept prepared: the
+        commit encodes the step as any step, to the same bytes)."""
+        if not self._periods or len(g.participants) != 1 or g.t_ns >= self.end_ns or self.consumed_topics is None:
+            return []
+        p = g.participants[0]
+        period, inputs = self._periods.get(p), self._inputs_of.get(p)
+        preview = getattr(self.sim, "preview", None)
+        if not period or inputs is None or preview is None or self.sim.next_wakeup_ns() is not None:
+            return []
+        for q in self.participants:   # one who wakes on what p publishes may be named after p's answer
+            if q != p and (self.wake_topics[q] is None or any(self._owns(p, k) for k in self.wake_topics[q])):
+                return []
+        others = [r.next_t_ns for q, r in self.requests.items() if q != p and r.next_t_ns >= 0]
+        times: list[tuple[int, bool]] = []   # (time, set by p's own time)
+        t_prev = g.t_ns
+        # p's guessed times: the one it asked for last if still ahead (a grant someone else
+        # was due at rarely moves it), then one period after each
+        standing = self.requests[p].next_t_ns if p in self.requests else -1
+        while len(times) < MAX_PROVISIONAL:
+            guess = standing if not times and standing > t_prev else t_prev + period
+            due = min([self.end_ns, self._own_next(t_prev), *others])
+            t = min(guess, due)
+            if t >= self.end_ns or t <= t_prev:
+                break
+            times.append((t, guess < due))
+            t_prev = t
+        msgs = None
+        while times and (msgs := preview(times[-1][0])) is None:
+            times.pop()   # the truth is not integrated that far yet
+        if not times:
+            return []
+        quiet = {k: self.totals[p].get(k, 0) for k in sorted(self.consumed_topics) if self._owns(p, k)}
+        theirs: dict[str, int] = {}
+        for q in self.participants:
+            if q != p:
+                theirs.update(self.totals[q])
+        key = topics.PROVISIONAL.format(participant=p)
+        totals = dict(self.out.sent_total)
+        totals[topics.CLOCK] = totals.get(topics.CLOCK, 0) + 1   # g's
+        chain: list[_Provisional] = []
+        t_prev, step, at = g.t_ns, g.step, 0
+        for t, own in times:
+            start = at
+            while at < len(msgs) and msgs[at].t_ns <= t:
+                at += 1
+            step_msgs = [m for m in msgs[start:at] if m.t_ns > t_prev]
+            frames: dict[str, list[bytes]] = {}
+            for m in step_msgs:
+                topic = registry.topic_of(m)
+                seq = totals.get(topic, 0)
+                totals[topic] = seq + 1
+                if topic in inputs:
+                    frames.setdefault(topic, []).append(codec.encode(m, seq, t, keep=True))
+            published = {**totals, **theirs}
+            published[topics.CLOCK] = totals.get(topics.CLOCK, 0) + 1
+            if self._addressed_at(t, published) != (p,):
+                break
+            clock_seq = totals.get(topics.CLOCK, 0)
+            totals[topics.CLOCK] = clock_seq + 1
+            cond = {"step": step + 1, "after": step, "next_min_ns": t, "next_max_ns": t if own else -1, "quiet": quiet}
+            pg = ClockGrantMsg(t_ns=t, step=step + 1, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published,
+                               participants=[p])
+            sections = [(key, _encode_cond(cond))]
+            sections += [(topic, frame) for topic, payloads in frames.items() for frame in codec.frames(payloads)]
+            sections.append((topics.CLOCK, codec.encode(pg, clock_seq, t)))
+            chain.append(_Provisional(step + 1, t, (p,), cond, step_msgs, bundle.pack(sections)))
+            t_prev, step = t, step + 1
+        return chain
 
     def finish(self, status: str, reason: str) -> RunEndMsg:
         t_events = self.master.now_ns if self.master.now_ns is not None else self.epoch_ns

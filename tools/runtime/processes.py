@@ -6,6 +6,7 @@ never in any component's logic.
 """
 from __future__ import annotations
 
+import os
 import signal
 import struct
 import sys
@@ -21,6 +22,9 @@ from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
+#: ``0`` in the environment: the simulator sends no provisional grants (``tools.runtime.node.SimNode``;
+#: the messages are the same, the round trips more).
+PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
 #: How long the recorder waits after RunEnd for the messages RunEnd counts (wall seconds).
@@ -296,7 +300,10 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         sim = work_ahead_on_thread(truth)
         node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
-                       consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics())
+                       consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics(),
+                       provisional_periods=None if os.environ.get(PROVISIONAL_ENV, "1") == "0"
+                       else composition.provisional_periods(scenario),
+                       inputs_of=composition.inputs_of())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)
         missing = _wait_alive(bus, set(REQUIRED), STARTUP_TIMEOUT_S, stop)

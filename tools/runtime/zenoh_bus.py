@@ -170,6 +170,8 @@ class ZenohBus:
         if bundles is not None and bundles not in bundle.RECEIVERS:
             raise ValueError(f"bundles={bundles!r}: not one of {', '.join(bundle.RECEIVERS)}")
         self.bundles = bundles
+        #: ``publish_many`` takes ``skip`` and ``direct`` (the time protocol's provisional grants).
+        self.direct_sections = bundles is not None
         self._local: list[tuple[str, Callback]] = []
         self._route: dict[str, list[Callback]] = {}
         self._receivers: dict[str, tuple[str, ...]] = {}
@@ -216,22 +218,25 @@ class ZenohBus:
             return
         self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
-    def publish_many(self, items: list[tuple[str, bytes]], defer=()) -> None:
+    def publish_many(self, items: list[tuple[str, bytes]], defer=(), skip=(), direct=None) -> None:
         """Send (topic, frame) pairs in order: with bundles, one bundle per receiver (receivers
         in :data:`interfaces.bundle.RECEIVERS` order, each bundle's sections in ``items`` order).
 
         ``defer``: receivers whose sections wait for the next bundle sent to them (the
         simulator's participants its grant leaves out: they need them at their next grant;
         a receiver's held sections go first, in order). The progress display (``watch``) gets
-        the clock of one step in :data:`WATCH_EVERY` (and the run end): it shows the newest."""
+        the clock of one step in :data:`WATCH_EVERY` (and the run end): it shows the newest.
+        ``skip``: receivers that get none of ``items`` (they have them already); ``direct``:
+        per receiver, sections for it alone, after its others (provisional grants,
+        ``tools.runtime.node.SimNode``)."""
         if self.bundles is None:
             for topic, payload in items:
                 self._session.put(topic, payload, congestion_control=zenoh.CongestionControl.BLOCK)
             return
         with self._out_lock:
-            self._publish_bundles(items, defer)
+            self._publish_bundles(items, defer, skip, direct)
 
-    def _publish_bundles(self, items: list[tuple[str, bytes]], defer) -> None:
+    def _publish_bundles(self, items: list[tuple[str, bytes]], defer, skip=(), direct=None) -> None:
         per: dict[str, list[tuple[str, bytes]]] = {}
         if self._relay:   # (the simulator) what the participants sent it, for the recorder, first
             per["recorder"], self._relay = self._relay, []
@@ -249,6 +254,8 @@ class ZenohBus:
                     to = tuple(dict.fromkeys("sim" if d == "recorder" else d for d in to))
                 receivers[item[0]] = to
             for dst in to:
+                if skip and dst in skip:
+                    continue
                 got = per.get(dst)
                 if got is None:
                     per[dst] = [item]
@@ -264,6 +271,9 @@ class ZenohBus:
                 self._held_bytes[dst] = size
             elif dst in held:   # sent now, the held ones first (early input is harmless, a huge bundle is not)
                 per[dst] = held.pop(dst) + sections
+        if direct:
+            for dst, sections in direct.items():
+                per.setdefault(dst, []).extend(sections)
         for dst in per:
             self._held_bytes.pop(dst, None)
         watch = per.get("watch")

@@ -1,0 +1,182 @@
+"""Provisional grants (``tools.runtime.node.SimNode``) change round trips, never messages.
+
+The real components of a short mission with firings run over a queued bundling bus in one
+process (what zenoh does for the run's processes: one bundle per receiver and step, sections
+in order, ``skip`` and ``direct`` honoured, each receiver's node run after each bundle); every
+message published must be the one the plain in-process run publishes, bit for bit and in
+the same order per topic, while most of the flight's poll grants go out provisionally.
+The condition both ends apply (:func:`provisional_holds`) and the participant's refusals of
+malformed provisional grants are checked on their own.
+"""
+from collections import deque
+
+import pytest
+
+from interfaces import bundle, codec, scenario, topics
+from interfaces.bus import InMemoryBus, key_matches
+from interfaces.messages import TimeRequestMsg
+from tools.runtime import composition
+from tools.runtime.node import ParticipantNode, SimNode, provisional_holds
+
+ROOT = scenario.default_path().parent
+DAYS = 1.5
+
+
+class _Hub:
+    """Bundles queued per receiver, delivered in order; after each, the receiver's node runs."""
+
+    def __init__(self) -> None:
+        self.queue: deque = deque()
+        self.buses: dict[str, "_HubBus"] = {}
+        self.published: list[tuple[str, bytes]] = []   # every frame but the direct sections, in order
+        self.bundles = 0
+
+    def run(self) -> None:
+        while self.queue:
+            dst, sections = self.queue.popleft()
+            bus = self.buses[dst]
+            for topic, frame in sections:
+                for key, cb in bus.subs:
+                    if key_matches(key, topic):
+                        cb(topic, frame)
+            bus.after()
+
+
+class _HubBus:
+    direct_sections = True
+
+    def __init__(self, hub: _Hub, name: str) -> None:
+        self.hub, self.name, self.subs = hub, name, []
+        self.after = lambda: None
+        hub.buses[name] = self
+
+    def subscribe(self, key_expr, callback) -> None:
+        self.subs.append((key_expr, callback))
+
+    def publish(self, topic, payload) -> None:
+        self.publish_many([(topic, payload)])
+
+    def publish_many(self, items, defer=(), skip=(), direct=None) -> None:
+        self.hub.published += items
+        for dst, bus in self.hub.buses.items():
+            if dst == self.name:
+                continue
+            sections = [(t, f) for t, f in items if dst not in skip and any(key_matches(k, t) for k, _ in bus.subs)]
+            sections += (direct or {}).get(dst, [])
+            if sections:
+                self.hub.queue.append((dst, sections))
+                self.hub.bundles += 1
+
+
+def _scenario():
+    return scenario.load(ROOT / "short_setup.yaml").with_overrides(days=DAYS)
+
+
+def _nodes(sc, bus_for, periods):
+    parts = [ParticipantNode(composition.build_participant(n, sc), bus_for(n)) for n in composition.PARTICIPANTS]
+    truth = composition.build_sim(sc)
+    truth.work_ahead_ns = 4 * 3600 * 10**9   # as on the zenoh simulator's worker: chains need the truth ahead
+    sim = SimNode(truth, bus_for("sim"), list(composition.PARTICIPANTS), sc.epoch_ns, sc.end_ns,
+                  composition.HEARTBEAT_NS, consumed_topics=composition.consumed_topics(),
+                  wake_topics=composition.wake_topics(), provisional_periods=periods, inputs_of=composition.inputs_of())
+    return sim, parts
+
+
+def _per_topic(published):
+    out: dict[str, list[bytes]] = {}
+    for topic, frame in published:
+        out.setdefault(topic, []).extend(codec.split_frame(frame))
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs():
+    sc = _scenario()
+    plain = InMemoryBus()
+    seen: list[tuple[str, bytes]] = []
+    plain.subscribe(topics.ROOT, lambda t, f: seen.append((t, f)))
+    sim, parts = _nodes(sc, lambda n: plain, composition.provisional_periods(sc))
+    while sim.grant() is not None:
+        for p in parts:
+            while p.grants:
+                p.handle_grant(p.grants.popleft())
+    assert sim.provisional_sent == 0   # the in-memory bus has no direct sections
+
+    hub = _Hub()
+    sim2, parts2 = _nodes(sc, lambda n: _HubBus(hub, n), composition.provisional_periods(sc))
+    hub.buses["sim"].after = sim2.run_ready
+    for p in parts2:
+        hub.buses[p.name].after = p.run_ready
+    sim2.run_ready()
+    hub.run()
+    assert sim2.finished and all(p.run_end is not None and p.run_end.status == "completed" for p in parts2)
+    return _per_topic(seen), _per_topic(hub.published), sim, sim2, parts2
+
+
+def test_every_message_is_the_plain_runs_bit_for_bit(runs):
+    plain, provisional, sim, sim2, _ = runs
+    assert set(plain) == set(provisional)
+    for topic in plain:
+        assert provisional[topic] == plain[topic], topic
+    assert sim2.step_no == sim.step_no > 100
+
+
+def test_most_poll_grants_go_out_provisionally_and_some_are_dropped(runs):
+    _, provisional, _, sim2, parts2 = runs
+    flight = next(p for p in parts2 if p.name == "flight")
+    # the flight acted on each provisional grant the simulator committed, on no other
+    assert flight.provisional_taken == sim2.provisional_committed > sim2.step_no // 4
+    # firings, uplinks and contacts break chains: some were sent and dropped
+    assert sim2.provisional_sent > sim2.provisional_committed
+    assert not any(t.startswith("epg/sim/provisional") for t in provisional)   # never on the log's topics
+
+
+def _answer(step, nxt, sent_total):
+    return TimeRequestMsg(t_ns=0, participant="flight", step=step, next_t_ns=nxt, sent=0, sent_total=sent_total)
+
+
+def test_the_condition_holds_only_for_the_assumed_answer():
+    own = {"step": 8, "after": 7, "next_min_ns": 500, "next_max_ns": 500, "quiet": {"epg/flight/thrust": 2}}
+    assert provisional_holds(own, _answer(7, 500, {"epg/flight/thrust": 2}))
+    assert not provisional_holds(own, _answer(7, 600, {"epg/flight/thrust": 2}))      # another time
+    assert not provisional_holds(own, _answer(7, -1, {"epg/flight/thrust": 2}))       # no time
+    assert not provisional_holds(own, _answer(7, 500, {"epg/flight/thrust": 3}))      # a command: delta cycle
+    assert not provisional_holds(own, _answer(6, 500, {"epg/flight/thrust": 2}))      # another grant's answer
+    other = dict(own, next_max_ns=-1)   # somebody else is due at 500: any later time, or none, will do
+    assert provisional_holds(other, _answer(7, 900, {"epg/flight/thrust": 2}))
+    assert provisional_holds(other, _answer(7, -1, {"epg/flight/thrust": 2}))
+    assert not provisional_holds(other, _answer(7, 400, {"epg/flight/thrust": 2}))
+    assert not provisional_holds(other, _answer(7, 900, {}))  # (a count gone is a change too)
+
+
+class _Silent:
+    name = "flight"
+    inputs = ()
+    outputs = ()
+
+    def reset(self, t):
+        pass
+
+    def on_message(self, m):
+        pass
+
+    def update(self, t):
+        return []
+
+    def next_wakeup_ns(self):
+        return None
+
+
+@pytest.mark.parametrize("payload, why", [
+    (b"not a bundle", "no header line"),
+    (bundle.pack([("epg/sim/clock", b"{}")]), "not a condition, frames and a grant"),
+    (bundle.pack([("epg/sim/provisional/flight", b"[1]"), ("epg/sim/clock", b"{}")]), "Expected `object`"),
+    (bundle.pack([("epg/sim/provisional/flight", b'{"step": 1}'), ("epg/sim/clock", b"{}")]), "malformed condition"),
+    (bundle.pack([("epg/sim/provisional/flight", b'{"step": "x"'), ("epg/sim/clock", b"{}")]), "refused"),
+])
+def test_a_malformed_provisional_grant_is_refused_with_an_event_never_raised(payload, why):
+    node = ParticipantNode(_Silent(), InMemoryBus())
+    node._on_provisional("epg/sim/provisional/flight", payload)
+    assert not node._provisional
+    events = node.inbox.anomalies.events(0, "flight")
+    assert [e.event_id for e in events] == ["input_bad_provisional"] and why in events[0].text
