@@ -20,7 +20,9 @@ On a shared machine the walls vary with the load: ``--repeat N`` makes N plain r
 interleaved (in-process, zenoh, in-process, ...), and keeps the fastest of each; the ratio is
 given both ways, of the two fastest and per back-to-back pair (with the pairs' median), and
 the load average is printed beside the figures. The zenoh loop's wall beyond the in-process
-loop per grant is what a lockstep round over zenoh costs on top of the same work.
+loop per grant is what a lockstep round over zenoh costs on top of the same work; the zenoh
+run also prints its provisional grants sent and taken and so its round trips (the time
+protocol's, ``tools.runtime.node.SimNode``: a grant taken provisionally needs none of its own).
 """
 from __future__ import annotations
 
@@ -162,6 +164,11 @@ def _figures(mode: str, r: dict, timed: dict) -> dict:
         "grants": _grants(mode, r),
         "load average during the run": round(r["load"], 1),
     }
+    sim_facts = r["procs"].get("sim", {}).get("facts", {})
+    if "provisional_taken" in sim_facts:   # (zenoh: the time protocol's provisional grants, tools.runtime.node)
+        taken = int(sim_facts["provisional_taken"])
+        f["provisional grants sent / taken"] = f"{int(sim_facts.get('provisional_sent', 0))} / {taken}"
+        f["round trips (grants less the provisional ones taken)"] = f["grants"] - taken
     for name, p in r["procs"].items():
         extra = ""
         if "first_grant_s" in p:

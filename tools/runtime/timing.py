@@ -188,10 +188,22 @@ def _nodes(sim: bool, participant: bool, cpu: bool = True) -> None:
             _patch(node.SimNode, "collect", _cpu("node"))
         _patch(node.SimNode, "grant", lambda fn: mark_first("first_grant", fn))
         _patch(node.SimNode, "finish", lambda fn: mark_first("run_end", fn))
+        _patch(node.SimNode, "finish", _provisional_facts)
     if participant:
         if cpu:
             _patch(node.ParticipantNode, "handle_grant", _cpu("node"))
         _patch(node.ParticipantNode, "handle_grant", lambda fn: mark_first("first_grant", fn))
+
+
+def _provisional_facts(fn):
+    """The simulator's provisional grants (``tools.runtime.node.SimNode``) as facts at the run end."""
+    def wrapper(self, *args, **kwargs):
+        out = fn(self, *args, **kwargs)
+        _facts["provisional_sent"] = self.provisional_sent
+        _facts["provisional_taken"] = self.provisional_committed
+        return out
+
+    return wrapper
 
 
 def _truth() -> None:
