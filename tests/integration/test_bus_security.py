@@ -5,8 +5,8 @@ one `--credentials` directory), a rogue tries to connect without credentials
 and with a wrong password (refused: the session does not open), then logs in with every
 *other* process's credentials (as a same-user attacker could read them)
 and sends valid, well-formed forgeries: a thrust command (burn 999, 900 s), a cancel of burn 1, a chaser GNSS
-fix, a clock grant at the end time, and a run end, before the first grant and during the
-run; as an observer it declares the components' liveliness tokens. Each forgery goes out three
+fix, a clock grant at the end time, a run end, and a provisional grant for flight that any
+answer would meet (``tools.runtime.node``), before the first grant and during the run; as an observer it declares the components' liveliness tokens. Each forgery goes out three
 ways: on its topic's own key and in a bundle under its owner's key (:mod:`interfaces.bundle`),
 which the router refuses, and in a bundle under the rogue's own key, which the router lets
 flight and ground send and every receiver refuses section by section. No forgery may reach a
@@ -43,9 +43,15 @@ def _forgeries(t_ns: int, end_ns: int) -> dict[str, bytes]:
     end = RunEndMsg(t_ns=t_ns, status="completed", reason=f"forged {MARK}", published={}, steps=MARK)
     # withdraw the run's first firing (burn ids count from 1): a denial of the thruster
     cancel = ThrustCancelMsg(t_ns=t_ns, burn_id=1, reason=f"forged {MARK}")
+    # a provisional grant (tools.runtime.node) that any answer would meet, with a forged fix
+    cond = b'{"step":%d,"after":0,"next_min_ns":0,"next_max_ns":-1,"quiet":{}}' % MARK
+    provisional = bundle.pack([(topics.PROVISIONAL.format(participant="flight"), cond),
+                               (topics.GNSS["chaser"], codec.encode(fix, 10**6, t_ns)),
+                               (topics.CLOCK, codec.encode(grant, 0, t_ns))])
     return {topics.THRUST: codec.encode(thrust, 0, t_ns), topics.GNSS["chaser"]: codec.encode(fix, 10**6, t_ns),
             topics.CLOCK: codec.encode(grant, 0, t_ns), topics.RUN_END: codec.encode(end, 0, t_ns),
-            topics.THRUST_CANCEL: codec.encode(cancel, 0, t_ns)}
+            topics.THRUST_CANCEL: codec.encode(cancel, 0, t_ns),
+            topics.PROVISIONAL.format(participant="flight"): provisional}
 
 
 def _connect(name, port, creds, timeout_s=20.0, bundles=None):
@@ -174,7 +180,7 @@ def test_no_forged_message_reaches_any_subscriber_and_the_run_completes(attacked
     print("\nforged messages tried per topic:", json.dumps(r["tried"]), "accepted:", len(r["seen"]))
     assert r["codes"] == {"sim": 0, "recorder": 0, "flight": 0, "ground": 0}, r["err"]
     assert set(r["tried"]) == {topics.THRUST, topics.GNSS["chaser"], topics.CLOCK, topics.RUN_END,
-                               topics.THRUST_CANCEL}
+                               topics.THRUST_CANCEL, topics.PROVISIONAL.format(participant="flight")}
     assert r["seen"] == []
     logged = [t for t, p, _, _ in iter_raw(str(r["log"])) if str(MARK).encode() in p and t != REJECTED_TOPIC]
     assert logged == []
