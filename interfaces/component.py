@@ -41,6 +41,11 @@ It promises that ``update`` at any other time would publish nothing and change n
 of granting it every step, without ~6,000 empty steps (and their round trips) a run.
 :func:`wake_topics` is the one place the nodes read it from.
 
+Optional hint (``poll_period_ns(scenario_data)``, a static method): how long the participant
+waits between grants when nothing happens (the flight: its telemetry interval). The zenoh
+simulator sends it provisional grants at that period (``tools.runtime.node.SimNode``); a
+wrong hint costs round trips, never a message.
+
 What a component needs (configuration, uplink key bytes, random generator, environment
 data) is handed to its constructor by the composition root (``tools/runtime/composition.py``);
 a component never reads the process environment or a key file itself.
