@@ -9,6 +9,7 @@ The condition both ends apply (:func:`provisional_holds`) and the participant's 
 malformed provisional grants are checked on their own.
 """
 from collections import deque
+from types import SimpleNamespace
 
 import pytest
 
@@ -149,24 +150,6 @@ def test_the_condition_holds_only_for_the_assumed_answer():
     assert not provisional_holds(other, _answer(7, 900, {}))  # (a count gone is a change too)
 
 
-class _Silent:
-    name = "flight"
-    inputs = ()
-    outputs = ()
-
-    def reset(self, t):
-        pass
-
-    def on_message(self, m):
-        pass
-
-    def update(self, t):
-        return []
-
-    def next_wakeup_ns(self):
-        return None
-
-
 @pytest.mark.parametrize("payload, why", [
     (b"not a bundle", "no header line"),
     (bundle.pack([("epg/sim/clock", b"{}")]), "not a condition, frames and a grant"),
@@ -175,7 +158,7 @@ class _Silent:
     (bundle.pack([("epg/sim/provisional/flight", b'{"step": "x"'), ("epg/sim/clock", b"{}")]), "refused"),
 ])
 def test_a_malformed_provisional_grant_is_refused_with_an_event_never_raised(payload, why):
-    node = ParticipantNode(_Silent(), InMemoryBus())
+    node = ParticipantNode(SimpleNamespace(name="flight", inputs=(), outputs=()), InMemoryBus())
     node._on_provisional("epg/sim/provisional/flight", payload)
     assert not node._provisional
     events = node.inbox.anomalies.events(0, "flight")
