@@ -252,6 +252,9 @@ def _counts_ok(counts) -> bool:
 #: Provisional grants the simulator sends with a grant at most (a chain: each one holds only
 #: if the one before it did); how many a participant keeps waiting at most.
 MAX_PROVISIONAL = 8
+#: A chain's provisional grants add at most this many bytes to the bundle (a zenoh batch is 64 KiB;
+#: a chain of 8 would be ~120 kB, fragmented).
+MAX_PROVISIONAL_BYTES = 48 << 10
 _encode_cond = msgspec.json.Encoder().encode
 _decode_cond = msgspec.json.Decoder(dict).decode
 _COND_FIELDS = ("step", "after", "next_min_ns", "next_max_ns")
@@ -996,7 +999,7 @@ class SimNode:
         totals = dict(self.out.sent_total)
         totals[topics.CLOCK] = totals.get(topics.CLOCK, 0) + 1   # g's
         chain: list[_Provisional] = []
-        t_prev, step, at = g.t_ns, g.step, 0
+        t_prev, step, at, size = g.t_ns, g.step, 0, 0
         for t, own in times:
             start = at
             while at < len(msgs) and msgs[at].t_ns <= t:
@@ -1021,7 +1024,11 @@ class SimNode:
             sections = [(key, _encode_cond(cond))]
             sections += [(topic, frame) for topic, payloads in frames.items() for frame in codec.frames(payloads)]
             sections.append((topics.CLOCK, codec.encode(pg, clock_seq, t)))
-            chain.append(_Provisional(step + 1, t, (p,), cond, step_msgs, bundle.pack(sections)))
+            nested = bundle.pack(sections)
+            size += len(nested)
+            if size > MAX_PROVISIONAL_BYTES:
+                break
+            chain.append(_Provisional(step + 1, t, (p,), cond, step_msgs, nested))
             t_prev, step = t, step + 1
         return chain
 

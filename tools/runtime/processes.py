@@ -22,8 +22,10 @@ from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 
 REQUIRED = ("flight", "ground", "recorder")
-#: ``0`` in the environment: the simulator sends no provisional grants (``tools.runtime.node.SimNode``;
-#: the messages are the same, the round trips more).
+#: ``1`` in the environment: the simulator sends provisional grants (``tools.runtime.node.SimNode``:
+#: the same messages, about half the round trips). Opt-in: with a subscriber that does not keep
+#: up (50 ms a message) and two CPU hogs, 2 runs in ~40 hung in a zenoh put that never returned
+#: (0 in 20 without them; README, Speed), which is not understood yet.
 PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
@@ -301,8 +303,8 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         node = SimNode(sim, bus, list(composition.PARTICIPANTS), scenario.epoch_ns,
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics(),
-                       provisional_periods=None if os.environ.get(PROVISIONAL_ENV, "1") == "0"
-                       else composition.provisional_periods(scenario),
+                       provisional_periods=composition.provisional_periods(scenario)
+                       if os.environ.get(PROVISIONAL_ENV, "0") == "1" else None,
                        inputs_of=composition.inputs_of())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)
