@@ -230,11 +230,21 @@ def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reporte
     env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
     slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials")],
                             stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
+    # if epg run hangs, the timeout kills it and its four processes (each in a session of its own,
+    # found by the port): subprocess.run's timeout killed epg run alone and left them running
+    cmd = [sys.executable, "-m", "tools.cli", "run", "--days", "30", "--out", str(tmp_path / "r"), "--no-report",
+           "--quiet", "--port", str(port)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     try:
         t0 = time.monotonic()
-        run = subprocess.run([sys.executable, "-m", "tools.cli", "run", "--days", "30", "--out", str(tmp_path / "r"),
-                              "--no-report", "--quiet", "--port", str(port)],
-                             capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+        try:
+            out, err = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            subprocess.run(["pkill", "-9", "-f", f"tools.cli .*--port {port}( |$)"], check=False)
+            out, err = proc.communicate()
+            pytest.fail(f"epg run hung for 300 s against the slow subscriber: {err[-2000:]}")
+        run = subprocess.CompletedProcess(cmd, proc.returncode, out, err)
         wall = time.monotonic() - t0
     finally:
         slow.kill()
