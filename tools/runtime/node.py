@@ -689,9 +689,10 @@ class SimNode:
     """The simulator on a bus: master of simulated time, publisher of the truth.
 
     Provisional grants (over a transport that can send one receiver sections of its own,
-    ``bus.direct_sections``; given ``provisional_periods``): when a grant names one
+    ``bus.direct_sections``; given ``provisional_periods``, which the zenoh simulator process
+    passes only with ``EPG_PROVISIONAL_GRANTS=1``, ``tools.runtime.processes``): when a grant names one
     participant alone, the simulator sends it, in the same bundle, up to
-    :data:`MAX_PROVISIONAL` grants that would follow if that participant's answers were the
+    :data:`MAX_PROVISIONAL` grants (:data:`MAX_PROVISIONAL_BYTES` at most) that would follow if that participant's answers were the
     assumed ones: the first at the time the participant asked for last if it is still
     ahead, each next one a period after the one before (its telemetry cadence: where most of
     its grants fall), or at the earlier time someone else is due; each with the step's
