@@ -25,7 +25,8 @@ REQUIRED = ("flight", "ground", "recorder")
 #: ``1`` in the environment: the simulator sends provisional grants (``tools.runtime.node.SimNode``:
 #: the same messages, about half the round trips). Opt-in: with a subscriber that does not keep
 #: up (50 ms a message) and two CPU hogs, 2 runs in ~40 hung in a zenoh put that never returned
-#: (0 in 20 without them; README, Speed), which is not understood yet.
+#: (0 in 20 without them; README, Speed): a zenoh mutex while the slow client reconnects
+#: (zenoh issue #1876's family).
 PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
