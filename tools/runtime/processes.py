@@ -24,7 +24,7 @@ from tools.runtime.zenoh_bus import BusRefused, ZenohBus
 REQUIRED = ("flight", "ground", "recorder")
 #: ``1`` in the environment: the simulator sends provisional grants (``tools.runtime.node.SimNode``:
 #: the same messages, about half the round trips). Opt-in: with a subscriber that does not keep
-#: up (50 ms a message) and two CPU hogs, 2 runs in ~40 hung in a zenoh put that never returned
+#: up (50 ms a message) and two CPU hogs, 5 runs in ~50 hung in a zenoh put that never returned
 #: (0 in 20 without them; README, Speed): a zenoh mutex while the slow client reconnects
 #: (zenoh issue #1876's family).
 PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
