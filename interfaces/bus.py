@@ -18,7 +18,10 @@ Callback = Callable[[str, bytes], None]
 class Bus(Protocol):
     """A bus may also offer ``publish_many([(topic, payload), ...], defer=())`` (the same
     publications, in order, handed over at once: the zenoh bus bundles them per receiver;
-    ``defer``: receivers whose part may wait for their next bundle)."""
+    ``defer``: receivers whose part may wait for their next bundle). One that sets
+    ``direct_sections`` also takes ``skip`` (receivers that get none of them) and ``direct``
+    (per receiver, sections for it alone): what the time protocol's provisional grants need
+    (``tools.runtime.node.SimNode``); the nodes pass them only then."""
 
     def publish(self, topic: str, payload: bytes) -> None: ...
 
