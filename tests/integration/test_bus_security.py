@@ -10,7 +10,7 @@ answer would meet (``tools.runtime.node``), before the first grant and during th
 ways: on its topic's own key and in a bundle under its owner's key (:mod:`interfaces.bundle`),
 which the router refuses, and in a bundle under the rogue's own key, which the router lets
 flight and ground send and every receiver refuses section by section. No forgery may reach a
-subscriber (a witness listening as the recorder sees none, the log holds none but the
+subscriber (a witness on the progress feed sees none, the log holds none but the
 recorder's rejected records of them), and the run must finish exactly as the same run in one
 process.
 """
@@ -101,9 +101,10 @@ def attacked_run(tmp_path_factory):
     genuine_alive: set[str] = set()
     refused: dict[str, bool] = {}
     seen_forged: list[tuple[str, bytes]] = []
+    bundle_keys: set[str] = set()
     try:
         first_grant = threading.Event()
-        with _connect("rogue-witness", port, creds, timeout_s=120.0, bundles="recorder") as witness:
+        with _connect("rogue-witness", port, creds, timeout_s=120.0, bundles="watch") as witness:
             def on(topic, payload):
                 if str(MARK).encode() in payload:
                     seen_forged.append((topic, payload))
@@ -111,6 +112,9 @@ def attacked_run(tmp_path_factory):
                     first_grant.set()
 
             witness.subscribe(topics.ROOT, on)
+            # An observer is sent the progress feed, never the bundles of the run's components
+            # (tools.runtime.credentials: a slow observer must not hold the run).
+            raw = witness._session.declare_subscriber(bundle.key("*", "*"), lambda s: bundle_keys.add(str(s.key_expr)))
             # No credentials, a wrong password, a password of another role: the session does not open.
             for label, who, c in (("no credentials", "flight", None),
                                   ("wrong password", "flight", credentials.Credentials(creds.directory,
@@ -158,16 +162,22 @@ def attacked_run(tmp_path_factory):
                 for bus in sessions.values():
                     bus.close()
             errs = _finished(procs)
+            raw.undeclare()
     finally:
         _kill_left(procs)
     return {"codes": {n: p.returncode for n, p in procs.items()}, "err": errs, "log": base / "log.mcap",
             "tried": tried, "refused": refused, "seen": seen_forged, "scenario": sc, "forged_alive": forged_alive,
-            "genuine_alive": genuine_alive}
+            "genuine_alive": genuine_alive, "observer_bundle_keys": bundle_keys}
 
 
 def test_a_client_without_the_right_credentials_cannot_open_a_session(attacked_run):
     assert attacked_run["refused"] == {"no credentials": True, "wrong password": True,
                                        "ground's password as flight": True}
+
+
+def test_an_observer_is_sent_the_progress_feed_and_none_of_the_runs_own_bundles(attacked_run):
+    assert bundle.key("sim", "watch") in attacked_run["observer_bundle_keys"]
+    assert attacked_run["observer_bundle_keys"] <= {bundle.key(src, "watch") for src in ("sim", "flight", "ground", "rogue")}
 
 
 def test_an_observer_cannot_pass_for_a_component_on_the_liveliness_keys(attacked_run):

@@ -200,7 +200,7 @@ def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
 
 
 SLOW = r"""
-import pathlib, sys, time
+import collections, os, pathlib, signal, sys, time
 from tools.runtime import credentials
 from tools.runtime.zenoh_bus import ZenohBus
 users = pathlib.Path(sys.argv[3]) / credentials.USERS_FILE
@@ -208,27 +208,29 @@ deadline = time.monotonic() + 120
 while not users.exists() and time.monotonic() < deadline:
     time.sleep(0.02)
 time.sleep(0.1)
-n = [0]
+n = collections.Counter()
 def on_any(topic, payload):
-    n[0] += 1
+    n[topic] += 1
     time.sleep(0.05)  # 50 ms per message: far slower than the run publishes
-with ZenohBus("slow", "client", int(sys.argv[1]), credentials.load(sys.argv[3])) as bus:   # an observer
+def told(*_):  # SIGTERM: say what it was sent (by key), at once
+    print("received", dict(n), flush=True)
+    os._exit(0)
+signal.signal(signal.SIGTERM, told)
+# argv[4]: the name it logs in as: "slow" an observer, "recorder" an insider with the recorder's password
+with ZenohBus(sys.argv[4], "client", int(sys.argv[1]), credentials.load(sys.argv[3])) as bus:
     bus.subscribe("epg/**", on_any)
     print("subscribed after", round(time.monotonic() - deadline + 120, 2), "s", flush=True)
     time.sleep(float(sys.argv[2]))
-print("received", n[0], flush=True)
+print("received", dict(n), flush=True)
 """
 
 
-def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
-    """Without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day run
-    for good (measured: still stalled after 180 s). 30 days: since a step's messages travel in
-    one frame per topic, a 6-day run's ~4,000 publications fit in the slow client's buffers
-    (no stall at all); 12 days' did not, but on a fresh clone (cold caches: the client
-    subscribes later, the run is faster now) a 12-day run once ended without a stall."""
+def _run_beside_a_slow_subscriber(tmp_path, login):
+    """A 30-day run (blocked-put bound 3 s) with a client taking every message it is sent at
+    50 ms each; (run, its wall time, what the client printed)."""
     port = free_port()
     env = dict(os.environ, EPG_ZENOH_BLOCK_BOUND_S="3")
-    slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials")],
+    slow = subprocess.Popen([sys.executable, "-c", SLOW, str(port), "150", str(tmp_path / "r" / "credentials"), login],
                             stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     # if epg run hangs, the timeout kills it and its four processes (each in a session of its own,
     # found by the port): subprocess.run's timeout killed epg run alone and left them running
@@ -247,8 +249,43 @@ def test_a_slow_subscriber_holds_the_run_no_longer_than_the_bound_and_is_reporte
         run = subprocess.CompletedProcess(cmd, proc.returncode, out, err)
         wall = time.monotonic() - t0
     finally:
-        slow.kill()
-        seen = slow.communicate()[0]
+        slow.terminate()
+        try:
+            seen = slow.communicate(timeout=20)[0]
+        except subprocess.TimeoutExpired:
+            slow.kill()
+            seen = slow.communicate()[0]
+    return run, wall, seen
+
+
+def test_a_slow_observer_cannot_hold_the_run_it_is_sent_the_progress_feed_alone(tmp_path):
+    """Before, an observer taking 50 ms a message stalled this run at every blocked put (and,
+    its link closed by the bound and connecting again, once in ~10 loaded runs left the
+    simulator's put stuck inside zenoh for good: zenoh issue #1876). The access control now
+    sends an observer none of the run's own bundles (tools.runtime.credentials)."""
+    run, wall, seen = _run_beside_a_slow_subscriber(tmp_path, "slow")
+    assert run.returncode == 0, run.stderr
+    assert "stalled" not in run.stderr, run.stderr
+    got = eval(seen.split("received ", 1)[1])     # {key: count} of what it was sent
+    assert set(got) == {"epg/sim/to/watch"} and got["epg/sim/to/watch"] < 200, got
+    assert _check(tmp_path / "r" / "log.mcap")["ok"]
+
+
+def test_a_slow_insider_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
+    """A subscriber with the recorder's own password (it is sent everything) too slow to keep
+    up: without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day
+    run for good. Now each blocked put holds the run at most the bound (3 s here), the
+    simulator reports the stall and its end, and the log is complete. Should zenoh's put stay
+    stuck once the bound has closed the slow link (zenoh issue #1876), the simulator ends in
+    one line (tools.runtime.stuck_put) and the run fails: it never hangs."""
+    run, wall, seen = _run_beside_a_slow_subscriber(tmp_path, "recorder")
+    if run.returncode != 0 and "the transport is stuck (zenoh issue #1876" in run.stderr:
+        assert wall < 150, wall
+        check = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover",
+                                str(tmp_path / "r" / "log.mcap"), "-o", str(tmp_path / "saved.mcap")],
+                               capture_output=True, text=True)
+        assert check.returncode == 0, check.stderr
+        pytest.xfail("zenoh issue #1876: the simulator's put stuck; it ended in one line instead of hanging")
     assert run.returncode == 0, run.stderr
     assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr, (run.stderr, seen)
     assert wall < 150

@@ -69,6 +69,20 @@ def test_exactly_the_owner_may_put_on_each_topic_and_the_recorder_puts_nothing()
     assert _allowed(acl, "flight", "put", "egress", "epg/ground/uplink")
 
 
+def test_an_observer_is_sent_no_bundle_of_the_runs_components_but_the_progress_feed_and_plain_topics():
+    from interfaces import bundle
+
+    acl = credentials.access_control()
+    for src in ("sim", "flight", "ground"):
+        for dst in credentials.COMPONENTS:
+            assert not _allowed(acl, "observer", "put", "egress", bundle.key(src, dst)), (src, dst)
+        assert _allowed(acl, "recorder", "put", "egress", bundle.key(src, "recorder"))
+    assert _allowed(acl, "observer", "put", "egress", bundle.key("sim", "watch"))
+    assert _allowed(acl, "observer", "declare_subscriber", "ingress", "epg/**")   # (a replay's observers)
+    for topic in all_topics():
+        assert _allowed(acl, "observer", "put", "egress", topic), topic
+
+
 def test_each_component_declares_only_its_own_liveliness_token():
     acl = credentials.access_control()
     for role in credentials.ROLES:

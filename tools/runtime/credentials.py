@@ -7,7 +7,9 @@ and password (zenoh ``transport/auth/usrpwd``) and applies an access-control lis
 - a role puts only on the topics it owns: ``epg/<role>/**`` and, for a participant,
   its time requests ``epg/time/request/<role>``; the recorder and observers put nothing;
 - a role subscribes to (and is sent) only what it consumes: flight its inputs, the clock
-  and the run end; ground the same; the recorder and observers everything (``epg/**``);
+  and the run end; ground the same; the recorder everything (``epg/**``); an observer
+  everything but the bundles addressed to the run's components (a slow observer must not
+  hold the run): the progress feed ``epg/sim/to/watch`` and a replay's plain topics;
 - each role declares only its own liveliness token ``epg/alive/<role>``; an observer (a
   follower of ``epg replay --wait-for``, the orchestrator's progress monitor) any token
   but a component's; everyone may watch ``epg/alive/*``;
@@ -39,6 +41,9 @@ from pathlib import Path
 
 ROLES = ("sim", "flight", "ground", "recorder", "observer")
 COMPONENTS = ("sim", "flight", "ground", "recorder")
+#: The bundle receivers that are the run's own components (``interfaces.bundle``): an
+#: observer is never sent their bundles (:func:`access_control`).
+RUN_BUNDLES = COMPONENTS
 USERS_FILE = "bus-users.txt"
 #: The recorder answers a restarted participant's query for its history here.
 HISTORY = "epg/recorder/history/{role}"
@@ -214,6 +219,15 @@ def access_control() -> dict:
                       "key_exprs": sub})
         ids += [f"{role}_sub", f"{role}_rx"]
         if role == "observer":
+            # Never sent the run's own traffic (the bundles to its components, put with
+            # congestion control "block"): a subscriber that does not keep up would hold the
+            # run (each blocked put up to the bound) and, its link closed by the bound and
+            # connecting again, could leave the simulator's put stuck inside zenoh for good
+            # (zenoh issue #1876; seen 5 times in ~50 loaded runs). It keeps the progress feed
+            # (``watch``, a few hundred small messages a run) and the plain topics of a replay.
+            rules.append({"id": "observer_not_run_bundles", "permission": "deny", "flows": ["egress"],
+                          "messages": ["put"], "key_exprs": [bundle.key("*", r) for r in RUN_BUNDLES]})
+            ids.append("observer_not_run_bundles")
             rules.append({"id": "observer_token", "permission": "allow", "flows": ["ingress"],
                           "messages": ["liveliness_token"], "key_exprs": [ALIVE.format(name="*")]})
             rules.append({"id": "observer_no_component_token", "permission": "deny", "flows": ["ingress"],

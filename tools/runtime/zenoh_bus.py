@@ -69,6 +69,7 @@ from interfaces import bundle
 from interfaces.bus import Callback, key_matches
 from interfaces.topics import ALIVE, RUN_END
 from tools.runtime.credentials import owner_of
+from tools.runtime.stuck_put import PutWatch
 
 #: A client waits this long for its router (started in any order), or for the router to
 #: accept its credentials: a refused client fails after it, naming the port and its name.
@@ -191,6 +192,9 @@ class ZenohBus:
         self._refusal_sinks: list[Callable[[str, str, str, bytes], None]] = []
         self._after_bundle: list[Callable[[], None]] = []
         self._after_plain: list[Callable[[], None]] = []
+        #: A put of the run's bundles still under way well past the blocked-put bound is stuck
+        #: inside zenoh: the process then ends in one line (:mod:`tools.runtime.stuck_put`).
+        self._put_watch = PutWatch(name, block_wait_before_close_us() / 1e6)
 
         self.name = name
         try:
@@ -283,10 +287,16 @@ class ZenohBus:
                 del per["watch"]
         put = self._session.put
         block = zenoh.CongestionControl.BLOCK
+        watch = self._put_watch
         for dst in bundle.RECEIVERS:
             sections = per.get(dst)
             if sections:
-                put(bundle.key(self.name, dst), bundle.pack(sections), congestion_control=block)
+                key = bundle.key(self.name, dst)
+                watch.begin(key)
+                try:
+                    put(key, bundle.pack(sections), congestion_control=block)
+                finally:
+                    watch.end()
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
@@ -488,3 +498,4 @@ class ZenohBus:
             self._token.undeclare()
         self._session.close()
         self._session = None
+        self._put_watch.close()
