@@ -31,7 +31,7 @@ def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("sil")
     # (the processes' facts, no timers: tools/runtime/timing.py; they change no message)
     facts = {**os.environ, "EPG_TIMING_DIR": str(base / "timing"), "EPG_TIMING_SPLIT": "0",
-             "EPG_PROVISIONAL_GRANTS": "1"}   # (opt-in: tools/runtime/processes.py)
+             "EPG_PROVISIONAL_GRANTS": "1"}   # (the default: tools/runtime/zenoh_bus.py)
     z = _epg("run", "--days", DAYS, "--seed", "7", "--out", str(base / "zenoh"), "--no-report", "--quiet", cwd=base,
              env=facts)
     assert z.returncode == 0, z.stderr

@@ -690,7 +690,7 @@ class SimNode:
 
     Provisional grants (over a transport that can send one receiver sections of its own,
     ``bus.direct_sections``; given ``provisional_periods``, which the zenoh simulator process
-    passes only with ``EPG_PROVISIONAL_GRANTS=1``, ``tools.runtime.processes``): when a grant names one
+    passes unless ``EPG_PROVISIONAL_GRANTS=0``, ``tools.runtime.processes``): when a grant names one
     participant alone, the simulator sends it, in the same bundle, up to
     :data:`MAX_PROVISIONAL` grants (:data:`MAX_PROVISIONAL_BYTES` at most) that would follow if that participant's answers were the
     assumed ones: the first at the time the participant asked for last if it is still

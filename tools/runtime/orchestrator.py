@@ -185,8 +185,11 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     from tools.errors import InputError
     from tools.runtime.zenoh_bus import block_wait_before_close_us
 
+    from tools.runtime.processes import provisional_grants_on
+
     try:
         block_wait_before_close_us()
+        provisional_grants_on()
     except ValueError as exc:
         raise InputError(str(exc)) from None
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -19,15 +19,9 @@ from interfaces.scenario import Scenario
 from tools.runtime import composition
 from tools.runtime.work_ahead import work_ahead_on_thread
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
-from tools.runtime.zenoh_bus import BusRefused, ZenohBus
+from tools.runtime.zenoh_bus import BusRefused, ZenohBus, provisional_grants_on
 
 REQUIRED = ("flight", "ground", "recorder")
-#: ``1`` in the environment: the simulator sends provisional grants (``tools.runtime.node.SimNode``:
-#: the same messages, about half the round trips). Opt-in: with a subscriber that does not keep
-#: up (50 ms a message) and two CPU hogs, 5 runs in ~50 hung in a zenoh put that never returned
-#: (0 in 20 without them; README, Speed): a zenoh mutex while the slow client reconnects
-#: (zenoh issue #1876's family).
-PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
 STARTUP_TIMEOUT_S = 120.0
 STEP_TIMEOUT_S = 300.0
 #: How long the recorder waits after RunEnd for the messages RunEnd counts (wall seconds).
@@ -305,7 +299,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
                        scenario.end_ns, composition.HEARTBEAT_NS,
                        consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics(),
                        provisional_periods=composition.provisional_periods(scenario)
-                       if os.environ.get(PROVISIONAL_ENV, "0") == "1" else None,
+                       if provisional_grants_on() else None,
                        inputs_of=composition.inputs_of())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)

@@ -126,6 +126,22 @@ class BusRefused(RuntimeError):
     """The session could not open: no router, or the router refused our credentials."""
 
 
+#: ``0`` in the environment: the simulator sends no provisional grants (``tools.runtime.node.SimNode``:
+#: the same messages, about half the round trips; on by default). They were opt-in while a
+#: subscriber that did not keep up (50 ms a message) made 5 loaded runs in ~50 hang in a zenoh
+#: put that never returned (zenoh issue #1876's family; README, Speed): an observer is now sent
+#: none of the run's bundles, and a stuck put ends its process in one line (``tools.runtime.stuck_put``).
+PROVISIONAL_ENV = "EPG_PROVISIONAL_GRANTS"
+
+
+def provisional_grants_on() -> bool:
+    """``$EPG_PROVISIONAL_GRANTS``: unset or ``1`` on, ``0`` off; ValueError otherwise."""
+    text = os.environ.get(PROVISIONAL_ENV, "1").strip()
+    if text not in ("0", "1"):
+        raise ValueError(f"${PROVISIONAL_ENV}={text!r}: give 1 (on, the default) or 0 (off)")
+    return text == "1"
+
+
 def block_wait_before_close_us() -> int:
     """The blocked-put bound in microseconds (``$EPG_ZENOH_BLOCK_BOUND_S``, else the default)."""
     text = os.environ.get(BLOCK_BOUND_ENV, "").strip()
