@@ -6,7 +6,6 @@ never in any component's logic.
 """
 from __future__ import annotations
 
-import os
 import signal
 import struct
 import sys
