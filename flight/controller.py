@@ -47,10 +47,10 @@ from flight.guidance.setup import EllipseSetupGuidance
 from flight.onboard_state import OnboardState
 from flight.orbit import TWO_PI, apply_burn, mean_motion, propagate
 from flight.phases import Phase, PhaseMachine
+from flight.ports import FlightPorts
 from flight.scheduler import BurnRequest, FiringScheduler
 from flight.targets import Desired, Relative, relative
 from flight.thruster_health import NO_EFFECT_FRACTION, SHORT_FRACTION, BookedFiring, ThrusterHealth
-from interfaces import topics
 from interfaces.astro.constants import G0_M_S2
 from interfaces.messages import (BurnPlanMsg, EventMsg, FlightTelemetryMsg, GnssFixMsg, IlluminationMsg,
                                  PhaseChangeMsg, TelecommandResponseMsg, ThrustCancelMsg, ThrustCommandMsg,
@@ -78,14 +78,8 @@ THRUSTER_REFUSAL_RETRY_S = 3 * 3600
 FIX_WARNING_INTERVAL_S = 3600
 
 
-class FlightController:
-    """EP-Gemini onboard controller (interfaces.component.Component)."""
-
-    name = "flight"
-    inputs = (GnssFixMsg, IlluminationMsg, UplinkFrameMsg, ThrusterEventMsg)
-    #: GNSS fixes of the chaser only (the target's are the ground's): interfaces.component.input_topics
-    input_topics = (topics.GNSS["chaser"], topics.ILLUMINATION, topics.UPLINK, topics.THRUSTER)
-    outputs = (ThrustCommandMsg, ThrustCancelMsg, TelecommandResponseMsg, FlightTelemetryMsg, PhaseChangeMsg, BurnPlanMsg, EventMsg)
+class FlightController(FlightPorts):
+    """EP-Gemini onboard controller (interfaces.component.Component; its ports: ``flight/ports.py``)."""
 
     @staticmethod
     def poll_period_ns(scenario_data) -> int:

@@ -39,6 +39,7 @@ import numpy as np
 
 from ground import mean_elements as me
 from ground.contacts import GroundStation, cadence_contacts, station_contacts
+from ground.ports import GroundPorts
 from ground.estimation import estimate_mean_elements
 from ground.uplink import UplinkBuilder
 from interfaces.deployment import deployment_states
@@ -175,13 +176,9 @@ class GroundFaults:
         return frames
 
 
-class GroundSegment:
-    name = "ground"
-    inputs = (GnssFixMsg,)
-    outputs = (ContactMsg, DownlinkMsg, MeanElementsEstimateMsg, UplinkFrameMsg, EventMsg)
-    #: Granted only when due (``interfaces.component``): the fixes are stored until a contact,
-    #: and ``update`` acts only at the times ``next_wakeup_ns`` names (a contact, an uplink).
-    wakes_on = ()
+class GroundSegment(GroundPorts):
+    """The ground segment (interfaces.component.Component; its ports, granted only when due:
+    ``ground/ports.py``)."""
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rng: np.random.Generator,
                  key: bytes, plan=None) -> None:

@@ -32,10 +32,11 @@ from interfaces.astro.constants import G0_M_S2
 from interfaces.astro.frames import cross_rows as _rows_cross
 from interfaces.astro.frames import rsw_matrix
 from interfaces.deployment import deployment_states
-from interfaces.messages import (EventMsg, GnssFixMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
+from interfaces.messages import (EventMsg, IlluminationMsg, RelativeStateMsg, ThrustCancelMsg,
                                  ThrustCommandMsg, ThrusterEventMsg, TruthFiringMsg, TruthStateMsg)
 from interfaces.scenario_config import MissionConfig
 from interfaces.timeutil import NS_PER_S
+from sim.ports import TruthPorts
 from sim.dynamics.propagator import SpacecraftPhysical, ThrustSpec, propagate_together
 from sim.sensors.gnss import GnssReceivers
 
@@ -95,10 +96,10 @@ def firing_physical(cfg: MissionConfig, plan) -> SpacecraftPhysical | None:
                                else base.srp_area_m2)
 
 
-class TruthSimulator:
-    """Truth orbits of target and chaser, thruster, GNSS receivers and illumination."""
+class TruthSimulator(TruthPorts):
+    """Truth orbits of target and chaser, thruster, GNSS receivers and illumination (its
+    ports: ``sim/ports.py``)."""
 
-    name = "sim"
     #: How far beyond the granted time the work-ahead integrates (ns). One segment by default;
     #: a runner with a worker thread raises it (``tools/runtime/work_ahead.py``). The horizon
     #: never changes the messages (segments are the truth's own; a thrust command for a time
@@ -108,9 +109,6 @@ class TruthSimulator:
     #: set in the zenoh simulator process, whose node thread is on the grant chain while the
     #: worker thread integrates; in one process the worker is the slower, so not there.
     prepare_bodies = False
-    inputs = (ThrustCommandMsg, ThrustCancelMsg)
-    outputs = (GnssFixMsg, TruthStateMsg, RelativeStateMsg, IlluminationMsg, ThrusterEventMsg, TruthFiringMsg,
-               EventMsg)
 
     def __init__(self, config: MissionConfig, epoch_ns: int, rngs: dict[str, np.random.Generator],
                  propagators: dict, plan=None) -> None:

@@ -43,3 +43,29 @@ def test_wake_topics_say_who_is_granted_every_step_and_what_wakes_the_others():
     c.wakes_on = (UplinkFrameMsg,)
     with pytest.raises(ValueError, match="x: wakes_on .*UplinkFrameMsg.* not among its inputs"):
         wake_topics(c)
+
+
+def test_each_component_takes_its_ports_from_the_one_light_declaration():
+    from sim.truth import TruthSimulator
+
+    for name, cls in (("sim", TruthSimulator), ("flight", composition.participant_class("flight")),
+                      ("ground", composition.participant_class("ground"))):
+        ports = composition.ports_of(name)
+        assert issubclass(cls, ports) and cls.name == ports.name == name
+        for attr in ("inputs", "input_topics", "outputs", "wakes_on"):
+            assert attr not in vars(cls), (name, attr)   # declared once, in the ports module
+            assert getattr(cls, attr, None) == getattr(ports, attr, None)
+
+
+def test_routing_a_bundle_imports_no_physics():
+    """A flight process routes its first publication without the simulator's or the ground's
+    modules (before the ports, that import cost 0.25-0.4 s on the grant chain)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from tools.runtime.credentials import bundle_receivers, access_control; "
+            "bundle_receivers('epg/flight/telemetry'); access_control(); "
+            "print(sorted(m for m in ('numba', 'scipy', 'sim.truth', 'ground.component', 'flight.controller') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

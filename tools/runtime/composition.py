@@ -90,13 +90,30 @@ def participant_class(name: str) -> type:
     raise ValueError(f"unknown participant {name!r}")
 
 
+def ports_of(name: str) -> type:
+    """The ports of a component (``sim``, ``flight``, ``ground``): its name, inputs, input
+    topics, outputs and wake-up types, from a module that imports no physics (the class
+    inherits them: ``sim/ports.py``, ``flight/ports.py``, ``ground/ports.py``)."""
+    if name == "sim":
+        from sim.ports import TruthPorts
+
+        return TruthPorts
+    if name == "flight":
+        from flight.ports import FlightPorts
+
+        return FlightPorts
+    if name == "ground":
+        from ground.ports import GroundPorts
+
+        return GroundPorts
+    raise ValueError(f"unknown component {name!r}")
+
+
 def consumed_topics() -> set[str]:
     """Every topic a component of the run takes as input (what a delta cycle is for)."""
     from interfaces.component import input_topics
-    from sim.truth import TruthSimulator
 
-    classes = [TruthSimulator, *(participant_class(n) for n in PARTICIPANTS)]
-    return {t for cls in classes for t in input_topics(cls)}
+    return {t for n in ("sim", *PARTICIPANTS) for t in input_topics(ports_of(n))}
 
 
 def wake_topics() -> dict[str, frozenset[str] | None]:
@@ -104,7 +121,7 @@ def wake_topics() -> dict[str, frozenset[str] | None]:
     (``interfaces.component.wake_topics``; class attributes only, nothing is built)."""
     from interfaces.component import wake_topics as of
 
-    return {n: of(participant_class(n)) for n in PARTICIPANTS}
+    return {n: of(ports_of(n)) for n in PARTICIPANTS}
 
 
 def provisional_periods(scenario: Scenario) -> dict[str, int]:
@@ -123,7 +140,7 @@ def inputs_of() -> dict[str, set[str]]:
     """Per participant, the topics it takes (``interfaces.component.input_topics``)."""
     from interfaces.component import input_topics
 
-    return {n: set(input_topics(participant_class(n))) for n in PARTICIPANTS}
+    return {n: set(input_topics(ports_of(n))) for n in PARTICIPANTS}
 
 
 #: Per participant, the module that compiles its numba kernels ahead (``kernels_cached()``,

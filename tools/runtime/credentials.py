@@ -159,17 +159,17 @@ def consumed_topics(role: str) -> list[str]:
     if role in ("flight", "ground"):
         from interfaces import topics
         from interfaces.component import input_topics
-        from tools.runtime.composition import participant_class
+        from tools.runtime.composition import ports_of
 
-        return sorted(set(input_topics(participant_class(role))) | {topics.CLOCK, topics.RUN_END,
+        return sorted(set(input_topics(ports_of(role))) | {topics.CLOCK, topics.RUN_END,
                                                                      topics.PROVISIONAL.format(participant=role)})
     if role == "sim":
         from interfaces.component import input_topics
         from interfaces.messages import TimeRequestMsg
         from interfaces.registry import topics_of
-        from sim.truth import TruthSimulator
+        from tools.runtime.composition import ports_of
 
-        return sorted(set(input_topics(TruthSimulator)) | set(topics_of(TimeRequestMsg)))
+        return sorted(set(input_topics(ports_of("sim"))) | set(topics_of(TimeRequestMsg)))
     return ["epg/**"]
 
 
