@@ -101,6 +101,53 @@ def _check(path):
     return {k: json.loads(v) for k, v in read_metadata(str(path))["count_check"].items()}
 
 
+def test_a_recorder_stopped_past_the_bound_ends_the_run_at_once_naming_it(tmp_path, monkeypatch):
+    """SIGSTOP of the recorder (a disk that hangs, a debugger) for longer than the blocked-put
+    bound: the simulator's put to it blocks, zenoh closes its link after the bound, and the run
+    is aborted naming the recorder within seconds, whether its liveliness token is seen gone or
+    gone and back (continued, it connects again). Before, once in a loaded run, the token came
+    back between two checks and the run went on for weeks to end with messages missing."""
+    monkeypatch.setenv("EPG_ZENOH_BLOCK_BOUND_S", "3")
+    port = free_port()
+    p = _start_run(tmp_path, 60, port)
+    rec = None
+    try:
+        _wait_for_grants(p, tmp_path / "r" / "log.mcap")
+        rec = _child_pids(port, "record")[0]
+        os.kill(rec, signal.SIGSTOP)
+        # stopped until the simulator aborts (the kernel's socket buffers grow and absorb a few
+        # seconds of the run: a short stop may lose nothing, and the run goes on), 60 s at most
+        sim_err, deadline = tmp_path / "r" / "sim.stderr.log", time.monotonic() + 60
+        while time.monotonic() < deadline and not any(w in (sim_err.read_text(errors="replace") if sim_err.exists()
+                                                             else "") for w in ("aborting the run", "transport is stuck")):
+            time.sleep(0.2)
+        os.kill(rec, signal.SIGCONT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if rec is not None:
+            try:
+                os.kill(rec, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1, err
+    if "the transport is stuck (zenoh issue #1876" in err:
+        pytest.xfail("zenoh issue #1876: the simulator's put stuck; it ended in one line instead of hanging")
+    headline = [line for line in err.splitlines() if "process failed" in line or "aborted the run" in line]
+    assert headline and headline[0].startswith("epg run: the simulator aborted the run: the recorder process"), err
+    log = tmp_path / "r" / "log.mcap"
+    if "recorder killed (did not stop)" in err:
+        # still stopped when the run was stopped in order (a loaded machine aborts sooner): epg run
+        # killed it, and every complete message is salvaged as after a SIGKILL
+        r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o",
+                            str(tmp_path / "saved.mcap")], capture_output=True, text=True)
+        assert r.returncode == 0 and "salvaged" in r.stdout, (r.stderr, err)
+    else:
+        check = _check(log)    # the recorder, continued, finished its log
+        assert check["run_end_status"] in ("aborted", "interrupted"), (check, err)
+
+
 def test_a_rogue_client_s_junk_is_rejected_and_every_message_kept(tmp_path):
     port = free_port()
     run = _start_run(tmp_path, 60, port)  # the rogue (its start-up ~1-3 s, more loaded) sends at its 2nd grant: 60 days (~10 s) leave it time

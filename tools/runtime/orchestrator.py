@@ -265,6 +265,8 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                 with lock:
                     state["run_end_wall"] = now
                     state["t_ns"], state["steps"] = end.t_ns, end.steps
+                    if end.status == "aborted":
+                        state["aborted"] = str(end.reason)[:500]
                     if "first_grant_wall" in state:
                         state["last_grant_wall"] = now
 
@@ -280,6 +282,10 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                     # an error because it was gone (they can end within one poll of it, under load).
                     first = min(bad, key=lambda n: (codes[n] >= 0, ORDER.index(n)))
                     failure = f"the {first} process failed ({_describe_exit(codes[first])})"
+                    with lock:
+                        aborted = state.get("aborted")
+                    if aborted and codes[first] >= 0:   # the simulator said why: that is the cause
+                        failure = f"the simulator aborted the run: {aborted}; {failure}"
                     break
                 if all(c == 0 for c in codes.values()):
                     break

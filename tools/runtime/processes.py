@@ -18,7 +18,7 @@ from interfaces.scenario import Scenario
 from tools.runtime import composition
 from tools.runtime.work_ahead import work_ahead_on_thread
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
-from tools.runtime.zenoh_bus import BusRefused, ZenohBus, provisional_grants_on
+from tools.runtime.zenoh_bus import BusRefused, ZenohBus, block_wait_before_close_us, provisional_grants_on
 
 REQUIRED = ("flight", "ground", "recorder")
 STARTUP_TIMEOUT_S = 120.0
@@ -66,8 +66,6 @@ def _watch_stalls(node, stop_watch: threading.Event) -> None:
     """Report on stderr when no grant is published for :data:`STALL_REPORT_S` (or half the
     blocked-put bound, if less) of wall time: a slow subscriber holding zenoh's blocked puts, or
     a participant that hangs; and when it resumes."""
-    from tools.runtime.zenoh_bus import block_wait_before_close_us
-
     report_s = min(STALL_REPORT_S, block_wait_before_close_us() / 2e6)
     last_step, since, reported = node.step_no, time.monotonic(), False
     while not stop_watch.wait(0.25):
@@ -96,11 +94,22 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
     meanwhile: nobody gets a grant), reported as events in the log."""
     cv = inbox.lock
     gone_since: dict[str, float] = {}
+    baseline: list[dict[str, int]] = []   # the deaths seen at the first check (start-up's are not counted)
 
     def check() -> None:
         alive = bus.alive()
+        deaths = bus.deaths()
+        if not baseline:
+            baseline.append(deaths)
         now = time.monotonic()
         for n in watch:
+            if n in alive and deaths.get(n, 0) > baseline[0].get(n, 0) and n not in gone_since \
+                    and (n not in restartable or hold_s <= 0):
+                # gone and back between two checks: zenoh closed its link (a put to it blocked
+                # past the bound) and it connected again; what was sent meanwhile is lost
+                raise PeerDied(f"the {n} process lost its zenoh link (its liveliness token went and came "
+                               f"back: it did not keep up, and zenoh closed the link after a put to it blocked "
+                               f"for {block_wait_before_close_us() / 1e6:g} s); what was sent to it meanwhile is lost")
             if n in alive:
                 if n in gone_since:
                     away = now - gone_since.pop(n)

@@ -222,6 +222,7 @@ class ZenohBus:
         self.callback_errors: dict[str, int] = {}
         self._token = None
         self._alive: set[str] = set()
+        self._deaths: dict[str, int] = {}
         self._alive_cv = threading.Condition()
         self._alive_sub = None
         self._on_death: list[Callable[[str], None]] = []
@@ -484,6 +485,7 @@ class ZenohBus:
                     self._alive.add(who)
                 else:
                     self._alive.discard(who)
+                    self._deaths[who] = self._deaths.get(who, 0) + 1
                     for cb in self._on_death:
                         cb(who)
                 self._alive_cv.notify_all()
@@ -494,6 +496,12 @@ class ZenohBus:
     def alive(self) -> set[str]:
         with self._alive_cv:
             return set(self._alive)
+
+    def deaths(self) -> dict[str, int]:
+        """How many times each name's liveliness token disappeared since :meth:`watch_alive`
+        (a process that left, or whose link zenoh closed, even if it came back at once)."""
+        with self._alive_cv:
+            return dict(self._deaths)
 
     def wait_alive(self, names: set[str], timeout_s: float) -> set[str]:
         """Wait until every name has a liveliness token; returns the ones still missing."""
