@@ -135,7 +135,8 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_at_once_naming_it(tmp_pa
     if "the transport is stuck (zenoh issue #1876" in err:
         pytest.xfail("zenoh issue #1876: the simulator's put stuck; it ended in one line instead of hanging")
     headline = [line for line in err.splitlines() if "process failed" in line or "aborted the run" in line]
-    assert headline and headline[0].startswith("epg run: the simulator aborted the run: the recorder process"), err
+    assert headline and (headline[0].startswith("epg run: the simulator aborted the run: the recorder process")
+                         or headline[0].startswith("epg run: the simulator aborted the run: a put to epg/sim/to/recorder")), err
     log = tmp_path / "r" / "log.mcap"
     if "recorder killed (did not stop)" in err:
         # still stopped when the run was stopped in order (a loaded machine aborts sooner): epg run
@@ -318,22 +319,26 @@ def test_a_slow_observer_cannot_hold_the_run_it_is_sent_the_progress_feed_alone(
     assert _check(tmp_path / "r" / "log.mcap")["ok"]
 
 
-def test_a_slow_insider_holds_the_run_no_longer_than_the_bound_and_is_reported(tmp_path):
+def test_a_slow_insider_holds_the_run_no_longer_than_the_bound_then_ends_it_in_one_line(tmp_path):
     """A subscriber with the recorder's own password (it is sent everything) too slow to keep
     up: without the bound (zenoh's blocked puts waiting 10 min) such a subscriber held a 6-day
-    run for good. Now each blocked put holds the run at most the bound (3 s here), the
-    simulator reports the stall and its end, and the log is complete. Should zenoh's put stay
-    stuck once the bound has closed the slow link (zenoh issue #1876), the simulator ends in
-    one line (tools.runtime.stuck_put) and the run fails: it never hangs."""
+    run for good. Now a blocked put holds the run at most the bound (3 s here); one that waited
+    it out means zenoh gave up on a subscriber (dropped the message for it or closed its link),
+    so the simulator aborts the run naming the put (somebody lost what was sent), and the log
+    opens. Should zenoh's put stay stuck instead (zenoh issue #1876), the simulator ends in one
+    line (tools.runtime.stuck_put): the run fails either way, and never hangs."""
     run, wall, seen = _run_beside_a_slow_subscriber(tmp_path, "recorder")
-    if run.returncode != 0 and "the transport is stuck (zenoh issue #1876" in run.stderr:
-        assert wall < 150, wall
-        check = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover",
-                                str(tmp_path / "r" / "log.mcap"), "-o", str(tmp_path / "saved.mcap")],
-                               capture_output=True, text=True)
+    assert run.returncode == 1, run.stderr
+    assert wall < 150, wall
+    log = tmp_path / "r" / "log.mcap"
+    if "the transport is stuck (zenoh issue #1876" in run.stderr:
+        check = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log),
+                                "-o", str(tmp_path / "saved.mcap")], capture_output=True, text=True)
         assert check.returncode == 0, check.stderr
         pytest.xfail("zenoh issue #1876: the simulator's put stuck; it ended in one line instead of hanging")
-    assert run.returncode == 0, run.stderr
-    assert "stalled: no grant for" in run.stderr and "resumed after" in run.stderr, (run.stderr, seen)
-    assert wall < 150
-    assert _check(tmp_path / "r" / "log.mcap")["ok"]
+    assert "stalled: no grant for" in run.stderr, run.stderr
+    headline = [line for line in run.stderr.splitlines() if "process failed" in line or "aborted the run" in line]
+    assert headline and headline[0].startswith("epg run: the simulator aborted the run: a put to epg/sim/to/"), \
+        run.stderr
+    assert "the blocked-put bound" in headline[0]
+    assert _check(log)["run_end_status"] == "aborted"

@@ -70,3 +70,20 @@ def test_the_zenoh_bus_times_every_bundle_put():
         t.join(5.0)
         bus._session = real
     assert len(told) == 1 and "a zenoh put to epg/sim/to/" in told[0]
+
+
+def test_a_put_that_waited_the_whole_bound_is_kept_as_given_up_and_a_shorter_one_is_not():
+    watch = PutWatch("sim", bound_s=0.2, on_stuck=lambda m: None, poll_s=0.05)
+    watch.begin("epg/sim/to/flight")
+    time.sleep(0.05)                  # blocked, but the queue drained in time: nothing lost
+    watch.end()
+    assert watch.overlong is None
+    watch.begin("epg/sim/to/recorder")
+    time.sleep(0.2)                   # zenoh waited the bound out: it gave up on a subscriber
+    watch.end()
+    assert watch.overlong is not None and watch.overlong[0] == "epg/sim/to/recorder" and watch.overlong[1] >= 0.18
+    watch.begin("epg/sim/to/ground")  # the first is kept
+    time.sleep(0.2)
+    watch.end()
+    assert watch.overlong[0] == "epg/sim/to/recorder"
+    watch.close()

@@ -97,6 +97,11 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
     baseline: list[dict[str, int]] = []   # the deaths seen at the first check (start-up's are not counted)
 
     def check() -> None:
+        gave_up = bus.put_gave_up()
+        if gave_up is not None:
+            raise PeerDied(f"a put to {gave_up[0]} waited {gave_up[1]:.1f} s, the blocked-put bound: zenoh gave up "
+                           f"on a subscriber that did not keep up (dropped it, or closed the link), so what was "
+                           f"sent there is lost")
         alive = bus.alive()
         deaths = bus.deaths()
         if not baseline:

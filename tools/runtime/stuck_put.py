@@ -10,6 +10,12 @@ runs of the slow-subscriber scenario): the run then hung, and once, its flight g
 ended. A put still under way well past the bound is that case: nothing in this process can
 free it, so :class:`PutWatch` says so in one line on stderr and ends the process (exit
 :data:`EXIT_STUCK`); the others see it go, the recorder closes its log as interrupted.
+
+A put that returned after waiting the whole bound is also kept (:attr:`PutWatch.overlong`):
+zenoh gave up on a subscriber then, by dropping the message for it or closing its link, and
+that subscriber's liveliness token does not always go (seen: the recorder SIGSTOPped, the
+run went on to its end with the recorder's messages missing). The run's processes end the
+run on it (``tools.runtime.processes``): what was sent is lost for somebody.
 """
 from __future__ import annotations
 
@@ -23,6 +29,9 @@ from typing import Callable
 EXIT_STUCK = 1
 #: How often the watchdog looks (s of wall time).
 POLL_S = 0.5
+#: A put that lasted this fraction of the bound or more waited it out: zenoh gave up on a
+#: subscriber (dropped the message for it, or closed its link).
+LOST_FRACTION = 0.9
 
 
 def stuck_after_s(bound_s: float) -> float:
@@ -52,6 +61,9 @@ class PutWatch:
         self._key = ""
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        #: The first put that lasted the bound (key, seconds), or None: zenoh then dropped the
+        #: message or closed a subscriber's link, so a subscriber of that key lost it.
+        self.overlong: tuple[str, float] | None = None
 
     def begin(self, key: str) -> None:
         """A put to ``key`` starts (the first starts the watchdog thread)."""
@@ -62,7 +74,11 @@ class PutWatch:
             self._thread.start()
 
     def end(self) -> None:
-        self._since = None
+        since, self._since = self._since, None
+        if since is not None and self.overlong is None:
+            took = time.monotonic() - since
+            if took >= LOST_FRACTION * self.bound_s:
+                self.overlong = (self._key, took)
 
     def close(self) -> None:
         self._stop.set()

@@ -497,6 +497,11 @@ class ZenohBus:
         with self._alive_cv:
             return set(self._alive)
 
+    def put_gave_up(self) -> tuple[str, float] | None:
+        """The first bundle put that waited the whole blocked-put bound (key, seconds), or None
+        (:attr:`tools.runtime.stuck_put.PutWatch.overlong`)."""
+        return self._put_watch.overlong
+
     def deaths(self) -> dict[str, int]:
         """How many times each name's liveliness token disappeared since :meth:`watch_alive`
         (a process that left, or whose link zenoh closed, even if it came back at once)."""
