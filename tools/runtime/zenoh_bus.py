@@ -75,10 +75,11 @@ from tools.runtime.stuck_put import PutWatch
 #: accept its credentials: a refused client fails after it, naming the port and its name.
 CONNECT_TIMEOUT_S = 120.0
 #: Bound on how long one blocked put may hold the run (a subscriber too slow to keep up, e.g.
-#: 50 ms per message, stalled a run for good with 10 min here): zenoh then closes that
-#: subscriber's link and the run goes on. Never a silent loss: a participant whose link is
-#: closed loses its liveliness token, which stops the run naming it; the simulator reports
-#: every stall longer than a few seconds. ``$EPG_ZENOH_BLOCK_BOUND_S`` overrides it (seconds).
+#: 50 ms per message, stalled a run for good with 10 min here): zenoh then gives up on that
+#: subscriber (drops the message for it, or closes its link). Never a silent loss: a put that
+#: waited the bound out ends the run naming its key (``tools.runtime.stuck_put``), as does a
+#: component whose liveliness token goes; the simulator reports every stall longer than a
+#: few seconds. ``$EPG_ZENOH_BLOCK_BOUND_S`` overrides it (seconds).
 BLOCK_WAIT_BEFORE_CLOSE_US = 60_000_000
 #: A client's connect retry while its router is not listening yet (zenoh's default starts at 1 s
 #: and doubles, so a router up 1.3 s after its clients was found at 3 s; this finds it at ~1.4 s).
