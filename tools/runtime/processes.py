@@ -111,10 +111,11 @@ def _make_waiter(inbox, bus: ZenohBus, watch: tuple[str, ...], timeout_s: float,
             if n in alive and deaths.get(n, 0) > baseline[0].get(n, 0) and n not in gone_since \
                     and (n not in restartable or hold_s <= 0):
                 # gone and back between two checks: zenoh closed its link (a put to it blocked
-                # past the bound) and it connected again; what was sent meanwhile is lost
-                raise PeerDied(f"the {n} process lost its zenoh link (its liveliness token went and came "
-                               f"back: it did not keep up, and zenoh closed the link after a put to it blocked "
-                               f"for {block_wait_before_close_us() / 1e6:g} s); what was sent to it meanwhile is lost")
+                # past the bound, or the connection broke) and it connected again
+                raise PeerDied(f"the {n} process lost its zenoh link and connected again (its liveliness token "
+                               f"went and came back: a put to it blocked past the "
+                               f"{block_wait_before_close_us() / 1e6:g} s bound, or its connection broke); "
+                               f"what was sent to it meanwhile is lost")
             if n in alive:
                 if n in gone_since:
                     away = now - gone_since.pop(n)

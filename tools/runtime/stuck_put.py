@@ -2,7 +2,8 @@
 
 A put with congestion control "block" waits while its receiver's queue is full, at most the
 blocked-put bound (``transport/link/tx/queue/congestion_control/block/wait_before_close``,
-``tools.runtime.zenoh_bus``): zenoh then closes that receiver's link and the put returns.
+``tools.runtime.zenoh_bus``): zenoh then gives up on that receiver (drops the message for it,
+or closes its link) and the put returns.
 Under load, with a receiver whose link the bound had closed connecting again, the
 simulator's put was seen to wait on a mutex inside zenoh's unicast transport for good
 (zenoh issue #1876, "Blocking push can block the router indefinitely"; 5 hangs in ~50 loaded
