@@ -309,10 +309,10 @@ class ZenohBus:
         for dst in bundle.RECEIVERS:
             sections = per.get(dst)
             if sections:
-                key = bundle.key(self.name, dst)
+                key, data = bundle.key(self.name, dst), bundle.pack(sections)
                 watch.begin(key)
                 try:
-                    put(key, bundle.pack(sections), congestion_control=block)
+                    put(key, data, congestion_control=block)
                 finally:
                     watch.end()
 
