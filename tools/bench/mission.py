@@ -203,6 +203,17 @@ def _figures(mode: str, r: dict, timed: dict) -> dict:
     return f
 
 
+def host_loop_s(n: int = 10**7) -> float:
+    """Wall seconds of a bare Python loop of ``n`` additions: how fast this host is right now
+    (on one 2-core machine kind it took 0.5 to 3.1 s on different hours and hosts, and the
+    runs' walls moved with it), printed beside the figures so benches compare."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(n):
+        total += i
+    return time.perf_counter() - t0
+
+
 def run(args) -> dict:
     days = getattr(args, "days", None)
     repeat = max(1, int(getattr(args, "repeat", None) or 1))
@@ -212,15 +223,19 @@ def run(args) -> dict:
     runs: dict[str, list[dict]] = {mode: [] for mode in MODES}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
         warm_s = _warm_up(pathlib.Path(tmp))
+        host_before_s = host_loop_s()
         for k in range(repeat):   # interleaved: a pair is measured at the same machine speed
             for mode in MODES:
                 runs[mode].append(_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False))
         for mode in MODES:
             results[mode] = min(runs[mode], key=lambda r: _loop_s(mode, r))
             timed[mode] = _run_once(mode, days, pathlib.Path(tmp), repeat, safety, split=True)
+        host_after_s = host_loop_s()
     fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
                        f"{', with the thrust-loss analysis' if safety else ''}",
            "cores": os.cpu_count(),
+           "host speed: a Python loop of 10^7 additions, s (before / after the runs)":
+               f"{host_before_s:.2f} / {host_after_s:.2f}",
            "warm-up run (1 day in-process with its report: numba caches, fonts; not measured) wall s":
                round(warm_s, 2)}
     for mode, r in results.items():
