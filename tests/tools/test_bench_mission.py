@@ -24,9 +24,9 @@ def test_bench_mission_reports_each_process_and_the_split_in_both_modes(tmp_path
     assert mission["in-process: grants"] == mission["zenoh: grants"] > 0   # the same lockstep in both modes
     assert "zenoh loop wall beyond the in-process loop, per grant ms" in flat
     assert "warm-up run" in flat            # (a fresh clone compiles its kernels there, not in a measured run)
-    before, after = (float(x) for x in mission["host speed: a Python loop of 10^7 additions, s (before / after the runs)"]
-                     .split(" / "))
-    assert 0 < before < 60 and 0 < after < 60     # the host's speed, so that benches on different hours compare
+    for key in ("host speed: a Python loop of 10^7 additions, s, before the runs", "host speed: the same, after the runs"):
+        alone, per_core = (float(x.split()[0]) for x in mission[key].split(", "))
+        assert 0 < alone < 60 and 0 < per_core < 60    # so that benches on different hours compare
     assert "zenoh / in-process loop ratio, median of the pairs" in flat
     # walls from plain runs, the split from a timed run of its own (its loop printed beside)
     assert "in-process: timed run (for the split): loop wall s / CPU s" in flat

@@ -203,15 +203,27 @@ def _figures(mode: str, r: dict, timed: dict) -> dict:
     return f
 
 
-def host_loop_s(n: int = 10**7) -> float:
-    """Wall seconds of a bare Python loop of ``n`` additions: how fast this host is right now
-    (on one 2-core machine kind it took 0.5 to 3.1 s on different hours and hosts, and the
-    runs' walls moved with it), printed beside the figures so benches compare."""
-    t0 = time.perf_counter()
-    total = 0
-    for i in range(n):
-        total += i
-    return time.perf_counter() - t0
+_LOOP = "import time\nt = time.perf_counter()\ns = 0\nfor i in range({n}): s += i\nprint(time.perf_counter() - t)"
+
+
+def host_loop_s(n: int = 10**7, at_once: int = 1) -> float:
+    """Wall seconds of a bare Python loop of ``n`` additions, ``at_once`` copies in separate
+    processes at the same time (the slowest): how fast this host is right now, one core and
+    all. On one 2-core machine kind a loop alone took 0.5 to 3.1 s on different hours and
+    hosts, and two at once 0.66 and 1.19 s where one alone took 0.66: the second core is not
+    always all there, and the zenoh run needs it most. Printed beside the figures so that
+    benches of different hours compare."""
+    procs = [subprocess.Popen([sys.executable, "-c", _LOOP.format(n=int(n))], stdout=subprocess.PIPE, text=True)
+             for _ in range(at_once)]
+    outs = [p.communicate()[0] for p in procs]
+    try:
+        return max(float(o) for o in outs)
+    except ValueError:
+        return float("nan")
+
+
+def _host_speed() -> str:
+    return f"{host_loop_s():.2f} alone, {host_loop_s(at_once=os.cpu_count() or 1):.2f} with one per core"
 
 
 def run(args) -> dict:
@@ -223,19 +235,19 @@ def run(args) -> dict:
     runs: dict[str, list[dict]] = {mode: [] for mode in MODES}
     with tempfile.TemporaryDirectory(prefix="epg-bench-mission-") as tmp:
         warm_s = _warm_up(pathlib.Path(tmp))
-        host_before_s = host_loop_s()
+        host_before = _host_speed()
         for k in range(repeat):   # interleaved: a pair is measured at the same machine speed
             for mode in MODES:
                 runs[mode].append(_run_once(mode, days, pathlib.Path(tmp), k, safety, split=False))
         for mode in MODES:
             results[mode] = min(runs[mode], key=lambda r: _loop_s(mode, r))
             timed[mode] = _run_once(mode, days, pathlib.Path(tmp), repeat, safety, split=True)
-        host_after_s = host_loop_s()
+        host_after = _host_speed()
     fig = {"scenario": f"ep_gemini{'' if days is None else f', first {days:g} days'}, best of {repeat}"
                        f"{', with the thrust-loss analysis' if safety else ''}",
            "cores": os.cpu_count(),
-           "host speed: a Python loop of 10^7 additions, s (before / after the runs)":
-               f"{host_before_s:.2f} / {host_after_s:.2f}",
+           "host speed: a Python loop of 10^7 additions, s, before the runs": host_before,
+           "host speed: the same, after the runs": host_after,
            "warm-up run (1 day in-process with its report: numba caches, fonts; not measured) wall s":
                round(warm_s, 2)}
     for mode, r in results.items():
