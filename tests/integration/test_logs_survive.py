@@ -97,6 +97,12 @@ def _signal_mid_run(tmp_path, sig, victim=None):
     return p.returncode, err, port, children
 
 
+def _recover(log, out):
+    """``epg info --recover LOG -o OUT``: every complete message of a log cut anywhere."""
+    return subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o", str(out)],
+                          capture_output=True, text=True)
+
+
 def _check(path):
     return {k: json.loads(v) for k, v in read_metadata(str(path))["count_check"].items()}
 
@@ -141,8 +147,7 @@ def test_a_recorder_stopped_past_the_bound_ends_the_run_at_once_naming_it(tmp_pa
     if "recorder killed (did not stop)" in err:
         # still stopped when the run was stopped in order (a loaded machine aborts sooner): epg run
         # killed it, and every complete message is salvaged as after a SIGKILL
-        r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o",
-                            str(tmp_path / "saved.mcap")], capture_output=True, text=True)
+        r = _recover(log, tmp_path / "saved.mcap")
         assert r.returncode == 0 and "salvaged" in r.stdout, (r.stderr, err)
     else:
         check = _check(log)    # the recorder, continued, finished its log
@@ -216,8 +221,7 @@ def test_after_sigkill_of_the_recorder_epg_recover_salvages_the_log(tmp_path):
     assert "not a readable MCAP file ()" not in bare.stderr    # the reader's error is named (EndOfFile has no text)
     assert len(bare.stderr.strip().splitlines()) == 1
     out = tmp_path / "saved.mcap"
-    r = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log), "-o", str(out)],
-                       capture_output=True, text=True)
+    r = _recover(log, out)
     assert r.returncode == 0, r.stderr
     n = int(r.stdout.split("salvaged ")[1].split()[0])
     assert n > 1000 and f"messages    {n}" in r.stdout
@@ -332,8 +336,7 @@ def test_a_slow_insider_holds_the_run_no_longer_than_the_bound_then_ends_it_in_o
     assert wall < 150, wall
     log = tmp_path / "r" / "log.mcap"
     if "the transport is stuck (zenoh issue #1876" in run.stderr:
-        check = subprocess.run([sys.executable, "-m", "tools.cli", "info", "--recover", str(log),
-                                "-o", str(tmp_path / "saved.mcap")], capture_output=True, text=True)
+        check = _recover(log, tmp_path / "saved.mcap")
         assert check.returncode == 0, check.stderr
         pytest.xfail("zenoh issue #1876: the simulator's put stuck; it ended in one line instead of hanging")
     assert "stalled: no grant for" in run.stderr, run.stderr

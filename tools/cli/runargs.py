@@ -174,11 +174,10 @@ def with_fault_profile(sc, name: str):
 def check_zenoh_env() -> None:
     """The environment switches of a zenoh run (``$EPG_ZENOH_BLOCK_BOUND_S``,
     ``$EPG_PROVISIONAL_GRANTS``), checked before anything starts: InputError (one line)."""
-    from tools.runtime.zenoh_bus import block_wait_before_close_us, provisional_grants_on
+    from tools.runtime.zenoh_bus import check_env
 
     try:
-        block_wait_before_close_us()
-        provisional_grants_on()
+        check_env()
     except ValueError as exc:
         raise InputError(str(exc)) from None
 

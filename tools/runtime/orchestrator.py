@@ -183,11 +183,10 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
     """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure
     (:class:`Interrupted` on SIGINT/SIGTERM, after every child was stopped in order)."""
     from tools.errors import InputError
-    from tools.runtime.zenoh_bus import block_wait_before_close_us, provisional_grants_on
+    from tools.runtime.zenoh_bus import check_env
 
     try:
-        block_wait_before_close_us()
-        provisional_grants_on()
+        check_env()
     except ValueError as exc:
         raise InputError(str(exc)) from None
     out_dir.mkdir(parents=True, exist_ok=True)

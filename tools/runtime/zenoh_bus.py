@@ -143,6 +143,13 @@ def provisional_grants_on() -> bool:
     return text == "1"
 
 
+def check_env() -> None:
+    """The environment switches of a zenoh run (``$EPG_ZENOH_BLOCK_BOUND_S``,
+    ``$EPG_PROVISIONAL_GRANTS``): ValueError naming the bad one, before anything starts."""
+    block_wait_before_close_us()
+    provisional_grants_on()
+
+
 def block_wait_before_close_us() -> int:
     """The blocked-put bound in microseconds (``$EPG_ZENOH_BLOCK_BOUND_S``, else the default)."""
     text = os.environ.get(BLOCK_BOUND_ENV, "").strip()
