@@ -252,9 +252,12 @@ def _counts_ok(counts) -> bool:
 #: Provisional grants the simulator sends with a grant at most (a chain: each one holds only
 #: if the one before it did); how many a participant keeps waiting at most.
 MAX_PROVISIONAL = 8
-#: A chain's provisional grants add at most this many bytes to the bundle (a zenoh batch is 64 KiB;
-#: a chain of 8 would be ~120 kB, fragmented).
-MAX_PROVISIONAL_BYTES = 48 << 10
+#: A chain's provisional grants add at most this many bytes to the bundle: a bound, not a
+#: tuning (a flight step is ~16 kB, so a chain of 8 is ~130 kB, which zenoh fragments across
+#: its 64 KiB batches). A 48 KiB cap ended 936 of the default run's chains after 3 steps; with
+#: this one, 8 interleaved pairs of 101-day zenoh runs: 3,507 round trips instead of 4,068,
+#: the loop faster in 7 pairs of 8 (median -7 %).
+MAX_PROVISIONAL_BYTES = 1 << 20
 _encode_cond = msgspec.json.Encoder().encode
 _decode_cond = msgspec.json.Decoder(dict).decode
 _COND_FIELDS = ("step", "after", "next_min_ns", "next_max_ns")
