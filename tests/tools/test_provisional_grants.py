@@ -17,6 +17,7 @@ from interfaces import bundle, codec, scenario, topics
 from interfaces.bus import InMemoryBus, key_matches
 from interfaces.messages import TimeRequestMsg
 from tools.runtime import composition
+from tools.runtime import node as node_mod
 from tools.runtime.node import ParticipantNode, SimNode, provisional_holds
 
 ROOT = scenario.default_path().parent
@@ -31,6 +32,7 @@ class _Hub:
         self.buses: dict[str, "_HubBus"] = {}
         self.published: list[tuple[str, bytes]] = []   # every frame but the direct sections, in order
         self.bundles = 0
+        self.chain_bytes: list[int] = []   # the size of each chain sent (its direct sections)
 
     def run(self) -> None:
         while self.queue:
@@ -63,7 +65,10 @@ class _HubBus:
             if dst == self.name:
                 continue
             sections = [(t, f) for t, f in items if dst not in skip and any(key_matches(k, t) for k, _ in bus.subs)]
-            sections += (direct or {}).get(dst, [])
+            mine = (direct or {}).get(dst, [])
+            if mine:
+                self.hub.chain_bytes.append(sum(len(f) for _, f in mine))
+            sections += mine
             if sections:
                 self.hub.queue.append((dst, sections))
                 self.hub.bundles += 1
@@ -103,6 +108,12 @@ def runs():
                 p.handle_grant(p.grants.popleft())
     assert sim.provisional_sent == 0   # the in-memory bus has no direct sections
 
+    hub, sim2, parts2 = _hub_run(sc)
+    return _per_topic(seen), _per_topic(hub.published), sim, sim2, parts2
+
+
+def _hub_run(sc):
+    """The scenario over the bundling hub, provisional grants on."""
     hub = _Hub()
     sim2, parts2 = _nodes(sc, lambda n: _HubBus(hub, n), composition.provisional_periods(sc))
     hub.buses["sim"].after = sim2.run_ready
@@ -111,7 +122,7 @@ def runs():
     sim2.run_ready()
     hub.run()
     assert sim2.finished and all(p.run_end is not None and p.run_end.status == "completed" for p in parts2)
-    return _per_topic(seen), _per_topic(hub.published), sim, sim2, parts2
+    return hub, sim2, parts2
 
 
 def test_every_message_is_the_plain_runs_bit_for_bit(runs):
@@ -130,6 +141,19 @@ def test_most_poll_grants_go_out_provisionally_and_some_are_dropped(runs):
     # firings, uplinks and contacts break chains: some were sent and dropped
     assert sim2.provisional_sent > sim2.provisional_committed
     assert not any(t.startswith("epg/sim/provisional") for t in provisional)   # never on the log's topics
+
+
+def test_a_chain_keeps_to_its_byte_bound_and_the_messages_stay_the_plain_runs(runs, monkeypatch):
+    """The bound is only a bound: a tight one cuts chains shorter (more round trips), and
+    changes no message."""
+    plain, _, _, sim2, _ = runs
+    bound = 20_000   # about one flight step of this scenario
+    monkeypatch.setattr(node_mod, "MAX_PROVISIONAL_BYTES", bound)
+    hub, tight, _ = _hub_run(_scenario())
+    assert hub.chain_bytes and max(hub.chain_bytes) <= bound
+    assert tight.provisional_committed < sim2.provisional_committed
+    provisional = _per_topic(hub.published)
+    assert set(provisional) == set(plain) and all(provisional[t] == plain[t] for t in plain)
 
 
 def _answer(step, nxt, sent_total):
