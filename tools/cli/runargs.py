@@ -171,17 +171,6 @@ def with_fault_profile(sc, name: str):
     return scenario_mod.parse(merged, f"{sc.path}+{path.name}", kind="mission")
 
 
-def check_zenoh_env() -> None:
-    """The environment switches of a zenoh run (``$EPG_ZENOH_BLOCK_BOUND_S``,
-    ``$EPG_PROVISIONAL_GRANTS``), checked before anything starts: InputError (one line)."""
-    from tools.runtime.zenoh_bus import check_env
-
-    try:
-        check_env()
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
-
-
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))

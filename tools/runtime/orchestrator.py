@@ -182,13 +182,9 @@ def run_processes(scenario_arg: str, scenario, out_dir: pathlib.Path, port: int,
                   command_line: list[str], show_progress: bool = True, timeout_s: float | None = None) -> dict:
     """Run the four processes; return facts (wall time, exit codes). Raises RuntimeError on failure
     (:class:`Interrupted` on SIGINT/SIGTERM, after every child was stopped in order)."""
-    from tools.errors import InputError
     from tools.runtime.zenoh_bus import check_env
 
-    try:
-        check_env()
-    except ValueError as exc:
-        raise InputError(str(exc)) from None
+    check_env()
     out_dir.mkdir(parents=True, exist_ok=True)
     up = scenario.config.ground.uplink
     from interfaces.keys import load_uplink_key

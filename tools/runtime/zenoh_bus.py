@@ -145,9 +145,15 @@ def provisional_grants_on() -> bool:
 
 def check_env() -> None:
     """The environment switches of a zenoh run (``$EPG_ZENOH_BLOCK_BOUND_S``,
-    ``$EPG_PROVISIONAL_GRANTS``): ValueError naming the bad one, before anything starts."""
-    block_wait_before_close_us()
-    provisional_grants_on()
+    ``$EPG_PROVISIONAL_GRANTS``), checked before anything starts: :class:`tools.errors.InputError`
+    naming the bad one (one line, exit 2, from the command line)."""
+    from tools.errors import InputError
+
+    try:
+        block_wait_before_close_us()
+        provisional_grants_on()
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
 
 
 def block_wait_before_close_us() -> int:

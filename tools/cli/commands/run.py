@@ -7,7 +7,7 @@ import json
 import pathlib
 import sys
 
-from tools.cli.runargs import add_scenario_args, check_zenoh_env, free_port, load_scenario, port_or_free_arg
+from tools.cli.runargs import add_scenario_args, free_port, load_scenario, port_or_free_arg
 
 
 def register(sub) -> None:
@@ -49,8 +49,10 @@ def default_out(name: str, root: pathlib.Path = RUNS) -> pathlib.Path:
 
 def _run(args) -> int:
     sc = load_scenario(args)
-    if not args.in_process:
-        check_zenoh_env()
+    if not args.in_process:   # a bad switch is one line before anything is written
+        from tools.runtime.zenoh_bus import check_env
+
+        check_env()
     out = pathlib.Path(args.out) if args.out else default_out(sc.name)
     cmdline = ["epg", *sys.argv[1:]]
     days = (sc.end_ns - sc.epoch_ns) / 86400e9

@@ -1,5 +1,5 @@
 """`epg sim`: the truth simulator process (zenoh router, master of simulated time)."""
-from tools.cli.runargs import add_scenario_args, check_zenoh_env, load_credentials, load_scenario
+from tools.cli.runargs import add_scenario_args, load_credentials, load_scenario
 
 
 def register(sub) -> None:
@@ -13,6 +13,7 @@ def register(sub) -> None:
 
 def _run(args) -> int:
     from tools.runtime.processes import run_sim
+    from tools.runtime.zenoh_bus import check_env
 
     import math
 
@@ -20,5 +21,5 @@ def _run(args) -> int:
 
     if not (math.isfinite(args.rejoin_timeout) and args.rejoin_timeout >= 0):
         raise InputError(f"--rejoin-timeout: must be >= 0 seconds, got {args.rejoin_timeout}")
-    check_zenoh_env()
+    check_env()
     return run_sim(load_scenario(args, key=False), args.port, load_credentials(args), args.rejoin_timeout)
