@@ -5,8 +5,10 @@ process (what zenoh does for the run's processes: one bundle per receiver and st
 in order, ``skip`` and ``direct`` honoured, each receiver's node run after each bundle); every
 message published must be the one the plain in-process run publishes, bit for bit and in
 the same order per topic, while most of the flight's poll grants go out provisionally.
-The condition both ends apply (:func:`provisional_holds`) and the participant's refusals of
-malformed provisional grants are checked on their own.
+The flight is sent the ground's answers (``composition.followed_answers``), so chains also
+start at the grants that name the ground, a contact's uplink delta cycle included. The
+conditions both ends apply (:func:`provisional_holds`, :func:`provisional_peer_holds`) and
+the participant's refusals of malformed provisional grants and answers are checked on their own.
 """
 from collections import deque
 from types import SimpleNamespace
@@ -18,7 +20,7 @@ from interfaces.bus import InMemoryBus, key_matches
 from interfaces.messages import TimeRequestMsg
 from tools.runtime import composition
 from tools.runtime import node as node_mod
-from tools.runtime.node import ParticipantNode, SimNode, provisional_holds
+from tools.runtime.node import ParticipantNode, SimNode, provisional_holds, provisional_peer_holds
 
 ROOT = scenario.default_path().parent
 DAYS = 1.5
@@ -78,13 +80,16 @@ def _scenario():
     return scenario.load(ROOT / "short_setup.yaml").with_overrides(days=DAYS)
 
 
-def _nodes(sc, bus_for, periods):
-    parts = [ParticipantNode(composition.build_participant(n, sc), bus_for(n)) for n in composition.PARTICIPANTS]
+def _nodes(sc, bus_for, periods, follows=None):
+    follows = composition.followed_answers() if follows is None else follows
+    parts = [ParticipantNode(composition.build_participant(n, sc), bus_for(n), follows=follows.get(n, ()))
+             for n in composition.PARTICIPANTS]
     truth = composition.build_sim(sc)
     truth.work_ahead_ns = 4 * 3600 * 10**9   # as on the zenoh simulator's worker: chains need the truth ahead
     sim = SimNode(truth, bus_for("sim"), list(composition.PARTICIPANTS), sc.epoch_ns, sc.end_ns,
                   composition.HEARTBEAT_NS, consumed_topics=composition.consumed_topics(),
-                  wake_topics=composition.wake_topics(), provisional_periods=periods, inputs_of=composition.inputs_of())
+                  wake_topics=composition.wake_topics(), provisional_periods=periods, inputs_of=composition.inputs_of(),
+                  follows=follows)
     return sim, parts
 
 
@@ -112,10 +117,14 @@ def runs():
     return _per_topic(seen), _per_topic(hub.published), sim, sim2, parts2
 
 
-def _hub_run(sc):
-    """The scenario over the bundling hub, provisional grants on."""
+def _hub_run(sc, follows=None):
+    """The scenario over the bundling hub, provisional grants on (``follows``: who is sent
+    whose answers; default the run's)."""
     hub = _Hub()
-    sim2, parts2 = _nodes(sc, lambda n: _HubBus(hub, n), composition.provisional_periods(sc))
+    sim2, parts2 = _nodes(sc, lambda n: _HubBus(hub, n), composition.provisional_periods(sc), follows)
+    sim2.committed = []   # the provisional grants committed, in order
+    answered = sim2._provisional_answered
+    sim2._provisional_answered = lambda: (lambda h: (h is not None and sim2.committed.append(h), h)[1])(answered())
     hub.buses["sim"].after = sim2.run_ready
     for p in parts2:
         hub.buses[p.name].after = p.run_ready
@@ -156,8 +165,49 @@ def test_a_chain_keeps_to_its_byte_bound_and_the_messages_stay_the_plain_runs(ru
     assert set(provisional) == set(plain) and all(provisional[t] == plain[t] for t in plain)
 
 
-def _answer(step, nxt, sent_total):
-    return TimeRequestMsg(t_ns=0, participant="flight", step=step, next_t_ns=nxt, sent=0, sent_total=sent_total)
+def test_chains_start_at_the_grounds_grants_too_and_change_no_message(runs):
+    """With the ground's answers sent to the flight, a grant that names both starts a chain
+    (a contact's uplink delta cycle first, when guessed): fewer round trips, the same messages
+    as without (and as the plain run)."""
+    plain, _, _, sim2, _ = runs
+    peer = [c for c in sim2.committed if "peer" in c.cond]
+    assert peer and any(c.cond.get("delta") for c in peer) and any(not c.cond.get("delta") for c in peer)
+    assert all(c.cond["peer"]["name"] == "ground" for c in peer)
+    hub, alone, _ = _hub_run(_scenario(), follows={})
+    assert not any("peer" in c.cond for c in alone.committed)
+    assert sim2.provisional_committed > alone.provisional_committed   # fewer round trips
+    provisional = _per_topic(hub.published)
+    assert set(provisional) == set(plain) and all(provisional[t] == plain[t] for t in plain)
+
+
+def _answer(step, nxt, sent_total, participant="flight"):
+    return TimeRequestMsg(t_ns=0, participant=participant, step=step, next_t_ns=nxt, sent=0, sent_total=sent_total)
+
+
+def test_the_peers_condition_holds_only_for_the_assumed_answer():
+    up = "epg/ground/uplink"
+    quiet = {"name": "ground", "step": 7, "after_ns": 500, "loud": 0, "quiet": {up: 3}}
+    assert provisional_peer_holds(quiet, _answer(7, 501, {up: 3}, "ground"))
+    assert provisional_peer_holds(quiet, _answer(7, -1, {up: 3}, "ground"))         # no time asked
+    assert not provisional_peer_holds(quiet, _answer(7, 500, {up: 3}, "ground"))    # due at the step: named
+    assert not provisional_peer_holds(quiet, _answer(7, 400, {up: 3}, "ground"))    # due before it
+    assert not provisional_peer_holds(quiet, _answer(7, 900, {up: 4}, "ground"))    # an uplink: delta cycle
+    assert not provisional_peer_holds(quiet, _answer(6, 900, {up: 3}, "ground"))    # another grant's answer
+    assert not provisional_peer_holds(quiet, _answer(7, 900, {up: 3}, "flight"))    # another's answer
+    loud = dict(quiet, loud=1)   # the delta cycle after an uplink was assumed
+    assert provisional_peer_holds(loud, _answer(7, 900, {up: 4}, "ground"))
+    assert not provisional_peer_holds(loud, _answer(7, 900, {up: 3}, "ground"))
+
+
+def test_a_forged_answer_of_a_followed_participant_is_refused_with_an_event():
+    node = ParticipantNode(SimpleNamespace(name="flight", inputs=(), outputs=()), InMemoryBus(), follows=("ground",))
+    topic = topics.TIME_REQUEST["ground"]
+    node._on_peer_answer(topic, codec.encode(_answer(3, 9, {}, "flight"), 0, 0))   # flight's, on ground's topic
+    node._on_peer_answer(topic, b"{not json")
+    assert not node._peer_answers
+    assert [e.event_id for e in node.inbox.anomalies.events(0, "flight")] == ["input_bad_answer", "input_undecodable"]
+    node._on_peer_answer(topic, codec.encode(_answer(3, 9, {}, "ground"), 0, 0))
+    assert node._peer_answers["ground"].step == 3
 
 
 def test_the_condition_holds_only_for_the_assumed_answer():
@@ -180,6 +230,9 @@ def test_the_condition_holds_only_for_the_assumed_answer():
     (bundle.pack([("epg/sim/provisional/flight", b"[1]"), ("epg/sim/clock", b"{}")]), "Expected `object`"),
     (bundle.pack([("epg/sim/provisional/flight", b'{"step": 1}'), ("epg/sim/clock", b"{}")]), "malformed condition"),
     (bundle.pack([("epg/sim/provisional/flight", b'{"step": "x"'), ("epg/sim/clock", b"{}")]), "refused"),
+    (bundle.pack([("epg/sim/provisional/flight", b'{"step": 2, "after": 1, "next_min_ns": 5, "next_max_ns": 5, '
+                   b'"quiet": {}, "peer": {"name": "ground", "step": "1"}}'), ("epg/sim/clock", b"{}")]),
+     "malformed condition"),
 ])
 def test_a_malformed_provisional_grant_is_refused_with_an_event_never_raised(payload, why):
     node = ParticipantNode(SimpleNamespace(name="flight", inputs=(), outputs=()), InMemoryBus())

@@ -136,6 +136,18 @@ def provisional_periods(scenario: Scenario) -> dict[str, int]:
     return out
 
 
+def followed_answers() -> dict[str, tuple[str, ...]]:
+    """Per participant granted every step (:func:`wake_topics` None: the one provisional
+    grants are for), the others whose answers (time requests) it is sent over zenoh: each
+    one that wakes only when due. A grant that names such a one may then start the
+    participant's chain of provisional grants: it checks that one's answer itself
+    (``tools.runtime.node.provisional_peer_holds``), so no round trip through the simulator
+    waits for it. Ports only: nothing is imported beyond them."""
+    wakes = wake_topics()
+    return {n: tuple(q for q in PARTICIPANTS if q != n and wakes[q] is not None)
+            for n in PARTICIPANTS if wakes[n] is None}
+
+
 def inputs_of() -> dict[str, set[str]]:
     """Per participant, the topics it takes (``interfaces.component.input_topics``)."""
     from interfaces.component import input_topics

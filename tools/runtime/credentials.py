@@ -155,14 +155,17 @@ def owner_of(topic: str) -> str:
 
 
 def consumed_topics(role: str) -> list[str]:
-    """Key expressions a role may subscribe to (and be sent)."""
+    """Key expressions a role may subscribe to (and be sent): a participant's inputs, the
+    clock, the run end, its provisional grants and the answers of those it follows
+    (``composition.followed_answers``)."""
     if role in ("flight", "ground"):
         from interfaces import topics
         from interfaces.component import input_topics
-        from tools.runtime.composition import ports_of
+        from tools.runtime.composition import followed_answers, ports_of
 
-        return sorted(set(input_topics(ports_of(role))) | {topics.CLOCK, topics.RUN_END,
-                                                                     topics.PROVISIONAL.format(participant=role)})
+        followed = {topics.TIME_REQUEST[q] for q in followed_answers().get(role, ())}
+        return sorted(set(input_topics(ports_of(role))) | followed | {topics.CLOCK, topics.RUN_END,
+                                                                                topics.PROVISIONAL.format(participant=role)})
     if role == "sim":
         from interfaces.component import input_topics
         from interfaces.messages import TimeRequestMsg

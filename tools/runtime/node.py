@@ -245,6 +245,10 @@ def _decode_frame(topic: str, frame: bytes, anomalies: Anomalies) -> list | None
     return good
 
 
+#: What :meth:`ParticipantNode._provisional_after` gives while a followed participant's answer is awaited.
+_PARK = object()
+
+
 def _counts_ok(counts) -> bool:
     return type(counts) is dict and all(type(k) is str and type(v) is int and v >= 0 for k, v in counts.items())
 
@@ -280,9 +284,36 @@ def provisional_holds(cond: dict, req: TimeRequestMsg) -> bool:
     return all(req.sent_total.get(t, 0) == c for t, c in cond["quiet"].items())
 
 
+def provisional_peer_holds(peer: dict, req: TimeRequestMsg) -> bool:
+    """Whether ``req``, the answer of a participant that wakes only when due (the "peer") to
+    the grant that started a chain, is the one the chain's provisional grant assumed (the
+    ``peer`` part of its condition): for grant ``peer["step"]``, asking for no time or for a
+    time after ``after_ns`` (the provisional grant's time: it neither names the peer nor comes
+    earlier), and, on the topics another component consumes, publishing more (``loud`` 1: a
+    delta cycle follows that grant, the chain's first provisional grant) or nothing more
+    (``loud`` 0) than ``quiet``. The simulator and the participant apply this one function to the same answer."""
+    if req.step != peer["step"] or req.participant != peer["name"]:
+        return False
+    n = req.next_t_ns
+    if not (n < 0 or n > peer["after_ns"]):
+        return False
+    more = any(req.sent_total.get(t, 0) != c for t, c in peer["quiet"].items())
+    return more == bool(peer["loud"])
+
+
+_PEER_FIELDS = ("step", "after_ns", "loud")
+
+
 def _cond_ok(cond) -> bool:
-    return (type(cond) is dict and all(type(cond.get(k)) is int for k in _COND_FIELDS)
-            and type(cond.get("quiet")) is dict and _counts_ok(cond["quiet"]))
+    if not (type(cond) is dict and all(type(cond.get(k)) is int for k in _COND_FIELDS)
+            and type(cond.get("quiet")) is dict and _counts_ok(cond["quiet"])):
+        return False
+    if type(cond.get("delta", 0)) is not int:
+        return False
+    peer = cond.get("peer")
+    return peer is None or (type(peer) is dict and type(peer.get("name")) is str
+                            and all(type(peer.get(k)) is int for k in _PEER_FIELDS)
+                            and type(peer.get("quiet")) is dict and _counts_ok(peer["quiet"]))
 
 
 class _Inbox:
@@ -365,7 +396,10 @@ class _Inbox:
 class ParticipantNode:
     """A flight or ground component on a bus, stepping on the simulator's grants."""
 
-    def __init__(self, component, bus, waiter: Waiter = immediate_waiter) -> None:
+    def __init__(self, component, bus, waiter: Waiter = immediate_waiter, follows: tuple[str, ...] = ()) -> None:
+        """``follows``: the participants whose answers this one is sent (over zenoh,
+        ``tools.runtime.composition.followed_answers``), so that a chain of provisional grants
+        may start at a grant that names them too (:func:`provisional_peer_holds`)."""
         self.component = component
         self.name = component.name
         self.bus = bus
@@ -385,6 +419,13 @@ class ParticipantNode:
         #: Provisional grants received (condition, sections), oldest first; see SimNode.
         self._provisional: deque = deque()
         self.provisional_taken = 0   # provisional grants this participant acted on
+        #: The latest answer of each participant followed (see ``follows``).
+        self._peer_answers: dict[str, TimeRequestMsg] = {}
+        self._peer_topics = {registry.topic_of(TimeRequestMsg(0, q, 0, 0, 0, {})): q for q in follows}
+        for t in sorted(self._peer_topics):
+            bus.subscribe(t, self._on_peer_answer)
+        #: This participant's answer whose provisional successor waits for a followed one's answer.
+        self._parked: TimeRequestMsg | None = None
         self._reset = False
         self._last_update_ns: int | None = None
         self._next_wakeup: int | None = None
@@ -505,6 +546,8 @@ class ParticipantNode:
         """Handle, in order, every queued grant whose counted inputs are all here (a transport
         that runs the node on its receiving thread calls this after each delivery); True once
         the run end is in and no grant is left."""
+        if self._parked is not None:
+            self._resume_parked()
         grants = self.grants
         while grants:
             g = grants[0]
@@ -556,6 +599,22 @@ class ParticipantNode:
         if nxt is not None:
             self.out.hold = True    # this step's frames wait for the provisional step's: one bundle
         self.out.publish(req, grant.t_ns)
+        if nxt is _PARK:
+            self._parked = req      # until the followed one's answer is here (run_ready)
+            self._resume_parked()
+        elif nxt is None or not self._act_on_provisional(*nxt, req):
+            if self.out.hold:
+                self.out.release()
+
+    def _resume_parked(self) -> None:
+        """Go on from the answer parked for a followed participant's answer, once that is here:
+        act on the provisional grant if both answers meet its condition, else send the answers
+        held (the simulator then grants as usual)."""
+        req = self._parked
+        nxt = self._provisional_after(req)
+        if nxt is _PARK:
+            return
+        self._parked = None
         if nxt is None or not self._act_on_provisional(*nxt, req):
             if self.out.hold:
                 self.out.release()
@@ -580,11 +639,25 @@ class ParticipantNode:
             if len(self._provisional) < MAX_PROVISIONAL:
                 self._provisional.append((cond, sections[1:]))
 
+    def _on_peer_answer(self, topic: str, payload: bytes) -> None:
+        """Keep the latest answer of a participant followed (see ``follows``); one on another's
+        topic is refused (counted, an event). Only a provisional grant's condition reads it."""
+        got = _decode(topic, payload, self.inbox.anomalies, TimeRequestMsg)
+        if got is None:
+            return
+        r = got[0]
+        if self._peer_topics.get(topic) != r.participant or not _counts_ok(r.sent_total):
+            self.inbox.anomalies.add("input_bad_answer", f"answer of {r.participant} on {topic} refused")
+            return
+        with self.inbox.lock:
+            self._peer_answers[r.participant] = r
+
     def _provisional_after(self, req: TimeRequestMsg):
         """The provisional grant that follows the grant ``req`` answers, if ``req`` meets its
         condition, else None (and the provisional grants waiting are dropped: a chain holds
         only as long as each answer is the assumed one). Never while a restarted participant
-        re-lives its steps."""
+        re-lives its steps. :data:`_PARK` while the condition names a followed participant's
+        answer that is not here yet (``req`` meeting its own part)."""
         with self.inbox.lock:
             q = self._provisional
             while q and q[0][0]["step"] <= req.step:
@@ -595,6 +668,17 @@ class ParticipantNode:
             if self._rejoin is not None or not provisional_holds(cond, req):
                 q.clear()
                 return None
+            peer = cond.get("peer")
+            if peer is not None:
+                got = self._peer_answers.get(peer["name"])
+                if peer["name"] not in self._peer_topics.values():
+                    q.clear()
+                    return None
+                if got is None or got.step < peer["step"]:
+                    return _PARK
+                if not provisional_peer_holds(peer, got):
+                    q.clear()
+                    return None
             q.popleft()
             return cond, sections
 
@@ -614,6 +698,8 @@ class ParticipantNode:
             return False
         published = dict(g.published)
         published.update(req.sent_total)
+        if "peer" in cond:   # the followed one's counts as its answer gave them (the simulator's too)
+            published.update(self._peer_answers[cond["peer"]["name"]].sent_total)
         g = dataclasses.replace(g, published=published)
         for topic, frame in sections[:-1]:
             self.inbox.put(topic, frame)
@@ -714,7 +800,8 @@ class SimNode:
                  heartbeat_ns: int, waiter: Waiter = immediate_waiter, consumed_topics: set[str] | None = None,
                  wake_topics: dict[str, frozenset[str] | None] | None = None,
                  provisional_periods: dict[str, int] | None = None,
-                 inputs_of: dict[str, set[str]] | None = None) -> None:
+                 inputs_of: dict[str, set[str]] | None = None,
+                 follows: dict[str, tuple[str, ...]] | None = None) -> None:
         """``consumed_topics``: every topic some component takes as input (None: every topic).
         Only new messages on these topics call for a delta cycle. ``wake_topics``: per
         participant, the topics that call for its grant when it wakes only when due
@@ -722,7 +809,16 @@ class SimNode:
         named in every grant. ``provisional_periods``: per participant, the period (ns) of
         its provisional grants (a guess of its next time: it changes no message, only how
         many provisional grants hold), with ``inputs_of`` (per participant, its input
-        topics); None: no provisional grants."""
+        topics); None: no provisional grants. ``follows``: per participant, those whose answers
+        it is sent (``composition.followed_answers``): a grant that names it and them may start
+        its chain, conditioned on their answers too (:func:`provisional_peer_holds`)."""
+        self._follows = {p: tuple(v) for p, v in (follows or {}).items()}
+        #: Per participant, whether its last answer published on a consumed topic (the guess of
+        #: whether its next one will: a contact's uplink follows its quiet start).
+        self._last_loud: dict[str, bool] = {}
+        #: Per (participant, whether its answer was loud), how far ahead its last such answer
+        #: asked for its next time (ns; the guess of how far a chain after its grant may reach).
+        self._ahead: dict[tuple[str, bool], int] = {}
         self._periods = dict(provisional_periods or {}) if getattr(bus, "direct_sections", False) else {}
         self._inputs_of = {p: set(v) for p, v in (inputs_of or {}).items()}
         self._chain: deque[_Provisional] = deque()
@@ -799,10 +895,11 @@ class SimNode:
     def _requests_in(self, step: int) -> bool:
         return all(p in self._pending_requests and self._pending_requests[p].step == step for p in self.addressed)
 
-    def _addressed_at(self, t: int, published: dict[str, int]) -> tuple[str, ...]:
+    def _addressed_at(self, t: int, published: dict[str, int], not_due: tuple[str, ...] = ()) -> tuple[str, ...]:
         """Who the grant at ``t`` names: every participant at the first grant and at the first
         grant at the end; else each one granted every step, and each one that wakes only when
-        due whose requested time ``t`` is or that has new messages on its wake topics."""
+        due whose requested time ``t`` is (``not_due``: those whose next answer is assumed to
+        ask for a later time) or that has new messages on its wake topics."""
         if self.step_no == 0 or (t >= self.end_ns and not self._end_granted):
             return tuple(self.participants)
         out = []
@@ -811,7 +908,7 @@ class SimNode:
             if wake is None:
                 out.append(p)
                 continue
-            r = self.requests.get(p)
+            r = self.requests.get(p) if p not in not_due else None
             if r is not None and 0 <= r.next_t_ns <= t:
                 out.append(p)
                 continue
@@ -872,8 +969,12 @@ class SimNode:
         self.delta = False
         for p, r in answers.items():
             before = self.totals[p]
-            self.delta |= any(n > before.get(t, 0) for t, n in r.sent_total.items()
-                              if (self.consumed_topics is None or t in self.consumed_topics))
+            loud = any(n > before.get(t, 0) for t, n in r.sent_total.items()
+                       if (self.consumed_topics is None or t in self.consumed_topics))
+            self._last_loud[p] = loud
+            if r.next_t_ns >= 0:
+                self._ahead[(p, loud)] = r.next_t_ns - r.t_ns
+            self.delta |= loud
             self.totals[p] = dict(r.sent_total)
         counts = self._published()
         self.wait(lambda: self.inbox.complete(counts, self.input_topics),
@@ -953,7 +1054,9 @@ class SimNode:
                 self._prov_answers.clear()
                 return None
             self._chain.popleft()
-        if self.delta or not provisional_holds(head.cond, self.requests[head.to[0]]):
+        peer = head.cond.get("peer")
+        if self.delta != bool(head.cond.get("delta", 0)) or not provisional_holds(head.cond, self.requests[head.to[0]]) \
+                or (peer is not None and not provisional_peer_holds(peer, self.requests[peer["name"]])):
             raise ProtocolError(f"{head.to[0]} answered provisional grant {head.step}, but its answer to grant "
                                 f"{head.step - 1} does not meet the condition")
         self.provisional_committed += 1
@@ -965,9 +1068,16 @@ class SimNode:
         preview the steps (integrated, nothing but held messages) and nobody else is due.
         Only the messages that participant takes are encoded here (kept prepared: the
         commit encodes the step as any step, to the same bytes)."""
-        if not self._periods or len(g.participants) != 1 or g.t_ns >= self.end_ns or self.consumed_topics is None:
+        if not self._periods or g.t_ns >= self.end_ns or self.consumed_topics is None:
             return []
-        p = g.participants[0]
+        p = next((q for q in g.participants if q in self._periods), None)
+        if p is None:
+            return []
+        # Others the grant names: only one p follows (it checks that one's answer itself).
+        peers = tuple(q for q in g.participants if q != p)
+        if len(peers) > 1 or any(q not in self._follows.get(p, ()) for q in peers):
+            return []
+        peer = peers[0] if peers else None
         period, inputs = self._periods.get(p), self._inputs_of.get(p)
         preview = getattr(self.sim, "preview", None)
         if not period or inputs is None or preview is None or self.sim.next_wakeup_ns() is not None:
@@ -975,17 +1085,22 @@ class SimNode:
         for q in self.participants:   # one who wakes on what p publishes may be named after p's answer
             if q != p and (self.wake_topics[q] is None or any(self._owns(p, k) for k in self.wake_topics[q])):
                 return []
-        others = [r.next_t_ns for q, r in self.requests.items() if q != p and r.next_t_ns >= 0]
-        times: list[tuple[int, bool]] = []   # (time, set by p's own time)
+        others = [r.next_t_ns for q, r in self.requests.items() if q != p and q not in peers and r.next_t_ns >= 0]
+        # The peer's answer: a delta cycle guessed when its last one was quiet (a contact's
+        # uplink follows its quiet start), its next time as far ahead as its last such answer
+        # asked (the chain stops short of it; it is a condition of every step all the same).
+        loud = peer is not None and not self._last_loud.get(peer, True)
+        reach = self.end_ns if peer is None or (peer, loud) not in self._ahead else g.t_ns + self._ahead[(peer, loud)]
+        times: list[tuple[int, bool]] = [(g.t_ns, False)] if loud else []   # (time, set by p's own time)
         t_prev = g.t_ns
         # p's guessed times: the one it asked for last if still ahead (a grant someone else
         # was due at rarely moves it), then one period after each
         standing = self.requests[p].next_t_ns if p in self.requests else -1
         while len(times) < MAX_PROVISIONAL:
-            guess = standing if not times and standing > t_prev else t_prev + period
+            guess = standing if len(times) == loud and standing > t_prev else t_prev + period
             due = min([self.end_ns, self._own_next(t_prev), *others])
             t = min(guess, due)
-            if t >= self.end_ns or t <= t_prev:
+            if t >= self.end_ns or t <= t_prev or t >= reach:
                 break
             times.append((t, guess < due))
             t_prev = t
@@ -995,6 +1110,8 @@ class SimNode:
         if not times:
             return []
         quiet = {k: self.totals[p].get(k, 0) for k in sorted(self.consumed_topics) if self._owns(p, k)}
+        peer_quiet = {} if peer is None else {k: self.totals[peer].get(k, 0) for k in sorted(self.consumed_topics)
+                                               if self._owns(peer, k)}
         theirs: dict[str, int] = {}
         for q in self.participants:
             if q != p:
@@ -1018,11 +1135,15 @@ class SimNode:
                     frames.setdefault(topic, []).append(codec.encode(m, seq, t, keep=True))
             published = {**totals, **theirs}
             published[topics.CLOCK] = totals.get(topics.CLOCK, 0) + 1
-            if self._addressed_at(t, published) != (p,):
+            if self._addressed_at(t, published, peers) != (p,):
                 break
             clock_seq = totals.get(topics.CLOCK, 0)
             totals[topics.CLOCK] = clock_seq + 1
             cond = {"step": step + 1, "after": step, "next_min_ns": t, "next_max_ns": t if own else -1, "quiet": quiet}
+            if peer is not None:
+                cond["peer"] = {"name": peer, "step": g.step, "after_ns": t, "loud": int(loud), "quiet": peer_quiet}
+                if t == g.t_ns:
+                    cond["delta"] = 1
             pg = ClockGrantMsg(t_ns=t, step=step + 1, epoch_ns=self.epoch_ns, end_ns=self.end_ns, published=published,
                                participants=[p])
             sections = [(key, _encode_cond(cond))]

@@ -314,7 +314,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
                        consumed_topics=composition.consumed_topics(), wake_topics=composition.wake_topics(),
                        provisional_periods=composition.provisional_periods(scenario)
                        if provisional_grants_on() else None,
-                       inputs_of=composition.inputs_of())
+                       inputs_of=composition.inputs_of(), follows=composition.followed_answers())
         node.wait, check = _make_waiter(node.inbox, bus, REQUIRED, STEP_TIMEOUT_S, rejoin_timeout_s,
                                         composition.PARTICIPANTS)
         missing = _wait_alive(bus, set(REQUIRED), STARTUP_TIMEOUT_S, stop)
@@ -384,7 +384,8 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
     stop = StopSignal()
     with ZenohBus(name, "client", port, credentials, bundles=name) as bus:
         bus.watch_alive()
-        node = ParticipantNode(composition.build_participant(name, scenario), bus)
+        node = ParticipantNode(composition.build_participant(name, scenario), bus,
+                               follows=composition.followed_answers().get(name, ()))
         node.wait, check = _make_waiter(node.inbox, bus, ("sim",), STEP_TIMEOUT_S)
         # A run in progress (this process was restarted): re-live it from the recorder's
         # history before announcing, so the simulator, which holds the clock, sees us back
