@@ -167,3 +167,35 @@ def test_deferred_sections_are_sent_anyway_before_they_would_make_a_huge_bundle(
         sim.publish_many([(topics.CLOCK, b"grant 3")])
         assert _wait(lambda: len(ear.bundles) == 2)
         assert ear.got == steps[0] + steps[1] + steps[2] + [(topics.CLOCK, b"grant 3")]
+
+
+def test_a_coalesced_receiver_gets_what_one_received_bundles_steps_publish_as_one_bundle():
+    """The simulator's pump may commit several grants on one answer: the recorder (coalesced)
+    gets their sections in one bundle, in order, after the pump; the flight gets each at once;
+    what is published off the receiving thread (the first grant, an abort) is not held."""
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim, \
+            ZenohBus("flight", "client", port, bundles="flight") as flight, \
+            ZenohBus("recorder", "client", port, bundles="recorder") as recorder:
+        sim.coalesce(("recorder",))
+        _Listener(sim)
+        at_flight, at_rec = _Listener(flight), _Listener(recorder)
+        grants = [(topics.CLOCK, b"grant %d" % k) for k in (1, 2, 3)]
+        pumps = []
+
+        def pump():   # three grants issued where one answer arrived
+            pumps.append(1)
+            if len(pumps) == 1:
+                for g in grants:
+                    sim.publish_many([g])
+        sim.after_bundle(pump)
+        time.sleep(0.5)
+        sim.publish_many([(topics.CLOCK, b"grant 0")])   # off the receiving thread: at once
+        assert _wait(lambda: at_rec.bundles == [1] and at_flight.bundles == [1])
+        answer = [(topics.TIME_REQUEST["flight"], b"request")]
+        flight.publish_many(answer)
+        assert _wait(lambda: len(at_rec.bundles) == 2 and len(at_flight.bundles) == 4)
+        time.sleep(0.3)
+        assert at_rec.got == [(topics.CLOCK, b"grant 0")] + answer + grants   # the relayed answer, then the steps
+        assert at_rec.bundles == [1, 5]                                        # one bundle for the pump
+        assert at_flight.got == [(topics.CLOCK, b"grant 0")] + grants and at_flight.bundles == [1, 2, 3, 4]

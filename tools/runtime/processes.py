@@ -326,6 +326,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
             return 1
         driven = _Driven(node.run_ready)
         bus.after_bundle(driven.pump, plain=driven.poke)
+        bus.coalesce(("recorder",))   # a pump's commits reach the recorder in one bundle
         bus.announce()
         stop_watch = threading.Event()
         threading.Thread(target=_watch_stalls, args=(node, stop_watch), name="stall-watch", daemon=True).start()

@@ -216,6 +216,12 @@ class ZenohBus:
         self._relay_out = bundles in ("flight", "ground")
         self._relay_in = bundles == "sim"
         self._relay: list[tuple[str, bytes]] = []
+        #: Receivers whose bundles sent while a received bundle is handled (the node's steps
+        #: that bundle made ready, :meth:`after_bundle`) go as one, once it is handled
+        #: (:meth:`coalesce`); the sections held meanwhile, and whether this thread holds them.
+        self._coalesce_to: frozenset[str] = frozenset()
+        self._coalesced: dict[str, list[tuple[str, bytes]]] = {}
+        self._pumping = threading.local()
         self._out_lock = threading.Lock()
         self._bundle_sub = None
         self.refused: dict[str, int] = {}
@@ -319,9 +325,12 @@ class ZenohBus:
         put = self._session.put
         block = zenoh.CongestionControl.BLOCK
         watch = self._put_watch
+        coalesce = self._coalesce_to if getattr(self._pumping, "on", False) else ()
         for dst in bundle.RECEIVERS:
             sections = per.get(dst)
-            if sections:
+            if sections and dst in coalesce:
+                self._coalesced.setdefault(dst, []).extend(sections)
+            elif sections:
                 key, data = bundle.key(self.name, dst), bundle.pack(sections)
                 watch.begin(key)
                 try:
@@ -402,16 +411,38 @@ class ZenohBus:
                     self._route[topic] = route
             for cb in route:
                 self._deliver(cb, topic, frame)
-        for done in self._after_bundle:
-            done()
-        if self._relay:
-            # Not taken by a bundle of ours (the step waits for another answer): the recorder
-            # gets it now, so its history (a restarted participant's) never lags what we hold.
+        self._pumping.on = True
+        try:
+            for done in self._after_bundle:
+                done()
+        finally:
+            self._pumping.on = False
+        if self._relay or self._coalesced:
+            # What the steps sent the coalesced receivers, in one bundle; and a relayed bundle
+            # not taken by one of ours (the step waits for another answer): the recorder gets
+            # it now, so its history (a restarted participant's) never lags what we hold.
             with self._out_lock:
-                relay, self._relay = self._relay, []
-                if relay:
-                    self._session.put(bundle.key(self.name, "recorder"), bundle.pack(relay),
-                                      congestion_control=zenoh.CongestionControl.BLOCK)
+                out, self._coalesced = self._coalesced, {}
+                if self._relay:
+                    out.setdefault("recorder", []).extend(self._relay)
+                    self._relay = []
+                for dst in bundle.RECEIVERS:
+                    if out.get(dst):
+                        key = bundle.key(self.name, dst)
+                        self._put_watch.begin(key)
+                        try:
+                            self._session.put(key, bundle.pack(out[dst]), congestion_control=zenoh.CongestionControl.BLOCK)
+                        finally:
+                            self._put_watch.end()
+
+    def coalesce(self, receivers: tuple[str, ...]) -> None:
+        """Send ``receivers`` (the simulator: the recorder) what a received bundle's steps
+        publish as one bundle once that bundle is handled, not one per step: each put gives up
+        the GIL, and getting it back from the truth's worker thread, on the grant chain, took
+        ~0.2 ms at the median and ~1.9 ms at the 90th percentile (40-day run, 2,957 puts to the
+        recorder, 1.7 s of wall, 0.34 s of CPU). The sections, their order and the checks are
+        the same; a crash loses at most one bundle's steps more."""
+        self._coalesce_to = frozenset(receivers)
 
     def after_bundle(self, fn: Callable[[], None], plain: Callable[[], None] | None = None) -> None:
         """Call ``fn()`` on the receiving thread after each bundle's sections were delivered (a
