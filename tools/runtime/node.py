@@ -826,6 +826,8 @@ class SimNode:
         self.provisional_sent = 0
         self.provisional_committed = 0
         self.sim = simulator
+        #: (a runtime-checkable Protocol's isinstance costs ~10 us: asked once, not every grant)
+        self._works_ahead = isinstance(simulator, WorksAhead)
         self.wake_topics = {p: (wake_topics or {}).get(p) for p in participants}
         #: The participants the current grant names (who must answer it).
         self.addressed: tuple[str, ...] = tuple(participants)
@@ -1039,7 +1041,7 @@ class SimNode:
             self.out.defer, self.out.skip, self.out.direct = (), (), {}
         # Integrate ahead while the participants work on this grant (the same in every
         # transport, so the truth is too): the protocol's optional work-ahead hook.
-        if isinstance(self.sim, WorksAhead):
+        if self._works_ahead:
             self.sim.precompute(self.end_ns)
         return g
 
