@@ -794,6 +794,13 @@ class SimNode:
     one the participant completed with its own counts) and drops the rest. Every logged
     message is the one of a run without them, bit for bit (the recorder gets a step only
     when it is committed); each provisional grant taken saves a round trip.
+
+    A grant that also names a participant the first one follows (``follows``: one that wakes
+    only when due, whose answers it is sent) carries a chain too: each step's condition then
+    also names that one's answer to the grant (:func:`provisional_peer_holds`), the first step
+    being the delta cycle that follows when the simulator guessed that answer publishes
+    something consumed (a contact's uplink); the participant holds its answer until the
+    followed one's is in, then checks both.
     """
 
     def __init__(self, simulator, bus, participants: list[str], epoch_ns: int, end_ns: int,
@@ -1066,7 +1073,8 @@ class SimNode:
 
     def _build_chain(self, g: ClockGrantMsg) -> list[_Provisional]:
         """The provisional grants to send with grant ``g`` (see the class), possibly none: only
-        when ``g`` names one participant with a period, before the end, while the truth can
+        when ``g`` names one participant with a period (and at most one other, which it
+        follows: its answer joins each step's condition), before the end, while the truth can
         preview the steps (integrated, nothing but held messages) and nobody else is due.
         Only the messages that participant takes are encoded here (kept prepared: the
         commit encodes the step as any step, to the same bytes)."""
