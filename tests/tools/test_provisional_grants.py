@@ -124,7 +124,13 @@ def _hub_run(sc, follows=None):
     sim2, parts2 = _nodes(sc, lambda n: _HubBus(hub, n), composition.provisional_periods(sc), follows)
     sim2.committed = []   # the provisional grants committed, in order
     answered = sim2._provisional_answered
-    sim2._provisional_answered = lambda: (lambda h: (h is not None and sim2.committed.append(h), h)[1])(answered())
+
+    def recorded():
+        head = answered()
+        if head is not None:
+            sim2.committed.append(head)
+        return head
+    sim2._provisional_answered = recorded
     hub.buses["sim"].after = sim2.run_ready
     for p in parts2:
         hub.buses[p.name].after = p.run_ready

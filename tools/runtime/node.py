@@ -421,6 +421,7 @@ class ParticipantNode:
         self.provisional_taken = 0   # provisional grants this participant acted on
         #: The latest answer of each participant followed (see ``follows``).
         self._peer_answers: dict[str, TimeRequestMsg] = {}
+        self._follows = frozenset(follows)
         self._peer_topics = {registry.topic_of(TimeRequestMsg(0, q, 0, 0, 0, {})): q for q in follows}
         for t in sorted(self._peer_topics):
             bus.subscribe(t, self._on_peer_answer)
@@ -602,9 +603,8 @@ class ParticipantNode:
         if nxt is _PARK:
             self._parked = req      # until the followed one's answer is here (run_ready)
             self._resume_parked()
-        elif nxt is None or not self._act_on_provisional(*nxt, req):
-            if self.out.hold:
-                self.out.release()
+        else:
+            self._go_on(nxt, req)
 
     def _resume_parked(self) -> None:
         """Go on from the answer parked for a followed participant's answer, once that is here:
@@ -615,6 +615,11 @@ class ParticipantNode:
         if nxt is _PARK:
             return
         self._parked = None
+        self._go_on(nxt, req)
+
+    def _go_on(self, nxt, req: TimeRequestMsg) -> None:
+        """After answering with ``req``: act on the provisional grant ``nxt`` (condition and
+        sections), or, when there is none or it does not fit, send the answers held."""
         if nxt is None or not self._act_on_provisional(*nxt, req):
             if self.out.hold:
                 self.out.release()
@@ -670,10 +675,10 @@ class ParticipantNode:
                 return None
             peer = cond.get("peer")
             if peer is not None:
-                got = self._peer_answers.get(peer["name"])
-                if peer["name"] not in self._peer_topics.values():
+                if peer["name"] not in self._follows:
                     q.clear()
                     return None
+                got = self._peer_answers.get(peer["name"])
                 if got is None or got.step < peer["step"]:
                     return _PARK
                 if not provisional_peer_holds(peer, got):
@@ -820,10 +825,11 @@ class SimNode:
         it is sent (``composition.followed_answers``): a grant that names it and them may start
         its chain, conditioned on their answers too (:func:`provisional_peer_holds`)."""
         self._follows = {p: tuple(v) for p, v in (follows or {}).items()}
-        #: Per participant, whether its last answer published on a consumed topic (the guess of
-        #: whether its next one will: a contact's uplink follows its quiet start).
+        self._followed = frozenset(q for v in self._follows.values() for q in v)
+        #: Per followed participant, whether its last answer published on a consumed topic (the
+        #: guess of whether its next one will: a contact's uplink follows its quiet start).
         self._last_loud: dict[str, bool] = {}
-        #: Per (participant, whether its answer was loud), how far ahead its last such answer
+        #: Per (followed participant, whether its answer was loud), how far ahead its last such answer
         #: asked for its next time (ns; the guess of how far a chain after its grant may reach).
         self._ahead: dict[tuple[str, bool], int] = {}
         self._periods = dict(provisional_periods or {}) if getattr(bus, "direct_sections", False) else {}
@@ -980,9 +986,10 @@ class SimNode:
             before = self.totals[p]
             loud = any(n > before.get(t, 0) for t, n in r.sent_total.items()
                        if (self.consumed_topics is None or t in self.consumed_topics))
-            self._last_loud[p] = loud
-            if r.next_t_ns >= 0:
-                self._ahead[(p, loud)] = r.next_t_ns - r.t_ns
+            if p in self._followed:   # (what a chain after its grants guesses)
+                self._last_loud[p] = loud
+                if r.next_t_ns >= 0:
+                    self._ahead[(p, loud)] = r.next_t_ns - r.t_ns
             self.delta |= loud
             self.totals[p] = dict(r.sent_total)
         counts = self._published()

@@ -322,21 +322,24 @@ class ZenohBus:
             self._watch_steps += 1
             if self._watch_steps % WATCH_EVERY and all(t != RUN_END for t, _ in watch):
                 del per["watch"]
-        put = self._session.put
-        block = zenoh.CongestionControl.BLOCK
-        watch = self._put_watch
         coalesce = self._coalesce_to if getattr(self._pumping, "on", False) else ()
         for dst in bundle.RECEIVERS:
             sections = per.get(dst)
             if sections and dst in coalesce:
                 self._coalesced.setdefault(dst, []).extend(sections)
             elif sections:
-                key, data = bundle.key(self.name, dst), bundle.pack(sections)
-                watch.begin(key)
-                try:
-                    put(key, data, congestion_control=block)
-                finally:
-                    watch.end()
+                self._put_bundle(dst, sections)
+
+    def _put_bundle(self, dst: str, sections: list[tuple[str, bytes]]) -> None:
+        """One bundle to receiver ``dst`` (with ``_out_lock`` held), its put timed by the
+        stuck-put watch."""
+        key = bundle.key(self.name, dst)
+        data = bundle.pack(sections)
+        self._put_watch.begin(key)
+        try:
+            self._session.put(key, data, congestion_control=zenoh.CongestionControl.BLOCK)
+        finally:
+            self._put_watch.end()
 
     def subscribe(self, key_expr: str, callback: Callback) -> None:
         def on_sample(sample) -> None:
@@ -428,12 +431,7 @@ class ZenohBus:
                     self._relay = []
                 for dst in bundle.RECEIVERS:
                     if out.get(dst):
-                        key = bundle.key(self.name, dst)
-                        self._put_watch.begin(key)
-                        try:
-                            self._session.put(key, bundle.pack(out[dst]), congestion_control=zenoh.CongestionControl.BLOCK)
-                        finally:
-                            self._put_watch.end()
+                        self._put_bundle(dst, out[dst])
 
     def coalesce(self, receivers: tuple[str, ...]) -> None:
         """Send ``receivers`` (the simulator: the recorder) what a received bundle's steps
