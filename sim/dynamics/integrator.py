@@ -76,7 +76,7 @@ def _copy(dst, src):
 @nb.njit(cache=True)
 def _stages(t, y, h, K, ystage, env, first, end):
     """Stages ``first .. end-1`` of the tableau: ``K[s] = f(t + C[s] h, y + h sum_j A[s, j] K[j])``."""
-    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr = env
     for s in range(first, end):
         for i in range(NY):
             acc = 0.0
@@ -84,12 +84,12 @@ def _stages(t, y, h, K, ystage, env, first, end):
                 acc += A[s, j] * K[j, i]
             ystage[i] = y[i] + h * acc
         derivative(t + C[s] * h, ystage, K[s], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
-                   fn, buf, out, nbuf)
+                   fn, buf, out, nbuf, scr)
 
 
 @nb.njit(cache=True)
 def _rk_step(t, y, h, K, y_new, ystage, env):
-    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr = env
     _stages(t, y, h, K, ystage, env, 1, N_STAGES)
     for i in range(NY):
         acc = 0.0
@@ -97,7 +97,7 @@ def _rk_step(t, y, h, K, y_new, ystage, env):
             acc += B[j] * K[j, i]
         y_new[i] = y[i] + h * acc
     derivative(t + h, y_new, K[N_STAGES], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph,
-               fn, buf, out, nbuf)
+               fn, buf, out, nbuf, scr)
 
 
 @nb.njit(cache=True)
@@ -217,7 +217,7 @@ def _hermite3_eval(t, h, t_p, y, y_new, Q, s, out):
 
 @nb.njit(cache=True)
 def _initial_step(t, y, f, rtol, atol, t_span, env):
-    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr = env
     d0 = 0.0
     d1 = 0.0
     for i in range(NY):
@@ -235,7 +235,7 @@ def _initial_step(t, y, f, rtol, atol, t_span, env):
     f1 = np.empty(NY)
     for i in range(NY):
         y1[i] = y[i] + h0 * f[i]
-    derivative(t + h0, y1, f1, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf)
+    derivative(t + h0, y1, f1, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr)
     d2 = 0.0
     for i in range(NY):
         sc = atol[i] + rtol * abs(y[i])
@@ -259,7 +259,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
     polynomial of the step ends (see the module docstring); the steps are the same either way.
     Returns (y1, n_fev, n_steps, n_events).
     """
-    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf = env
+    codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr = env
     K = np.zeros((16, NY))
     F = np.zeros((7, NY))
     Q = np.zeros((9, 3))
@@ -273,7 +273,7 @@ def integrate(t0, y0, t1, samp_t, samp_order, samp_out, rtol, atol, max_steps, h
     y_new = np.empty(NY)
     yd = np.empty(NY)
     t = t0
-    derivative(t, y, K[0], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf)
+    derivative(t, y, K[0], codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr)
     f = np.empty(NY)
     _copy(f, K[0])
     nfev = 1

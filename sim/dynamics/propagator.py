@@ -155,6 +155,7 @@ class Propagator:
         self._snm = np.ascontiguousarray(snm)
         self._vv = np.zeros((n_scratch, n_scratch))
         self._ww = np.zeros((n_scratch, n_scratch))
+        self._scr = np.zeros(cp.SCRATCH_SHAPE)   # the force function's 3-vectors (one thread at a time, as vv/ww)
         #: Samples from DOP853's 7th-order dense output in every step (3 more force evaluations
         #: per step with samples) instead of the Hermite polynomial of the step ends
         #: (``sim.dynamics.integrator``); the steps and the end state are the same either way.
@@ -268,7 +269,7 @@ class Propagator:
         atm = self.atmosphere
         return (self.codes, self._fp if fp is None else fp, self._cnm, self._snm, self._vv, self._ww,
                 self.env.eo.c2i, self.env.eo.w, self.env.eo.dut1, self.env.eo_s, self.env.eph,
-                atm.fn, atm.buf, atm.out, atm.n)
+                atm.fn, atm.buf, atm.out, atm.n, self._scr)
 
     def illumination(self, t_s: float, r_gcrf_m: np.ndarray) -> tuple[float, np.ndarray]:
         """Sunlit fraction (1 full sunlight, 0 umbra; conical shadow) and the unit vector from

@@ -83,22 +83,38 @@ class Nrlmsise00:
 
 @nb.njit(cache=True)
 def itrf_to_geodetic(x, y, z, a_m, f):
-    """WGS84 geodetic (lat rad, lon rad, h m) by fixed-point iteration (sub-mm in LEO)."""
+    """WGS84 geodetic (lat rad, lon rad, h m) of an ITRF position (m), in closed form.
+
+    Heikkinen (1982), "Geschlossene Formeln zur Berechnung räumlicher geodätischer Koordinaten
+    aus rechtwinkligen Koordinaten", Z. Vermess. 107 (as written out in Zhu, IEEE Trans. AES 30,
+    1994): one cube root and a few square roots, no iteration. From the surface to 1,600 km it
+    agrees with ERFA's ``gc2gd`` (Fukushima's method) to ~4e-9 m in height and ~2e-12 rad
+    (10 um) in latitude
+    (tests/sim/test_atmosphere.py), ~0.16 us a call in numba against 0.41 us for the six-step
+    fixed-point iteration it replaces (whose height was good to ~1e-7 m). Valid everywhere but
+    within ~20 km of the Earth's centre (where ``g`` below is not positive).
+    """
     e2 = f * (2.0 - f)
-    p = math.sqrt(x * x + y * y)
-    lon = math.atan2(y, x)
-    lat = math.atan2(z, p * (1.0 - e2))
-    h = 0.0
-    for _ in range(6):
-        sl = math.sin(lat)
-        nn = a_m / math.sqrt(1.0 - e2 * sl * sl)
-        cl = math.cos(lat)
-        if abs(cl) > 1e-9:
-            h = p / cl - nn
-        else:
-            h = abs(z) - nn * (1.0 - e2)
-        lat = math.atan2(z, p * (1.0 - e2 * nn / (nn + h)))
-    return lat, lon, h
+    b = a_m * (1.0 - f)
+    ep2 = e2 / (1.0 - e2)
+    p2 = x * x + y * y
+    p = math.sqrt(p2)
+    z2 = z * z
+    ff = 54.0 * b * b * z2
+    g = p2 + (1.0 - e2) * z2 - e2 * (a_m * a_m - b * b)
+    c = e2 * e2 * ff * p2 / (g * g * g)
+    s = np.cbrt(1.0 + c + math.sqrt(c * c + 2.0 * c))
+    k = s + 1.0 + 1.0 / s
+    pp = ff / (3.0 * k * k * g * g)
+    q = math.sqrt(1.0 + 2.0 * e2 * e2 * pp)
+    r0 = (-pp * e2 * p / (1.0 + q)
+          + math.sqrt(0.5 * a_m * a_m * (1.0 + 1.0 / q) - pp * (1.0 - e2) * z2 / (q * (1.0 + q)) - 0.5 * pp * p2))
+    t = p - e2 * r0
+    u = math.sqrt(t * t + z2)
+    v = math.sqrt(t * t + (1.0 - e2) * z2)
+    z0 = b * b * z / (a_m * v)
+    h = u * (1.0 - b * b / (a_m * v))
+    return math.atan2(z + ep2 * z0, p), math.atan2(y, x), h
 
 
 @nb.njit(cache=True)

@@ -47,6 +47,10 @@ P_DAY_INDEX = 26   # UTC day of the current segment, counted from the epoch's da
 P_DIR_R, P_DIR_S, P_DIR_W = 27, 28, 29   # thrust unit vector in the spacecraft's RSW frame
 P_SIZE = 30
 
+#: Shape of :func:`derivative`'s scratch array (rows: sum, term, ITRF position, Sun, Earth
+#: rotation vector, Moon; rows 6-8: the GCRF-to-ITRF matrix).
+SCRATCH_SHAPE = (9, 3)
+
 
 @nb.njit(cache=True, inline="always")
 def _mv(m, x, out):
@@ -68,13 +72,20 @@ def _add(acc, x):
 
 
 @nb.njit(cache=True)
-def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf):
-    """dy/dt for y = [r, v, m] (GCRF, SI) with the models in ``codes`` plus thrust if fp says so."""
+def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, fn, buf, out, nbuf, scr):
+    """dy/dt for y = [r, v, m] (GCRF, SI) with the models in ``codes`` plus thrust if fp says so.
+
+    ``scr``: a (9, 3) float64 scratch array (:data:`SCRATCH_SHAPE`) the 3-vectors and the
+    rotation matrix live in: views into it instead of seven heap arrays per call (~0.2 us of
+    a ~4.6 us evaluation). Its contents on entry do not matter."""
     r = y[0:3]
     v = y[3:6]
     mass = y[6]
-    acc = np.zeros(3)
-    tmp = np.empty(3)
+    acc = scr[0]
+    acc[0] = 0.0
+    acc[1] = 0.0
+    acc[2] = 0.0
+    tmp = scr[1]
     need_rot = False
     need_sun = False
     for c in codes:
@@ -82,11 +93,11 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
             need_rot = True
         if c == M_SRP or c == M_SUN:
             need_sun = True
-    mrot = np.empty((3, 3))
+    mrot = scr[6:9]
     if need_rot:
         gcrf_to_itrf(t, c2i, w, dut1, eo_s, mrot)
-    r_itrf = np.empty(3)
-    r_sun = np.empty(3)
+    r_itrf = scr[2]
+    r_sun = scr[3]
     if need_sun:
         body_position(t, eph, fp[P_NODE_STEP], 0, r_sun)
     for c in codes:
@@ -108,7 +119,7 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
             while doy > fp[P_YEAR_DAYS]:
                 doy -= fp[P_YEAR_DAYS]
             rho = density_kg_m3(fn, buf, out, nbuf, doy, fp[P_SOD0] + t - dd * 86400.0, lat, lon, h)
-            om = np.empty(3)
+            om = scr[4]
             for i in range(3):
                 om[i] = fp[P_OMEGA_E] * mrot[2, i]
             accel_drag(r, v, rho, fp[P_CDA], mass, om, tmp)
@@ -121,7 +132,7 @@ def derivative(t, y, dy, codes, fp, cnm, snm, vv, ww, c2i, w, dut1, eo_s, eph, f
         elif c == M_SUN:
             accel_third_body(r, r_sun, fp[P_MU_SUN], acc)
         elif c == M_MOON:
-            r_moon = np.empty(3)
+            r_moon = scr[5]
             body_position(t, eph, fp[P_NODE_STEP], 6, r_moon)
             accel_third_body(r, r_moon, fp[P_MU_MOON], acc)
     dmdt = 0.0

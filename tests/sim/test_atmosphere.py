@@ -31,11 +31,15 @@ def test_ap_mode_rejected():
 
 
 def test_numba_geodetic_matches_erfa():
+    """The closed form (Heikkinen) against ERFA's gc2gd (Fukushima's method), from the surface
+    to beyond LEO, poles and equator included."""
     rng = np.random.default_rng(2)
-    for _ in range(20):
-        r = rng.normal(size=3)
-        r *= rng.uniform(6.5e6, 7.5e6) / np.linalg.norm(r)
+    pts = [rng.normal(size=3) for _ in range(2000)]
+    pts += [np.array(v, float) for v in ((0, 0, 1), (0, 0, -1), (1, 0, 0), (0, -1, 0), (1, 1, 1e-9), (1e-9, 0, 1))]
+    for u in pts:
+        r = u * rng.uniform(6.36e6, 8.0e6) / np.linalg.norm(u)
         lat, lon, h = itrf_to_geodetic(r[0], r[1], r[2], 6378137.0, 1 / 298.257223563)
         la, lo, hh = frames.itrf_to_geodetic(r)
-        # 1e-11 rad = 0.06 mm, 1e-4 m height: far below MSIS' own 6 cm float32 altitude step
-        assert abs(lat - la) < 1e-11 and abs(lon - lo) < 1e-11 and abs(h - hh) < 1e-4
+        # 5e-12 rad = 30 um, 1e-7 m height: far below MSIS' own 6 cm float32 altitude step
+        assert abs(lat - la) < 5e-12 and abs(h - hh) < 1e-7
+        assert abs(lon - lo) < 1e-12 or (abs(abs(lon - lo) - 2 * np.pi) < 1e-12) or np.hypot(r[0], r[1]) < 1e-3
