@@ -21,6 +21,7 @@ propagator.
 """
 from __future__ import annotations
 
+import bisect
 import collections
 import dataclasses
 import math
@@ -142,6 +143,7 @@ class TruthSimulator(TruthPorts):
         self._events: list = [EventMsg(t_ns, "sim", "info", event_id, text)   # issue 11: what this run injects
                               for event_id, text in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
+        self._pending_sorted = True   # ... and in time order (see _due)
         self._snapshots: list[_Snapshot] = []
         self._staged: collections.deque = collections.deque()  # (snapshot, messages) of precompute_step
 
@@ -164,13 +166,30 @@ class TruthSimulator(TruthPorts):
             self._started = True
         while self.t_end < t_ns:
             self._integrate_segment()
-        out += [m for m in self._pending if m.t_ns <= t_ns]
-        self._pending = [m for m in self._pending if m.t_ns > t_ns]
+        unsorted = bool(out)   # events (and the epoch's samples) go before or among the held ones
+        due = self._held_until(t_ns)
+        out += due
+        if self._pending_sorted:
+            del self._pending[:len(due)]
+        else:
+            self._pending = [m for m in self._pending if m.t_ns > t_ns]
         self.now_ns = max(self.now_ns, t_ns)
         self._snapshots = [sn for k, sn in enumerate(self._snapshots)
                            if k + 1 == len(self._snapshots) or self._snapshots[k + 1].t_ns > self.now_ns]
-        out.sort(key=lambda m: m.t_ns)  # stable: same-time messages keep their construction order
+        if unsorted or not self._pending_sorted:   # (held ones in time order: the sort would keep them so)
+            out.sort(key=lambda m: m.t_ns)  # stable: same-time messages keep their construction order
         return out
+
+    def _held_until(self, t_ns: int) -> list:
+        """The held messages stamped at or before ``t_ns``, in held order (state unchanged).
+
+        The held messages are in time order (a segment's messages are, and each segment starts
+        where the one before ended; :meth:`_keep_pending` checks it as they come), so these are
+        the first ones, found by bisection rather than a scan of the hours held ahead on every
+        grant. Were they ever not in order, a scan."""
+        if self._pending_sorted:
+            return self._pending[:bisect.bisect_right(self._pending, t_ns, key=_stamp)]
+        return [m for m in self._pending if m.t_ns <= t_ns]
 
     def preview(self, t_ns: int) -> list | None:
         """What :meth:`update` ``(t_ns)`` would return if nothing arrives before it, without
@@ -183,8 +202,9 @@ class TruthSimulator(TruthPorts):
         self._take_staged()
         if self._events or not self._started or self.t_end <= t_ns or t_ns < self.now_ns:
             return None
-        out = [m for m in self._pending if m.t_ns <= t_ns]
-        out.sort(key=lambda m: m.t_ns)
+        out = self._held_until(t_ns)
+        if not self._pending_sorted:
+            out.sort(key=lambda m: m.t_ns)
         return out
 
     def precompute(self, limit_ns: int) -> None:
@@ -338,7 +358,11 @@ class TruthSimulator(TruthPorts):
     def _keep_pending(self, msgs: list) -> None:
         """Hold a segment's messages stamped after now (a re-integration never repeats one)."""
         now = self.now_ns
-        self._pending += [m for m in msgs if m.t_ns > now]
+        new = [m for m in msgs if m.t_ns > now]
+        if new and self._pending_sorted:
+            last = self._pending[-1].t_ns if self._pending else new[0].t_ns
+            self._pending_sorted = last <= new[0].t_ns and all(a.t_ns <= b.t_ns for a, b in zip(new, new[1:]))
+        self._pending += new
         if self.prepare_bodies:
             codec.forget([m for m in msgs if m.t_ns <= now])
 
@@ -456,6 +480,10 @@ class TruthSimulator(TruthPorts):
                 rel_r, rel_v, rng = rel[0][j], rel[1][j], rel[2][j]
                 rows[k].append(RelativeStateMsg(times[k], tuple(rel_r), tuple(rel_v), rng))
         return [msg for row in rows for msg in row]
+
+
+def _stamp(msg) -> int:
+    return msg.t_ns
 
 
 def _rows_mv(m: np.ndarray, x: np.ndarray) -> np.ndarray:
