@@ -19,6 +19,7 @@ from interfaces import topics
 from interfaces.bus import InMemoryBus
 from interfaces.scenario import Scenario
 from tools.runtime import composition
+from tools.runtime.gc_tuning import run_gc
 from tools.runtime.mcap_io import MemoryLogWriter
 from tools.runtime.node import ParticipantNode, SimNode
 from tools.runtime.recorder import Recorder
@@ -47,7 +48,8 @@ def run_in_process(scenario: Scenario, out_dir: str | pathlib.Path, command_line
     wall0 = time.perf_counter()
     warming = _warm_beside() if warm_kernels else None
     try:
-        return _run(scenario, out, command_line, progress, record, memory_topics, overlap, wall0)
+        with run_gc():   # the collector's passes out of the loop's way (tools.runtime.gc_tuning)
+            return _run(scenario, out, command_line, progress, record, memory_topics, overlap, wall0)
     finally:
         if warming is not None and warming.poll() is None:   # a short run: leave nothing behind
             warming.kill()

@@ -16,6 +16,7 @@ from typing import Callable
 from interfaces import topics
 from interfaces.scenario import Scenario
 from tools.runtime import composition
+from tools.runtime.gc_tuning import tune_for_run
 from tools.runtime.work_ahead import work_ahead_on_thread
 from tools.runtime.node import ParticipantNode, ProtocolError, SimNode
 from tools.runtime.zenoh_bus import BusRefused, ZenohBus, block_wait_before_close_us, provisional_grants_on
@@ -327,6 +328,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         driven = _Driven(node.run_ready)
         bus.after_bundle(driven.pump, plain=driven.poke)
         bus.coalesce(("recorder",))   # a pump's commits reach the recorder in one bundle
+        tune_for_run()   # the collector's passes out of the loop's way (tools.runtime.gc_tuning)
         bus.announce()
         stop_watch = threading.Event()
         threading.Thread(target=_watch_stalls, args=(node, stop_watch), name="stall-watch", daemon=True).start()
@@ -400,6 +402,7 @@ def run_participant(name: str, scenario: Scenario, port: int, credentials=None) 
             if done["grants"]:
                 _say(name, f"rejoining a run in progress: {done['grants']} grants, {done['inputs']} inputs and "
                            f"{done['own']} own messages from the recorder; answering from grant {done['answered']}")
+        tune_for_run()
         bus.announce()
         _warm_kernels_beside(name)
         if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
@@ -474,6 +477,7 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         bus.on_refused(lambda kind, text, topic, payload: rec.on_refused(topic, payload, f"{kind}: {text}"))
         if history is not None:
             bus.serve(HISTORY.format(role="*"), history.answer)
+        tune_for_run()
         bus.announce()
         if _wait_alive(bus, {"sim"}, STARTUP_TIMEOUT_S, stop):
             _say("recorder", f"stopped by {stop.name}" if stop else f"no simulator on port {port} after {STARTUP_TIMEOUT_S:.0f} s")
