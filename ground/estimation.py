@@ -127,7 +127,7 @@ def local_innovation_m(t_s: np.ndarray, d_m: np.ndarray, keep: np.ndarray,
                                int(half), float(np.median(np.diff(t))) / 60.0)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _local_innovation_k(t, d, keep, half, step_min):
     """``local_innovation_m`` with the median fix interval ``step_min`` (min) given."""
     n = t.shape[0]
@@ -195,7 +195,7 @@ def position_residuals(est: "MeanEstimate", t_s: np.ndarray, r_gcrf_m: np.ndarra
     return _position_residuals_k(m, np.ascontiguousarray(r_gcrf_m, dtype=float), f)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _position_residuals_k(mean, r, field):
     """r minus the osculating position of the mean elements ``mean`` (N, 6): the theory's
     short-periodic terms, then the two-body position."""
@@ -311,7 +311,7 @@ def gate_arc(t_s: np.ndarray, d_m: np.ndarray, k: float = GATE_K, rounds: int = 
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _gate_round_k(innov, keep, limit, half):
     """One round of ``gate_arc``: (the new kept set, whether it changed). A fix beyond
     ``limit`` is rejected if it is the largest of its window's kept innovations; a rejected
@@ -352,7 +352,9 @@ def _fit(y: np.ndarray, dt: np.ndarray, epoch: float, field, fit_a_dot: bool, ma
     of Gauss-Newton, each with the weight ``W = S^-1`` of the previous pass's residual
     covariance (first pass: a rough per-element scale) and a chord method (the model is
     close to linear in x over a few hours: the first iteration's Jacobian serves the pass);
-    the covariance uses a fresh Jacobian at the solution. Compiled (``_fit_k``)."""
+    the covariance uses a fresh Jacobian at the solution. Compiled (``_fit_k``; like the
+    other kernels the ground calls per contact, without the GIL: in the in-process run the
+    truth's worker thread runs its Python meanwhile)."""
     n = y.shape[0]
     x, cov, rms, iterations, ok = _fit_k(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(dt, dtype=float),
                                          np.array(field.args()), bool(fit_a_dot), int(max_iter), _STEP_TOL)
@@ -658,7 +660,7 @@ def _initial_guess_k(y, dt, field):
     return x
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _fit_k(y, dt, field, fit_a_dot, max_iter, step_tol):
     """The weighted least-squares fit (see ``_fit``). Returns (x, cov, rms (6,), iterations, ok)."""
     n = y.shape[0]

@@ -280,7 +280,7 @@ def _osc_to_mean_one(k, r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, 
 # Two functions, not one compiled twice: numba's cache keys a function by name and line
 # (not by the parallel flag), so one function compiled both ways shared one cache entry and
 # the serial caller loaded the threaded code (or the reverse) from a previous run.
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _osc_to_mean_serial(r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters):
     for k in range(r.shape[0]):
         _osc_to_mean_one(k, r, v, mu, rref, c20, c30, c40, c50, c60, tol, max_iter, out, iters)
