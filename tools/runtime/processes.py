@@ -449,6 +449,20 @@ def who_sent_what(check: dict) -> str:
 
 
 @_refused_is_one_line(lambda a: "recorder")
+def drain_counted(rec, stop, timeout_s: float, interrupted: bool) -> None:
+    """Wait (the recorder, after the RunEnd) until the writer's queue is empty and, unless
+    ``interrupted``, the log holds every message the RunEnd counts; at most ``timeout_s``, and
+    no longer than a stop signal: ``epg run`` sends SIGTERM 2 s after the simulator is gone and
+    kills a recorder that has not ended :data:`tools.runtime.orchestrator.STOP_GRACE_S` later,
+    so a recorder still waiting for messages zenoh dropped (an aborted run's) would be killed
+    with its file unfinished. On the signal it goes on to close: the file gets everything that
+    came, and the count check says what did not."""
+    deadline = time.monotonic() + timeout_s
+    while (rec.pending() or (not interrupted and not rec.has_all_counted())) and not stop \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None,
                  keep_history: bool = False) -> int:
     """The recorder process; ``keep_history``: also keep in memory, and serve, what a
@@ -500,10 +514,8 @@ def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, s
         # ordered before it on this link: a participant's last messages, forwarded by the
         # router, may arrive after it (the router can hand them to the simulator first, which
         # then ends the run). So wait until the log holds the announced totals (or a bound).
-        deadline = time.monotonic() + DRAIN_TIMEOUT_S
         interrupted = bool(stop) and not ended.is_set()   # no RunEnd is coming: write what came
-        while (rec.pending() or (not interrupted and not rec.has_all_counted())) and time.monotonic() < deadline:
-            time.sleep(0.02)
+        drain_counted(rec, stop, DRAIN_TIMEOUT_S, interrupted)
     check = rec.close(interrupted=f"the recorder was stopped by {stop.name}" if stop and not ended.is_set() else None)
     if stop and not ended.is_set():
         return 1
