@@ -344,4 +344,8 @@ def test_a_slow_insider_holds_the_run_no_longer_than_the_bound_then_ends_it_in_o
     assert headline and headline[0].startswith("epg run: the simulator aborted the run: a put to epg/sim/to/"), \
         run.stderr
     assert "the blocked-put bound" in headline[0]
-    assert _check(log)["run_end_status"] == "aborted"
+    try:   # (the recorder closes on epg run's SIGTERM: processes.drain_counted)
+        check = _check(log)
+    except Exception as exc:  # noqa: BLE001 - say what epg run said about its processes
+        pytest.fail(f"the log does not open ({exc!r}); epg run said: {run.stderr[-3000:]}")
+    assert check["run_end_status"] == "aborted"
