@@ -143,7 +143,7 @@ class TruthSimulator(TruthPorts):
         self._events: list = [EventMsg(t_ns, "sim", "info", event_id, text)   # issue 11: what this run injects
                               for event_id, text in (self.plan.describe() if self.plan is not None else [])]
         self._pending: list = []      # integrated, stamped after now_ns, not yet granted
-        self._pending_sorted = True   # ... and in time order (see _due)
+        self._pending_sorted = True   # ... and in time order (see _held_until)
         self._snapshots: list[_Snapshot] = []
         self._staged: collections.deque = collections.deque()  # (snapshot, messages) of precompute_step
 

@@ -89,10 +89,10 @@ def itrf_to_geodetic(x, y, z, a_m, f):
     aus rechtwinkligen Koordinaten", Z. Vermess. 107 (as written out in Zhu, IEEE Trans. AES 30,
     1994): one cube root and a few square roots, no iteration. From the surface to 1,600 km it
     agrees with ERFA's ``gc2gd`` (Fukushima's method) to ~4e-9 m in height and ~2e-12 rad
-    (10 um) in latitude
-    (tests/sim/test_atmosphere.py), ~0.16 us a call in numba against 0.41 us for the six-step
-    fixed-point iteration it replaces (whose height was good to ~1e-7 m). Valid everywhere but
-    within ~20 km of the Earth's centre (where ``g`` below is not positive).
+    (10 um) in latitude (tests/sim/test_atmosphere.py), ~0.16 us a call in numba against
+    0.41 us for the six-step fixed-point iteration it replaces (whose height was good to
+    ~1e-7 m). Valid everywhere but within ~20 km of the Earth's centre (where ``g`` below is
+    not positive).
     """
     e2 = f * (2.0 - f)
     b = a_m * (1.0 - f)

@@ -448,7 +448,6 @@ def who_sent_what(check: dict) -> str:
     return "; ".join(parts[:6]) + (" ..." if len(parts) > 6 else "")
 
 
-@_refused_is_one_line(lambda a: "recorder")
 def drain_counted(rec, stop, timeout_s: float, interrupted: bool) -> None:
     """Wait (the recorder, after the RunEnd) until the writer's queue is empty and, unless
     ``interrupted``, the log holds every message the RunEnd counts; at most ``timeout_s``, and
@@ -463,6 +462,7 @@ def drain_counted(rec, stop, timeout_s: float, interrupted: bool) -> None:
         time.sleep(0.02)
 
 
+@_refused_is_one_line(lambda a: "recorder")
 def run_recorder(scenario: Scenario, port: int, path: str, manifest: dict[str, str], credentials=None,
                  keep_history: bool = False) -> int:
     """The recorder process; ``keep_history``: also keep in memory, and serve, what a
