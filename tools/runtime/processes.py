@@ -328,6 +328,7 @@ def run_sim(scenario: Scenario, port: int, credentials=None, rejoin_timeout_s: f
         driven = _Driven(node.run_ready)
         bus.after_bundle(driven.pump, plain=driven.poke)
         bus.coalesce(("recorder",))   # a pump's commits reach the recorder in one bundle
+        bus.hold_back("recorder")     # ... and several pumps' in one (ZenohBus.hold_back)
         tune_for_run()   # the collector's passes out of the loop's way (tools.runtime.gc_tuning)
         bus.announce()
         stop_watch = threading.Event()

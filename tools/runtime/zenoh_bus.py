@@ -18,7 +18,7 @@ each receiver that takes any of them, and listen on ``epg/*/to/<themselves>`` al
 101-day run: ~55,000 receptions instead of ~134,000; zenoh loop 21.4 -> 20.2 s). The
 simulator holds the frames of a participant its grant leaves out for that participant's
 next bundle, relays the participants' bundles to the recorder inside its own (one recorder
-bundle a grant, not three) and sends the progress display one clock in :data:`WATCH_EVERY`:
+bundle a grant, not three; and those bundles go several as one, :meth:`ZenohBus.hold_back`) and sends the progress display one clock in :data:`WATCH_EVERY`:
 ~29,000 receptions a run. Tools, replay and benchmarks use plain topic keys (``bundles=None``).
 
 No writer-side filtering: every frame goes out through ``Session.put``, never through a
@@ -61,6 +61,7 @@ import json
 import os
 import sys
 import threading
+import time
 from typing import Callable
 
 import zenoh
@@ -91,6 +92,15 @@ WATCH_EVERY = 32
 #: A receiver's deferred sections are sent anyway once they would pass this size (a ground
 #: with no contact for weeks), far below what a receiver takes (``bundle.MAX_BUNDLE_BYTES``).
 MAX_HELD_BYTES = 8 << 20
+#: The simulator's bundles to the recorder (:meth:`ZenohBus.hold_back`) wait and go as one
+#: once this many are held, or they pass :data:`HOLD_BACK_BYTES`, or the oldest has waited
+#: :data:`HOLD_BACK_WALL_S` of wall time, or the run end is among them;
+#: ~4,300 puts to the recorder a 101-day run before (16 as one: zenoh loop -7 %, CPU of all
+#: processes -8 %, 6 interleaved pairs).
+HOLD_BACK_BUNDLES = 16
+HOLD_BACK_BYTES = 512 << 10
+#: (wall time: when the transport sends, never what; the recorder orders by the grants)
+HOLD_BACK_WALL_S = 0.05
 
 
 def make_config(mode: str, port: int, credentials=None, role: str | None = None,
@@ -223,6 +233,13 @@ class ZenohBus:
         self._coalesced: dict[str, list[tuple[str, bytes]]] = {}
         self._pumping = threading.local()
         self._out_lock = threading.Lock()
+        #: Receivers whose bundles wait to go several as one (:meth:`hold_back`): their limits,
+        #: what waits (sections, bundles, bytes), and the thread that sends them when they wait too long.
+        self._hold_back: dict[str, tuple[int, int, float]] = {}
+        self._holding: dict[str, list] = {}
+        self._hold_cv = threading.Condition(self._out_lock)
+        self._hold_thread: threading.Thread | None = None
+        self._closing = False
         self._bundle_sub = None
         self.refused: dict[str, int] = {}
         self._refusal_sinks: list[Callable[[str, str, str, bytes], None]] = []
@@ -332,7 +349,24 @@ class ZenohBus:
 
     def _put_bundle(self, dst: str, sections: list[tuple[str, bytes]]) -> None:
         """One bundle to receiver ``dst`` (with ``_out_lock`` held), its put timed by the
-        stuck-put watch."""
+        stuck-put watch; for a receiver held back (:meth:`hold_back`), kept with those before
+        it until one of the limits says they go."""
+        limits = self._hold_back.get(dst)
+        if limits is not None:
+            held = self._holding.get(dst)
+            if held is None:   # the oldest starts waiting: the hold-back thread's clock runs
+                held = self._holding[dst] = [[], 0, 0, time.monotonic()]
+                self._hold_cv.notify()
+            held[0] += sections
+            held[1] += 1
+            held[2] += sum(len(f) for _, f in sections)
+            if held[1] < limits[0] and held[2] < limits[1] and all(t != RUN_END for t, _ in sections):
+                return
+            sections = self._holding.pop(dst)[0]
+        self._put_now(dst, sections)
+
+    def _put_now(self, dst: str, sections: list[tuple[str, bytes]]) -> None:
+        """The put itself (with ``_out_lock`` held)."""
         key = bundle.key(self.name, dst)
         data = bundle.pack(sections)
         self._put_watch.begin(key)
@@ -441,6 +475,55 @@ class ZenohBus:
         recorder, 1.7 s of wall, 0.34 s of CPU). The sections, their order and the checks are
         the same; a crash loses at most one bundle's steps more."""
         self._coalesce_to = frozenset(receivers)
+
+    def hold_back(self, receiver: str, bundles: int = HOLD_BACK_BUNDLES, max_bytes: int = HOLD_BACK_BYTES,
+                  wall_s: float = HOLD_BACK_WALL_S) -> None:
+        """Send ``receiver`` (the simulator: the recorder, which needs everything but nothing at
+        once) its bundles several as one: held until ``bundles`` of them or ``max_bytes`` wait,
+        the oldest has waited ``wall_s``, a run end is among them, or the bus closes. The
+        sections and their order are those of the bundles one by one (the recorder's checks and
+        log are the same); each put saved is a wake-up of the recorder and a hand-over of the
+        GIL on the simulator's grant chain (see :meth:`coalesce`). The cost: a simulator killed
+        outright loses what waits (``wall_s`` at most, the last grants), as a crash always lost
+        what was in flight; a restarted participant asks the recorder for its history seconds
+        later, when it is long sent."""
+        if bundles < 1 or max_bytes < 1 or not wall_s > 0:
+            raise ValueError(f"hold_back({receiver!r}): bundles, max_bytes and wall_s must be positive")
+        with self._hold_cv:
+            self._hold_back[receiver] = (int(bundles), int(max_bytes), float(wall_s))
+            self._hold_cv.notify()
+        if self._hold_thread is None:
+            self._hold_thread = threading.Thread(target=self._send_held_in_time, name=f"{self.name}-hold-back",
+                                                 daemon=True)
+            self._hold_thread.start()
+
+    def _send_held_in_time(self) -> None:
+        """The hold-back thread: what waits goes once the oldest has waited its ``wall_s`` (wall
+        time decides when the held bundles go, never what they carry)."""
+        with self._hold_cv:
+            while not self._closing:
+                now = time.monotonic()
+                due = {dst: held[3] + self._hold_back[dst][2] for dst, held in self._holding.items()}
+                if not due:
+                    self._hold_cv.wait()
+                elif min(due.values()) > now:
+                    self._hold_cv.wait(min(due.values()) - now)
+                else:
+                    self._send_held([dst for dst, t in due.items() if t <= now])
+
+    def _send_held(self, receivers=None) -> None:
+        """Send ``receivers`` (default: all) what waits for them (with ``_out_lock`` held); a
+        failing put is told in one line (the recorder's count check then names what it lacks),
+        never raised."""
+        for dst in list(self._holding) if receivers is None else receivers:
+            held = self._holding.pop(dst, None)
+            if held is None or self._session is None:
+                continue
+            try:
+                self._put_now(dst, held[0])
+            except Exception as exc:  # noqa: BLE001 - from the hold-back thread or close()
+                print(f"epg {self.name}: the bundles held back for {dst} were not sent: {type(exc).__name__}: "
+                      f"{exc}", file=sys.stderr, flush=True)
 
     def after_bundle(self, fn: Callable[[], None], plain: Callable[[], None] | None = None) -> None:
         """Call ``fn()`` on the receiving thread after each bundle's sections were delivered (a
@@ -560,6 +643,10 @@ class ZenohBus:
     def close(self) -> None:
         if self._session is None:
             return
+        with self._hold_cv:   # what is held back goes first (a run end already went)
+            self._send_held()
+            self._closing = True
+            self._hold_cv.notify()
         for s in self._subs:
             s.undeclare()
         if self._bundle_sub is not None:
