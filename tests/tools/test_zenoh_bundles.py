@@ -1,7 +1,11 @@
 """ZenohBus with bundles: one publication per receiver and step, routed by the components' inputs,
-and a sender's sections refused when it does not own their topics (interfaces.bundle)."""
+and a sender's sections refused when it does not own their topics (interfaces.bundle); the
+simulator's bundles to the recorder held back and sent several as one (ZenohBus.hold_back)."""
+import contextlib
 import threading
 import time
+
+import pytest
 
 from interfaces import bundle, topics
 from tools.cli.runargs import free_port
@@ -199,3 +203,72 @@ def test_a_coalesced_receiver_gets_what_one_received_bundles_steps_publish_as_on
         assert at_rec.got == [(topics.CLOCK, b"grant 0")] + answer + grants   # the relayed answer, then the steps
         assert at_rec.bundles == [1, 5]                                        # one bundle for the pump
         assert at_flight.got == [(topics.CLOCK, b"grant 0")] + grants and at_flight.bundles == [1, 2, 3, 4]
+
+
+# ---------------------------------------------------------------- hold_back
+def _step(k):
+    return [(topics.GNSS["chaser"], b"fixes %d" % k), (topics.CLOCK, b"grant %d" % k)]
+
+
+@contextlib.contextmanager
+def _sim_flight_recorder():
+    """A simulator (router) with a flight and a recorder (clients), all closed after."""
+    port = free_port()
+    sim = ZenohBus("sim", "router", port, bundles="sim")
+    others = {n: ZenohBus(n, "client", port, bundles=n) for n in ("flight", "recorder")}
+    try:
+        yield sim, others
+    finally:
+        for b in others.values():
+            b.close()
+        sim.close()
+
+
+def test_bundles_go_as_one_by_count_then_at_the_run_end_in_order_and_flight_gets_each_at_once():
+    with _sim_flight_recorder() as (sim, others):
+        ears = {n: _Listener(b) for n, b in others.items()}
+        time.sleep(0.5)   # the subscriptions reach the router
+        sim.hold_back("recorder", bundles=3, max_bytes=1 << 20, wall_s=600.0)
+        steps = [_step(k) for k in range(5)]
+        for step in steps:
+            sim.publish_many(step)
+        assert _wait(lambda: len(ears["flight"].bundles) == 5)
+        assert _wait(lambda: ears["recorder"].bundles)
+        time.sleep(0.3)
+        assert ears["recorder"].bundles == [6]                       # the first three, as one
+        assert ears["recorder"].got == steps[0] + steps[1] + steps[2]
+        end = [(topics.RUN_END, b"the end")]
+        sim.publish_many(end)                                        # a run end sends what waits, at once
+        assert _wait(lambda: len(ears["recorder"].bundles) == 2)
+        assert ears["recorder"].got == [s for step in steps for s in step] + end
+        assert ears["recorder"].bundles == [6, 11]
+        assert ears["flight"].bundles == [2, 4, 6, 8, 10, 11]
+
+
+def test_what_waits_goes_when_too_big_after_its_wall_time_and_when_the_bus_closes():
+    with _sim_flight_recorder() as (sim, others):
+        rec = _Listener(others["recorder"])
+        time.sleep(0.5)
+        sim.hold_back("recorder", bundles=100, max_bytes=20, wall_s=600.0)
+        sim.publish_many(_step(0))            # 14 bytes: waits ...
+        sim.publish_many(_step(1))            # ... 28: both go at once
+        assert _wait(lambda: rec.bundles == [4])
+        sim.hold_back("recorder", bundles=100, max_bytes=1 << 20, wall_s=0.1)
+        sim.publish_many(_step(2))            # goes after its wall time
+        assert _wait(lambda: rec.bundles == [4, 6])
+        sim.hold_back("recorder", bundles=100, max_bytes=1 << 20, wall_s=600.0)
+        time.sleep(0.3)                       # (the sender thread takes the new wall time)
+        sim.publish_many(_step(3))
+        time.sleep(0.3)
+        assert rec.bundles == [4, 6]          # held ...
+        sim.close()                           # ... until the bus closes
+        assert _wait(lambda: rec.bundles == [4, 6, 8])
+        assert rec.got == [s for k in range(4) for s in _step(k)]
+
+
+def test_bad_limits_are_refused():
+    port = free_port()
+    with ZenohBus("sim", "router", port, bundles="sim") as sim:
+        for bad in ({"bundles": 0}, {"max_bytes": 0}, {"wall_s": 0.0}, {"wall_s": float("nan")}):
+            with pytest.raises(ValueError, match="must be positive"):
+                sim.hold_back("recorder", **bad)
