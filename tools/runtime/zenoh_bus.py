@@ -19,7 +19,8 @@ each receiver that takes any of them, and listen on ``epg/*/to/<themselves>`` al
 simulator holds the frames of a participant its grant leaves out for that participant's
 next bundle, relays the participants' bundles to the recorder inside its own (one recorder
 bundle a grant, not three; and up to 16 of those as one, :meth:`ZenohBus.hold_back`) and
-sends the progress display one clock in :data:`WATCH_EVERY`: ~25,000 receptions a run. Tools, replay and benchmarks use plain topic keys (``bundles=None``).
+sends the progress display one clock in :data:`WATCH_EVERY`: ~25,000 receptions a run.
+Tools, replay and benchmarks use plain topic keys (``bundles=None``).
 
 No writer-side filtering: every frame goes out through ``Session.put``, never through a
 declared ``Publisher``. Since zenoh 1.0 a client sends every session put to its router,
