@@ -134,6 +134,19 @@ def make_config(mode: str, port: int, credentials=None, role: str | None = None,
     return conf
 
 
+class _HeldBack:
+    """What waits for one held-back receiver (:meth:`ZenohBus.hold_back`): its sections in order,
+    how many bundles and bytes they were, and since when (``time.monotonic``) the oldest waits."""
+
+    __slots__ = ("sections", "bundles", "size", "since")
+
+    def __init__(self, since: float) -> None:
+        self.sections: list[tuple[str, bytes]] = []
+        self.bundles = 0
+        self.size = 0
+        self.since = since
+
+
 class BusRefused(RuntimeError):
     """The session could not open: no router, or the router refused our credentials."""
 
@@ -237,7 +250,7 @@ class ZenohBus:
         #: Receivers whose bundles wait to go several as one (:meth:`hold_back`): their limits,
         #: what waits (sections, bundles, bytes), and the thread that sends them when they wait too long.
         self._hold_back: dict[str, tuple[int, int, float]] = {}
-        self._holding: dict[str, list] = {}
+        self._holding: dict[str, _HeldBack] = {}
         self._hold_cv = threading.Condition(self._out_lock)
         self._hold_thread: threading.Thread | None = None
         self._closing = False
@@ -356,14 +369,14 @@ class ZenohBus:
         if limits is not None:
             held = self._holding.get(dst)
             if held is None:   # the oldest starts waiting: the hold-back thread's clock runs
-                held = self._holding[dst] = [[], 0, 0, time.monotonic()]
+                held = self._holding[dst] = _HeldBack(time.monotonic())
                 self._hold_cv.notify()
-            held[0] += sections
-            held[1] += 1
-            held[2] += sum(len(f) for _, f in sections)
-            if held[1] < limits[0] and held[2] < limits[1] and all(t != RUN_END for t, _ in sections):
+            held.sections += sections
+            held.bundles += 1
+            held.size += sum(len(f) for _, f in sections)
+            if held.bundles < limits[0] and held.size < limits[1] and all(t != RUN_END for t, _ in sections):
                 return
-            sections = self._holding.pop(dst)[0]
+            sections = self._holding.pop(dst).sections
         self._put_now(dst, sections)
 
     def _put_now(self, dst: str, sections: list[tuple[str, bytes]]) -> None:
@@ -504,7 +517,7 @@ class ZenohBus:
         with self._hold_cv:
             while not self._closing:
                 now = time.monotonic()
-                due = {dst: held[3] + self._hold_back[dst][2] for dst, held in self._holding.items()}
+                due = {dst: held.since + self._hold_back[dst][2] for dst, held in self._holding.items()}
                 if not due:
                     self._hold_cv.wait()
                 elif min(due.values()) > now:
@@ -521,7 +534,7 @@ class ZenohBus:
             if held is None or self._session is None:
                 continue
             try:
-                self._put_now(dst, held[0])
+                self._put_now(dst, held.sections)
             except Exception as exc:  # noqa: BLE001 - from the hold-back thread or close()
                 print(f"epg {self.name}: the bundles held back for {dst} were not sent: {type(exc).__name__}: "
                       f"{exc}", file=sys.stderr, flush=True)
